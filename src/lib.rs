@@ -5,3 +5,4 @@
 
 pub mod framework;
 pub mod han;
+pub mod model;

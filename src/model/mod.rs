@@ -1,0 +1,1 @@
+//! burn modules of the appendix (in progress).
