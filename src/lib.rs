@@ -3,6 +3,10 @@
 //! `framework` is the paper's §2–§4 generic over any POMDP; `han` is the human-assisted navigation
 //! problem of §5 that hosts it; `agents` holds the intention policies that do not learn.
 
+pub mod agents;
+pub mod cli;
+pub mod config;
+pub mod eval;
 pub mod framework;
 pub mod han;
 pub mod model;

@@ -1,0 +1,287 @@
+//! The trained models as framework agents: π̂ as an [`ExecutionPolicy`] over the HAN world, and
+//! ψθ as an [`IntentionPolicy`] reading π̂'s outputs (b^s_t, p_t).
+//!
+//! π̂ is frozen here (plain device, no autodiff). Descriptions of a viewpoint never change, so
+//! their encodings are computed once and cached; a goal description is encoded once for as long
+//! as it stays on top of the stack.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::Rc;
+
+use burn::tensor::{Device, Tensor, TensorData, s};
+
+use crate::framework::{ExecInput, ExecView, ExecutionPolicy, Intention, IntentionObs, IntentionPolicy, Rng};
+use crate::han::description::{FeatureSet, HanDesc};
+use crate::han::world::World;
+use crate::model::{
+    DescTensors, Encoded, ExecutionPolicy as ExecModel, IntentionActor, IntentionInput, RecurrentState, greedy_masked,
+    sample_masked,
+};
+
+/// Row width of the features π̂ hands to ψθ: b^s_t, the sorted top-k of p_t, and H(p_t).
+pub fn feature_width(hidden: usize, top_k: usize) -> usize {
+    hidden + top_k + 1
+}
+
+/// Per-episode outputs of the last π̂ step, shared with the intention policy.
+#[derive(Clone, Debug, Default)]
+pub struct ExecFeatures {
+    /// Row width ([`feature_width`]).
+    pub width: usize,
+    /// `[n * width]`, row = episode index.
+    pub rows: Vec<f32>,
+}
+
+/// Summary of a probability vector: top-k sorted descending (zero-padded) then the entropy.
+pub fn summarise(probs: &[f32], top_k: usize, out: &mut [f32]) {
+    debug_assert_eq!(out.len(), top_k + 1);
+    let mut sorted: Vec<f32> = probs.to_vec();
+    sorted.sort_by(|a, b| b.total_cmp(a));
+    for (k, o) in out[..top_k].iter_mut().enumerate() {
+        *o = sorted.get(k).copied().unwrap_or(0.0);
+    }
+    out[top_k] = probs.iter().filter(|&&p| p > 0.0).map(|&p| -p * p.ln()).sum();
+}
+
+/// Softmax of the first `n` logits into `out`.
+pub fn softmax_into(logits: &[f32], out: &mut Vec<f32>) {
+    out.clear();
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    out.extend(logits.iter().map(|&x| (x - max).exp()));
+    let z: f32 = out.iter().sum();
+    out.iter_mut().for_each(|p| *p /= z);
+}
+
+/// The view of §4.3 from π̂'s probabilities over `[moves…, stop]`.
+pub fn view_from_probs(probs: &[f32], moves: &[u16]) -> ExecView<u16> {
+    let n_moves = moves.len();
+    let best_move = (0..n_moves).max_by(|&a, &b| probs[a].total_cmp(&probs[b]).then(b.cmp(&a))).map(|i| moves[i]);
+    let top = probs.iter().copied().fold(0.0f32, f32::max);
+    let wants_stop = probs[n_moves] >= top;
+    let entropy = probs.iter().filter(|&&p| p > 0.0).map(|&p| -p * p.ln()).sum();
+    ExecView { best_move, wants_stop, top_prob: top, entropy }
+}
+
+/// A frozen, trained π̂ acting in the HAN world.
+pub struct LearnedExec {
+    pub model: ExecModel,
+    pub device: Device,
+    /// Top-k of p_t exported to ψθ.
+    pub top_k: usize,
+    /// Encodings of viewpoint descriptions (they never change).
+    cache: HashMap<HanDesc, Encoded>,
+    beliefs: Vec<Option<Tensor<2>>>,
+    goals: Vec<Option<(HanDesc, Encoded)>>,
+    /// Outputs of the last step, for ψθ.
+    pub features: Rc<RefCell<ExecFeatures>>,
+    scratch: Vec<Vec<FeatureSet>>,
+    probs: Vec<f32>,
+}
+
+impl LearnedExec {
+    /// `model` must live on a plain (non-autodiff) device; call `.valid()` on a trained one.
+    pub fn new(model: ExecModel, device: Device, top_k: usize) -> Self {
+        let width = feature_width(model.hidden, top_k);
+        LearnedExec {
+            model,
+            device,
+            top_k,
+            cache: HashMap::new(),
+            beliefs: Vec::new(),
+            goals: Vec::new(),
+            features: Rc::new(RefCell::new(ExecFeatures { width, rows: Vec::new() })),
+            scratch: Vec::new(),
+            probs: Vec::new(),
+        }
+    }
+
+    /// Encodes `descs` (feature sets expanded from the world) in one batch, one item each.
+    fn encode_many(&mut self, world: &World, descs: &[HanDesc]) -> Vec<Encoded> {
+        if descs.is_empty() {
+            return Vec::new();
+        }
+        self.scratch.resize_with(descs.len(), Vec::new);
+        for (buf, &d) in self.scratch.iter_mut().zip(descs) {
+            buf.clear();
+            world.features(d, buf);
+            buf.truncate(self.model.max_desc_len);
+        }
+        let refs: Vec<&[FeatureSet]> = self.scratch[..descs.len()].iter().map(Vec::as_slice).collect();
+        let enc = self.model.encode(DescTensors::from_descs(&refs, self.model.vocab_size, &self.device));
+        (0..descs.len()).map(|i| enc.item(i)).collect()
+    }
+}
+
+impl ExecutionPolicy<World> for LearnedExec {
+    fn reset(&mut self, n: usize) {
+        self.beliefs.clear();
+        self.beliefs.resize(n, None);
+        self.goals.clear();
+        self.goals.resize_with(n, || None);
+        let mut f = self.features.borrow_mut();
+        let w = f.width;
+        f.rows.clear();
+        f.rows.resize(n * w, 0.0);
+    }
+
+    fn step(&mut self, world: &World, inputs: &[ExecInput<World>], _rng: &mut Rng, out: &mut [ExecView<u16>]) {
+        if inputs.is_empty() {
+            return;
+        }
+        // Viewpoint descriptions: cached encodings.
+        let mut missing: Vec<HanDesc> = inputs.iter().map(|i| i.state_desc).filter(|d| !self.cache.contains_key(d)).collect();
+        missing.sort_by_key(|d| (d.house, d.node, d.kind as u8, d.extra));
+        missing.dedup();
+        for (d, e) in missing.clone().into_iter().zip(self.encode_many(world, &missing)) {
+            self.cache.insert(d, e);
+        }
+        // Goal descriptions: re-encoded only when they change.
+        let stale: Vec<usize> = inputs
+            .iter()
+            .enumerate()
+            .filter(|(_, inp)| self.goals[inp.episode].as_ref().is_none_or(|(d, _)| *d != inp.goal_desc))
+            .map(|(k, _)| k)
+            .collect();
+        let stale_descs: Vec<HanDesc> = stale.iter().map(|&k| inputs[k].goal_desc).collect();
+        for (&k, e) in stale.iter().zip(self.encode_many(world, &stale_descs)) {
+            self.goals[inputs[k].episode] = Some((inputs[k].goal_desc, e));
+        }
+        let enc_s = Encoded::cat(inputs.iter().map(|i| self.cache[&i.state_desc].clone()).collect());
+        let enc_g = Encoded::cat(inputs.iter().map(|i| self.goals[i.episode].as_ref().unwrap().1.clone()).collect());
+        let init = self.model.initial_belief(1);
+        let prev = Tensor::cat(inputs.iter().map(|i| self.beliefs[i.episode].clone().unwrap_or_else(|| init.clone())).collect(), 0);
+        let cands: Vec<&[FeatureSet]> = inputs.iter().map(|i| world.candidates(i.state)).collect();
+        let (belief, logits) = self.model.step(prev, &enc_s, &enc_g, DescTensors::from_descs(&cands, self.model.vocab_size, &self.device));
+        let [m, n_cand] = logits.dims();
+        let d = self.model.hidden;
+        let logit_rows = logits.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 logits");
+        let belief_rows = belief.clone().into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 belief");
+        let mut feats = self.features.borrow_mut();
+        let w = feats.width;
+        for (k, inp) in inputs.iter().enumerate() {
+            self.beliefs[inp.episode] = Some(belief.clone().slice(s![k..k + 1, ..]));
+            let moves = world.house(inp.state.house).neighbours(inp.state.node);
+            let real = moves.len() + 1;
+            softmax_into(&logit_rows[k * n_cand..k * n_cand + real], &mut self.probs);
+            out[k] = view_from_probs(&self.probs, moves);
+            let row = &mut feats.rows[inp.episode * w..(inp.episode + 1) * w];
+            row[..d].copy_from_slice(&belief_rows[k * d..(k + 1) * d]);
+            summarise(&self.probs, self.top_k, &mut row[d..]);
+        }
+        debug_assert_eq!(m, inputs.len());
+    }
+}
+
+/// The skyline of Table 1: π̂ whose subgoals are fulfilled perfectly — while a subgoal is on top
+/// of the stack, a^do is the shortest-path move toward it.
+pub struct SkylineExec<P> {
+    pub inner: P,
+}
+
+impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
+    fn reset(&mut self, n: usize) {
+        self.inner.reset(n)
+    }
+
+    fn step(&mut self, world: &World, inputs: &[ExecInput<World>], rng: &mut Rng, out: &mut [ExecView<u16>]) {
+        self.inner.step(world, inputs, rng, out);
+        for (inp, v) in inputs.iter().zip(out.iter_mut()) {
+            if inp.depth > 1 {
+                let h = world.house(inp.state.house);
+                if inp.state.node == inp.goal.node {
+                    v.wants_stop = true;
+                } else {
+                    v.best_move = Some(h.next_hop(inp.state.node, inp.goal.node));
+                    v.wants_stop = false;
+                }
+            }
+        }
+    }
+}
+
+/// Index of "no previous intention" in ψθ's intention embedding.
+pub const NO_PREV: usize = crate::model::intention::START;
+
+/// What one rollout step of [`LearnedIntention`] recorded, for the A2C update (full batch rows;
+/// rows of finished episodes are zero and have `alive = false`).
+#[derive(Clone, Debug, Default)]
+pub struct StepInputs {
+    pub features: Vec<f32>,
+    pub prev: Vec<usize>,
+    pub legal: Vec<bool>,
+    pub action: Vec<usize>,
+    pub alive: Vec<bool>,
+}
+
+/// ψθ acting on π̂'s shared outputs. Runs the LSTM over the whole batch each step (rows of
+/// finished episodes are fed zeros and ignored), exactly as the A2C update replays it.
+pub struct LearnedIntention {
+    pub actor: IntentionActor,
+    pub device: Device,
+    pub features: Rc<RefCell<ExecFeatures>>,
+    /// Sample from ψθ (training) or take its most probable legal intention (evaluation).
+    pub sample: bool,
+    /// Keep [`StepInputs`] of every step (training).
+    pub record: bool,
+    pub recorded: Vec<StepInputs>,
+    state: Option<RecurrentState>,
+    n: usize,
+}
+
+impl LearnedIntention {
+    pub fn new(actor: IntentionActor, device: Device, features: Rc<RefCell<ExecFeatures>>, sample: bool) -> Self {
+        LearnedIntention { actor, device, features, sample, record: false, recorded: Vec::new(), state: None, n: 0 }
+    }
+}
+
+/// Full-batch actor input from per-episode rows.
+pub fn batch_input(s: &StepInputs, width: usize, device: &Device) -> IntentionInput {
+    let n = s.prev.len();
+    IntentionInput {
+        features: Tensor::from_data(TensorData::new(s.features.clone(), [n, width]), device),
+        prev_intention: Tensor::from_data(TensorData::new(s.prev.iter().map(|&p| p as i64).collect::<Vec<_>>(), [n]), device),
+    }
+}
+
+impl IntentionPolicy for LearnedIntention {
+    fn reset(&mut self, n: usize, _rng: &mut Rng) {
+        self.n = n;
+        self.state = None;
+        self.recorded.clear();
+    }
+
+    fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
+        let n = self.n;
+        let feats = self.features.borrow();
+        let w = feats.width;
+        let mut step = StepInputs {
+            features: vec![0.0; n * w],
+            prev: vec![NO_PREV; n],
+            legal: vec![true; n * 5],
+            action: vec![Intention::Do.index(); n],
+            alive: vec![false; n],
+        };
+        for o in obs {
+            let i = o.episode;
+            step.features[i * w..(i + 1) * w].copy_from_slice(&feats.rows[i * w..(i + 1) * w]);
+            step.prev[i] = o.prev.map_or(NO_PREV, Intention::index);
+            for a in Intention::ALL {
+                step.legal[i * 5 + a.index()] = o.mask.contains(a);
+            }
+            step.alive[i] = true;
+        }
+        drop(feats);
+        let (logits, state) = self.actor.step(batch_input(&step, w, &self.device), self.state.take());
+        self.state = Some(state);
+        let picks = if self.sample { sample_masked(&logits, &step.legal, rng) } else { greedy_masked(&logits, &step.legal) };
+        for (k, o) in obs.iter().enumerate() {
+            let a = Intention::ALL[picks[o.episode]];
+            out[k] = a;
+            step.action[o.episode] = a.index();
+        }
+        if self.record {
+            self.recorded.push(step);
+        }
+    }
+}

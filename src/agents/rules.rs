@@ -1,0 +1,153 @@
+//! The rule-based intention policies of Table 1. With every one of them, `Done` is called when
+//! π̂'s most probable action is a_done (the "when to call Done is decided by π̂" rule).
+
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+use crate::framework::{Intention, IntentionObs, IntentionPolicy, Rng};
+
+/// Which rule.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RuleKind {
+    /// Always `Do` until π̂ stops.
+    NoAssistance,
+    /// `Goal`, then always `Do` until π̂ stops.
+    DenseGoal,
+    /// Always `Cur` then `Do` until π̂ stops.
+    DenseState,
+    /// `Goal`, then always `Cur` then `Do` until π̂ stops.
+    DenseGoalAndState,
+}
+
+impl RuleKind {
+    pub const ALL: [RuleKind; 4] = [RuleKind::NoAssistance, RuleKind::DenseGoal, RuleKind::DenseState, RuleKind::DenseGoalAndState];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RuleKind::NoAssistance => "no_assistance",
+            RuleKind::DenseGoal => "dense_goal",
+            RuleKind::DenseState => "dense_state",
+            RuleKind::DenseGoalAndState => "dense_goal_and_state",
+        }
+    }
+}
+
+/// A deterministic rule-based ψ.
+#[derive(Copy, Clone, Debug)]
+pub struct RuleAgent {
+    pub kind: RuleKind,
+}
+
+/// `Do`, or `Done` when π̂ stops (or has no move).
+#[inline]
+fn move_or_stop(o: &IntentionObs) -> Intention {
+    if o.wants_stop || !o.mask.contains(Intention::Do) { Intention::Done } else { Intention::Do }
+}
+
+impl IntentionPolicy for RuleAgent {
+    fn reset(&mut self, _n: usize, _rng: &mut Rng) {}
+
+    fn act(&mut self, obs: &[IntentionObs], _rng: &mut Rng, out: &mut [Intention]) {
+        for (o, a) in obs.iter().zip(out.iter_mut()) {
+            let goal_first = matches!(self.kind, RuleKind::DenseGoal | RuleKind::DenseGoalAndState);
+            let cur_each = matches!(self.kind, RuleKind::DenseState | RuleKind::DenseGoalAndState);
+            *a = if goal_first && o.t == 0 {
+                Intention::Goal
+            } else if cur_each && o.prev != Some(Intention::Cur) {
+                Intention::Cur
+            } else {
+                move_or_stop(o)
+            };
+        }
+    }
+}
+
+/// Mean counts X_a per episode that the random baseline matches (§6 "Settings").
+#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Budgets {
+    pub cur: f32,
+    pub goal: f32,
+    pub sub: f32,
+    pub r#do: f32,
+}
+
+impl Budgets {
+    /// Table 1's learned-RL row: Cur 2.0, Goal 1.0, Sub 1.7, Do 11.3.
+    pub const PAPER: Budgets = Budgets { cur: 2.0, goal: 1.0, sub: 1.7, r#do: 11.3 };
+}
+
+/// The random baseline: at most ⌊X_a⌋ + Bernoulli(X_a − ⌊X_a⌋) intentions of each type a, `Goal`
+/// first, and never more `Done` than `Sub` while the `Sub` budget lasts. Otherwise it picks
+/// uniformly among the intentions with budget left; `Done` comes when π̂ stops (and the rule
+/// allows it) or when every budget is spent.
+#[derive(Clone, Debug)]
+pub struct RandomBudgets {
+    pub budgets: Budgets,
+    /// Remaining [cur, goal, sub, do] per episode.
+    left: Vec<[u32; 4]>,
+}
+
+impl RandomBudgets {
+    pub fn new(budgets: Budgets) -> Result<Self, String> {
+        for (n, v) in [("cur", budgets.cur), ("goal", budgets.goal), ("sub", budgets.sub), ("do", budgets.r#do)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("random budget {n} = {v}: expected a count ≥ 0"));
+            }
+        }
+        Ok(RandomBudgets { budgets, left: Vec::new() })
+    }
+}
+
+fn draw(x: f32, rng: &mut Rng) -> u32 {
+    let f = x.floor();
+    f as u32 + u32::from(rng.random::<f32>() < x - f)
+}
+
+impl IntentionPolicy for RandomBudgets {
+    fn reset(&mut self, n: usize, rng: &mut Rng) {
+        let b = self.budgets;
+        self.left = (0..n).map(|_| [draw(b.cur, rng), draw(b.goal, rng), draw(b.sub, rng), draw(b.r#do, rng)]).collect();
+    }
+
+    fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
+        for (o, a) in obs.iter().zip(out.iter_mut()) {
+            let left = &mut self.left[o.episode];
+            let dones = o.counts[Intention::Done.index()];
+            let subs = o.counts[Intention::Sub.index()];
+            let done_allowed = dones < subs || left[2] == 0;
+            let choice = if o.t == 0 && left[1] > 0 {
+                Intention::Goal
+            } else if o.wants_stop && done_allowed {
+                Intention::Done
+            } else {
+                let mut avail = [Intention::Cur; 4];
+                let mut n = 0;
+                for (k, it) in [Intention::Cur, Intention::Goal, Intention::Sub, Intention::Do].into_iter().enumerate() {
+                    if left[k] > 0 && o.mask.contains(it) {
+                        avail[n] = it;
+                        n += 1;
+                    }
+                }
+                if n > 0 {
+                    avail[rng.random_range(0..n)]
+                } else if done_allowed || !o.mask.contains(Intention::Do) {
+                    Intention::Done
+                } else {
+                    Intention::Do
+                }
+            };
+            let k = match choice {
+                Intention::Cur => Some(0),
+                Intention::Goal => Some(1),
+                Intention::Sub => Some(2),
+                Intention::Do => Some(3),
+                Intention::Done => None,
+            };
+            if let Some(k) = k {
+                left[k] = left[k].saturating_sub(1);
+            }
+            *a = choice;
+        }
+    }
+}

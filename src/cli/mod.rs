@@ -1,0 +1,342 @@
+//! The `hari` command line: one subcommand per verb, each a thin call into the library.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use clap::{Args, Parser, Subcommand};
+use rand::SeedableRng;
+
+use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
+use crate::config::Preset;
+use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv, write_trace};
+use crate::framework::{ExecutionPolicy, IntentionPolicy, Rng};
+use crate::han::assistant::HanAssistant;
+use crate::han::description::{DescKind, HanDesc};
+use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
+use crate::han::stats::world_stats;
+use crate::han::tasks::{Dataset, Split, write_atomic};
+
+#[derive(Parser, Debug)]
+#[command(name = "hari", version, about = "HARI: learning when and what to ask a human (Nguyen, Bisk, Daumé III, ICML 2022)")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Evaluate agents: success rate and mean Cur/Goal/Sub/Do counts per split.
+    Eval(EvalArgs),
+    /// Inspect the world: `stats` or `export`.
+    World {
+        #[command(subcommand)]
+        command: WorldCommand,
+    },
+    /// Print one description of one viewpoint as JSON feature sets.
+    Describe(DescribeArgs),
+    /// Write the nine datasets and the vocabulary to disk (JSON lines, stamped with seed and config).
+    Data(DataArgs),
+}
+
+/// Options shared by every command that builds a world.
+#[derive(Args, Debug, Clone)]
+pub struct WorldArgs {
+    /// Preset name (tiny, small, paper) or a path to a preset TOML file.
+    #[arg(long, default_value = "tiny")]
+    pub preset: String,
+    /// Where houses come from: procedural, mp3d or mp3d-public.
+    #[arg(long, default_value = "procedural")]
+    pub world: String,
+    /// Matterport3D folder (for --world mp3d / mp3d-public).
+    #[arg(long)]
+    pub mp3d_dir: Option<PathBuf>,
+}
+
+impl WorldArgs {
+    fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
+        let preset = Preset::load(&self.preset)?;
+        let source = WorldSource::parse(&self.world, self.mp3d_dir.clone())?;
+        let world = load_world(&preset, &source)?;
+        Ok((preset, world))
+    }
+}
+
+#[derive(Subcommand, Debug)]
+pub enum WorldCommand {
+    /// Node count, degree, diameter, path lengths, rooms per house, objects per viewpoint.
+    Stats {
+        #[command(flatten)]
+        world: WorldArgs,
+        /// Also write the table as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+    /// Write the houses as JSON.
+    Export {
+        #[command(flatten)]
+        world: WorldArgs,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct DescribeArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
+    /// House id or index.
+    #[arg(long)]
+    pub house: String,
+    /// Viewpoint index.
+    #[arg(long)]
+    pub node: u16,
+    /// state (d^s, 5 m) or goal (d^g, 3 m).
+    #[arg(long, default_value = "state")]
+    pub view: String,
+    /// dense or sparse.
+    #[arg(long, default_value = "dense")]
+    pub density: String,
+}
+
+#[derive(Args, Debug)]
+pub struct DataArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
+    /// Output folder (default runs/<preset>-<world>/data).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
+    /// A split name, `val`, `test` (default) or `all`.
+    #[arg(long, default_value = "test")]
+    pub split: String,
+    /// An agent (no_assistance, dense_goal, dense_state, dense_goal_and_state, random_matched) or `all`.
+    #[arg(long, default_value = "all")]
+    pub agent: String,
+    /// Execution policy: oracle, or noisy:p (optimal move with probability p).
+    #[arg(long, default_value = "noisy:0.8")]
+    pub exec: String,
+    /// Goal stack size L.
+    #[arg(long)]
+    pub stack_size: Option<usize>,
+    /// cooperative or uncooperative.
+    #[arg(long, default_value = "cooperative")]
+    pub assistant: String,
+    /// Horizon H.
+    #[arg(long)]
+    pub horizon: Option<usize>,
+    /// Cost of each Cur, Goal, Sub and Do.
+    #[arg(long)]
+    pub cost: Option<f32>,
+    /// Write every episode as a JSON line here.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Write the table as CSV here.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Read datasets from this folder (written by `hari data`) instead of building them.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Eval(a) => eval(a),
+        Command::World { command: WorldCommand::Stats { world, csv } } => {
+            let (_, w) = world.load()?;
+            let stats = world_stats(&w.world.houses);
+            println!("world {} ({} houses)", w.source.name(), w.world.houses.len());
+            print!("{}", stats.table());
+            if let Some(path) = csv {
+                write_atomic(&path, |f| {
+                    writeln!(f, "statistic,min,median,max")?;
+                    for (name, s) in stats.rows() {
+                        writeln!(f, "{name},{},{},{}", s.min, s.median, s.max)?;
+                    }
+                    Ok(())
+                })?;
+            }
+            Ok(())
+        }
+        Command::World { command: WorldCommand::Export { world, out } } => {
+            let (_, w) = world.load()?;
+            export(&w, &out)
+        }
+        Command::Describe(a) => describe(a),
+        Command::Data(a) => {
+            let (preset, w) = a.world.load()?;
+            let dir = a.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}/data", preset.name, w.source.name())));
+            for d in datasets(&preset, &w)? {
+                let path = dir.join(format!("{}.jsonl", d.header.split.name()));
+                d.save(&path)?;
+                println!("{:<16} {:>6} tasks  {}", d.header.split.name(), d.tasks.len(), path.display());
+            }
+            let vocab = serde_json::json!({"tokens": w.world.tokens.names, "frequent_objects": w.world.frequent, "world": w.stamp});
+            write_atomic(&dir.join("vocab.json"), |f| serde_json::to_writer_pretty(f, &vocab).map_err(std::io::Error::other))?;
+            write_atomic(&dir.join("preset.toml"), |f| f.write_all(preset.to_toml().as_bytes()))?;
+            Ok(())
+        }
+    }
+}
+
+fn export(w: &LoadedWorld, out: &Path) -> anyhow::Result<()> {
+    let houses: Vec<serde_json::Value> = w
+        .world
+        .houses
+        .iter()
+        .map(|h| {
+            let s = &h.spec;
+            serde_json::json!({
+                "id": s.id,
+                "nodes": (0..h.len()).map(|i| serde_json::json!({"id": i, "pos": s.pos[i], "room": s.node_room[i]})).collect::<Vec<_>>(),
+                "edges": s.edges,
+                "rooms": s.rooms.iter().enumerate().map(|(i, r)| serde_json::json!({"id": i, "name": r.name})).collect::<Vec<_>>(),
+                "objects": s.objects.iter().enumerate().map(|(i, o)| serde_json::json!({"id": i, "name": o.name, "pos": o.pos})).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let doc = serde_json::json!({"houses": houses, "frequent_objects": w.world.frequent});
+    write_atomic(out, |f| serde_json::to_writer(f, &doc).map_err(std::io::Error::other))?;
+    println!("wrote {} houses to {}", w.world.houses.len(), out.display());
+    Ok(())
+}
+
+fn describe(a: DescribeArgs) -> anyhow::Result<()> {
+    let (_, w) = a.world.load()?;
+    let world = &w.world;
+    let house = match world.house_index(&a.house) {
+        Some(h) => h,
+        None => match a.house.parse::<u16>() {
+            Ok(i) if (i as usize) < world.houses.len() => i,
+            _ => bail!("--house {}: no such house id, and not an index below {}", a.house, world.houses.len()),
+        },
+    };
+    let n = world.house(house).len();
+    if a.node as usize >= n {
+        bail!("--node {}: house {} has viewpoints 0..{}", a.node, world.house(house).id(), n);
+    }
+    let kind = match (a.view.as_str(), a.density.as_str()) {
+        ("state", "dense") => DescKind::StateDense,
+        ("state", "sparse") => DescKind::StateSparse,
+        ("goal", "dense") => DescKind::GoalDense,
+        ("goal", "sparse") => DescKind::GoalSparse,
+        ("state" | "goal", d) => bail!("--density {d}: expected dense or sparse"),
+        (v, _) => bail!("--view {v}: expected state or goal"),
+    };
+    let mut feats = Vec::new();
+    world.features(HanDesc { house, node: a.node, kind, extra: u32::MAX }, &mut feats);
+    let json: Vec<serde_json::Value> = feats
+        .iter()
+        .map(|f| {
+            serde_json::json!({"name": world.tokens.name(f.name), "type": format!("{:?}", f.kind), "horz": f.horz, "vert": f.vert, "dist": f.dist})
+        })
+        .collect();
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(())
+}
+
+/// The rule-based agents of Table 1 by name.
+const AGENTS: [&str; 5] = ["no_assistance", "dense_goal", "dense_state", "dense_goal_and_state", "random_matched"];
+
+fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<crate::han::world::World>>> {
+    if s == "oracle" {
+        return Ok(Box::new(Oracle));
+    }
+    if let Some(p) = s.strip_prefix("noisy:") {
+        let p: f32 = p.parse().with_context(|| format!("--exec {s}: p must be a number in [0, 1]"))?;
+        return Ok(Box::new(NoisyOracle::new(p).map_err(anyhow::Error::msg)?));
+    }
+    bail!("--exec {s}: expected oracle or noisy:p")
+}
+
+fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
+    if let Some(k) = RuleKind::ALL.into_iter().find(|k| k.name() == name) {
+        return Ok(Box::new(RuleAgent { kind: k }));
+    }
+    if name == "random_matched" {
+        return Ok(Box::new(RandomBudgets::new(preset.random_budgets).map_err(anyhow::Error::msg)?));
+    }
+    bail!("unknown agent '{name}': expected one of {} or all", AGENTS.join(", "))
+}
+
+fn eval(a: EvalArgs) -> anyhow::Result<()> {
+    let splits: Vec<Split> = match a.split.as_str() {
+        "test" => Split::TEST.to_vec(),
+        "val" => Split::VAL.to_vec(),
+        "all" => Split::VAL.iter().chain(&Split::TEST).copied().collect(),
+        s => vec![Split::parse(s).map_err(anyhow::Error::msg)?],
+    };
+    let agents: Vec<String> = if a.agent == "all" { AGENTS.iter().map(|s| s.to_string()).collect() } else { vec![a.agent.clone()] };
+    let mut preset = Preset::load(&a.world.preset)?;
+    if let Some(l) = a.stack_size {
+        preset.env.stack_size = l;
+    }
+    if let Some(h) = a.horizon {
+        preset.env.horizon = h;
+    }
+    if let Some(c) = a.cost {
+        preset.env.costs = crate::framework::Costs::uniform(c);
+    }
+    preset.env.uncooperative = match a.assistant.as_str() {
+        "cooperative" => false,
+        "uncooperative" => true,
+        s => bail!("--assistant {s}: expected cooperative or uncooperative"),
+    };
+    preset.validate().context("command-line overrides")?;
+    for name in &agents {
+        make_agent(name, &preset)?;
+    }
+    parse_exec(&a.exec)?;
+    let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
+    let w = load_world(&preset, &source)?;
+    let all: Vec<Dataset> = match &a.data {
+        Some(dir) => splits
+            .iter()
+            .map(|s| {
+                let path = dir.join(format!("{}.jsonl", s.name()));
+                let d = Dataset::load(&path)?;
+                d.check(&w.world, &path)?;
+                Ok(d)
+            })
+            .collect::<anyhow::Result<_>>()?,
+        None => datasets(&preset, &w)?.into_iter().filter(|d| splits.contains(&d.header.split)).collect(),
+    };
+    let assistant = HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?;
+    let mut trace = match &a.trace {
+        Some(p) => Some((p.clone(), Vec::<u8>::new())),
+        None => None,
+    };
+    let mut rows: Vec<EvalRow> = Vec::new();
+    for name in &agents {
+        for d in &all {
+            let tasks = d.framework_tasks(&w.world)?;
+            let mut exec = parse_exec(&a.exec)?;
+            let mut policy = make_agent(name, &preset)?;
+            // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
+            let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);
+            let results = run_agent(&w.world, &assistant, &preset.env, &tasks, &mut exec, &mut policy, &mut rng, preset.eval_batch, trace.is_some());
+            if let Some((_, buf)) = trace.as_mut() {
+                write_trace(buf, name, d, &results, &preset.env, preset.l_max)?;
+            }
+            rows.push(EvalRow::from_results(name, d.header.split, &results));
+        }
+    }
+    println!(
+        "preset {} · world {} · seed {} · exec {} · L = {} · H = {} · assistant {} · costs {:?}",
+        preset.name, w.source.name(), preset.seed, a.exec, preset.env.stack_size, preset.env.horizon, a.assistant, preset.env.costs
+    );
+    print!("{}", table(&rows));
+    println!();
+    print!("{}", csv_string(&rows));
+    if let Some(path) = &a.csv {
+        write_csv(path, &rows)?;
+    }
+    if let Some((path, buf)) = trace {
+        write_atomic(&path, |f| f.write_all(&buf))?;
+    }
+    Ok(())
+}

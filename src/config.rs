@@ -1,0 +1,124 @@
+//! Presets: every hyper-parameter of a run, loaded from `experiments/<name>.toml`.
+//!
+//! `tiny` (CI, minutes), `small` (about an hour on 2 cores) and `paper` (the paper's Tables 3–4)
+//! run the same code paths; they differ only in sizes and iteration counts. A preset file may
+//! leave out any field (its default is the paper's value) but may not name an unknown one.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use burn::config::Config;
+
+use crate::agents::rules::Budgets;
+use crate::framework::IntentionEnvConfig;
+use crate::han::generator::GeneratorConfig;
+use crate::han::tasks::DatasetConfig;
+
+/// The presets shipped in `experiments/`, embedded so the binary runs from any directory.
+pub const BUILTIN: [(&str, &str); 3] = [
+    ("tiny", include_str!("../experiments/tiny.toml")),
+    ("small", include_str!("../experiments/small.toml")),
+    ("paper", include_str!("../experiments/paper.toml")),
+];
+
+/// Everything a run needs to know.
+#[derive(Config, Debug)]
+pub struct Preset {
+    /// Preset name (tiny, small, paper, or a file's own name).
+    pub name: String,
+    /// Master seed: world generation, datasets, rollouts and training all derive from it.
+    #[config(default = 1)]
+    pub seed: u64,
+    /// The procedural generator of the embedded default world.
+    #[config(default = "GeneratorConfig::new()")]
+    pub generator: GeneratorConfig,
+    /// House partition and split sizes (appendix Table 3).
+    #[config(default = "DatasetConfig::new()")]
+    pub data: DatasetConfig,
+    /// Intention environment: L, H, costs γ_a, subgoal budget, assistant cooperation.
+    #[config(default = "IntentionEnvConfig::new()")]
+    pub env: IntentionEnvConfig,
+    /// l_max: farthest subgoal along the shortest path, in nodes (Table 4: 3).
+    #[config(default = 3)]
+    pub l_max: u32,
+    /// Episodes stepped together during evaluation.
+    #[config(default = 256)]
+    pub eval_batch: usize,
+    /// Mean counts X_a the random baseline matches (Table 1's learned-RL row until tuned).
+    #[config(default = "Budgets::PAPER")]
+    pub random_budgets: Budgets,
+}
+
+impl Preset {
+    /// Loads a builtin preset by name, or a TOML file by path.
+    pub fn load(name_or_path: &str) -> anyhow::Result<Self> {
+        if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+            return Self::parse(text, &format!("experiments/{name_or_path}.toml"));
+        }
+        let path = Path::new(name_or_path);
+        if path.extension().is_some_and(|e| e == "toml") || path.exists() {
+            let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read preset file", path.display()))?;
+            return Self::parse(&text, &path.display().to_string());
+        }
+        let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+        bail!("unknown preset '{name_or_path}': expected one of {} or a path to a .toml file", names.join(", "))
+    }
+
+    /// Parses and validates preset TOML; `origin` names the file in errors.
+    pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
+        let value: toml::Table = toml::from_str(text).with_context(|| format!("{origin}: not valid TOML"))?;
+        let reference = toml::Table::try_from(Preset::new("reference".into())).expect("presets serialise to TOML");
+        check_keys(&value, &reference, "", origin)?;
+        // Fields a preset leaves out take their defaults (burn's Config derive needs them all).
+        let mut merged = reference;
+        merge(&mut merged, value);
+        let preset: Preset = merged.try_into().with_context(|| format!("{origin}: a field has the wrong type"))?;
+        preset.validate().with_context(|| format!("{origin}: invalid value"))?;
+        Ok(preset)
+    }
+
+    /// Checks every value that has a valid range.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        self.env.validate().map_err(|e| anyhow::anyhow!("env.{e}"))?;
+        self.data.validate().map_err(|e| anyhow::anyhow!("data: {e}"))?;
+        if self.l_max == 0 {
+            bail!("l_max = 0: expected l_max ≥ 1 (a subgoal must be a step ahead)");
+        }
+        if self.eval_batch == 0 {
+            bail!("eval_batch = 0: expected ≥ 1");
+        }
+        Ok(())
+    }
+
+    /// The preset as TOML (recorded beside every result).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("presets serialise to TOML")
+    }
+}
+
+/// Overwrites `base` with `over`, recursively through tables.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Rejects keys that the reference table does not have, naming the full dotted key.
+fn check_keys(value: &toml::Table, reference: &toml::Table, prefix: &str, origin: &str) -> anyhow::Result<()> {
+    for (k, v) in value {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let Some(r) = reference.get(k) else {
+            let known: Vec<&str> = reference.keys().map(String::as_str).collect();
+            bail!("{origin}: unknown field '{key}' (known here: {})", known.join(", "));
+        };
+        if let (toml::Value::Table(vt), toml::Value::Table(rt)) = (v, r) {
+            check_keys(vt, rt, &key, origin)?;
+        }
+    }
+    Ok(())
+}

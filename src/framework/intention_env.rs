@@ -1,0 +1,341 @@
+//! The intention environment Ē of §4.1–§4.4: states (s, d^s, G), the five intentions with their
+//! legality mask, the transitions of §4.3 and the cost function with shaping of §4.4.
+//!
+//! One [`IntentionEpisode`] is one episode; a batch is a slice of them stepped together by
+//! [`crate::framework::rollout`], each ending on its own. `Do` needs a^do from π̂, so the caller
+//! runs π̂ first (one batched forward) and hands each episode its move.
+
+use burn::config::Config;
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+use super::cost::{Costs, shaped_cost};
+use super::goal_stack::GoalStack;
+use super::pomdp::{Assistant, ExecInput, ExecutionEnv, Rng, Task};
+
+/// The intention space Ā = {Cur, Goal, Sub, Do, Done}.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Intention {
+    /// Request a new description of the current state.
+    Cur = 0,
+    /// Request a new description of the current goal.
+    Goal = 1,
+    /// Request a subgoal (legal only while the stack is not full).
+    Sub = 2,
+    /// Execute π̂'s most probable move a^do.
+    Do = 3,
+    /// Declare the top goal reached and pop it.
+    Done = 4,
+}
+
+impl Intention {
+    pub const ALL: [Intention; 5] = [Intention::Cur, Intention::Goal, Intention::Sub, Intention::Do, Intention::Done];
+    /// The three requests answered by the assistant.
+    pub const REQUESTS: [Intention; 3] = [Intention::Cur, Intention::Goal, Intention::Sub];
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn from_index(i: usize) -> Option<Intention> {
+        Intention::ALL.get(i).copied()
+    }
+
+    /// Lower-case name as used in traces and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Intention::Cur => "cur",
+            Intention::Goal => "goal",
+            Intention::Sub => "sub",
+            Intention::Do => "do",
+            Intention::Done => "done",
+        }
+    }
+
+    pub fn is_request(self) -> bool {
+        matches!(self, Intention::Cur | Intention::Goal | Intention::Sub)
+    }
+}
+
+/// The set of legal intentions at a step, one bit per intention.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
+pub struct Mask(pub u8);
+
+impl Mask {
+    pub const ALL: Mask = Mask(0b11111);
+
+    pub fn contains(self, a: Intention) -> bool {
+        self.0 & (1 << a.index()) != 0
+    }
+
+    pub fn with(self, a: Intention) -> Mask {
+        Mask(self.0 | (1 << a.index()))
+    }
+
+    pub fn without(self, a: Intention) -> Mask {
+        Mask(self.0 & !(1 << a.index()))
+    }
+
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    pub fn count(self) -> u32 {
+        self.0.count_ones()
+    }
+
+    pub fn iter(self) -> impl Iterator<Item = Intention> {
+        Intention::ALL.into_iter().filter(move |a| self.contains(*a))
+    }
+}
+
+/// Settings of the intention environment (§4, appendix Table 4).
+#[derive(Config, Debug, PartialEq)]
+pub struct IntentionEnvConfig {
+    /// L: the goal stack's capacity (main goal included).
+    #[config(default = 2)]
+    pub stack_size: usize,
+    /// H: the most intention steps of an episode.
+    #[config(default = 30)]
+    pub horizon: usize,
+    /// γ_a for each request and the cost of a move.
+    #[config(default = "Costs::new()")]
+    pub costs: Costs,
+    /// A subgoal is popped automatically after factor × max(1, d(push state, subgoal)) `Do` steps.
+    #[config(default = 3.0)]
+    pub subgoal_budget_factor: f32,
+    /// Uncooperative assistant: answers a uniformly random legal request instead of the one asked.
+    #[config(default = false)]
+    pub uncooperative: bool,
+}
+
+impl IntentionEnvConfig {
+    /// Checks every field, naming the first bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.stack_size == 0 {
+            return Err("stack_size = 0: expected L ≥ 1 (the main goal needs a slot)".into());
+        }
+        if self.stack_size > 64 {
+            return Err(format!("stack_size = {}: expected L ≤ 64", self.stack_size));
+        }
+        if self.horizon == 0 {
+            return Err("horizon = 0: expected H ≥ 1".into());
+        }
+        if !(self.subgoal_budget_factor.is_finite() && self.subgoal_budget_factor > 0.0) {
+            return Err(format!("subgoal_budget_factor = {}: expected a number > 0", self.subgoal_budget_factor));
+        }
+        self.costs.validate()
+    }
+}
+
+/// How an episode ended.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EpisodeEnd {
+    /// `Done` popped the main goal.
+    Done,
+    /// Step H ended with the main goal still on the stack (truncated; task error added).
+    Horizon,
+}
+
+/// What one intention step did.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// The intention the agent chose.
+    pub asked: Intention,
+    /// The intention carried out (differs from `asked` only with the uncooperative assistant).
+    pub intention: Intention,
+    /// c̄_t (including the task error when the episode ends at this step).
+    pub cost: f32,
+    /// c̃_t = c̄_t + Φ(s_{t+1}, g_{t+1}) − Φ(s_t, g_t).
+    pub shaped_cost: f32,
+    /// A subgoal was popped because its `Do` budget ran out.
+    pub auto_pop: bool,
+    /// Set when this step ended the episode.
+    pub end: Option<EpisodeEnd>,
+}
+
+/// One episode of the intention environment: the state s̄ = (s, d^s, G) plus bookkeeping.
+#[derive(Clone, Debug)]
+pub struct IntentionEpisode<E: ExecutionEnv> {
+    /// Execution state s_t (hidden from the agent).
+    pub state: E::State,
+    /// Current-state description d^s_t.
+    pub state_desc: E::Desc,
+    /// Goal stack G_t.
+    pub stack: GoalStack<E::State, E::Desc>,
+    /// Main goal g₁.
+    pub main_goal: E::State,
+    /// Steps taken so far (t − 1).
+    pub t: u32,
+    /// Set once the episode has ended.
+    pub end: Option<EpisodeEnd>,
+    /// The previous intention carried out (ā_{t−1}); `None` at t = 1.
+    pub prev: Option<Intention>,
+    /// How many times each intention was asked.
+    pub counts: [u32; 5],
+    goal_changed: bool,
+}
+
+impl<E: ExecutionEnv> IntentionEpisode<E> {
+    /// s̄₁ = (s₁, ρ(s₁), {(g₁, d^g₁)}).
+    pub fn new(env: &E, cfg: &IntentionEnvConfig, task: &Task<E>, rng: &mut Rng) -> Self {
+        IntentionEpisode {
+            state: task.start,
+            state_desc: env.perceive(task.start, rng),
+            stack: GoalStack::new(cfg.stack_size, task.goal, task.goal_desc),
+            main_goal: task.goal,
+            t: 0,
+            end: None,
+            prev: None,
+            counts: [0; 5],
+            goal_changed: true,
+        }
+    }
+
+    /// Starts a new task, reusing the stack's storage.
+    pub fn reset(&mut self, env: &E, task: &Task<E>, rng: &mut Rng) {
+        self.state = task.start;
+        self.state_desc = env.perceive(task.start, rng);
+        self.stack.reset(task.goal, task.goal_desc);
+        self.main_goal = task.goal;
+        self.t = 0;
+        self.end = None;
+        self.prev = None;
+        self.counts = [0; 5];
+        self.goal_changed = true;
+    }
+
+    pub fn is_over(&self) -> bool {
+        self.end.is_some()
+    }
+
+    /// Legal intentions now; `has_move` says whether π̂ offers a move for `Do`.
+    #[inline]
+    pub fn mask(&self, has_move: bool) -> Mask {
+        if self.end.is_some() {
+            return Mask(0);
+        }
+        let mut m = Mask::ALL;
+        if self.stack.is_full() {
+            m = m.without(Intention::Sub);
+        }
+        if !has_move {
+            m = m.without(Intention::Do);
+        }
+        m
+    }
+
+    /// Φ(s_t, g_t): task error for terminating now with the top goal; 0 after the episode.
+    #[inline]
+    pub fn potential(&self, env: &E) -> f32 {
+        match (self.end, self.stack.top()) {
+            (None, Some(top)) => env.task_error(self.state, top.goal),
+            _ => 0.0,
+        }
+    }
+
+    /// The input π̂ reads for this episode; clears the goal-changed flag.
+    #[inline]
+    pub fn exec_input(&mut self, episode: usize) -> ExecInput<E> {
+        let top = self.stack.top().expect("a running episode has a goal");
+        let input = ExecInput {
+            episode,
+            state_desc: self.state_desc,
+            goal_desc: top.desc,
+            state: self.state,
+            goal: top.goal,
+            goal_changed: self.goal_changed,
+            depth: self.stack.len(),
+        };
+        self.goal_changed = false;
+        input
+    }
+
+    /// One step of Ē with intention `asked`; `a_do` is π̂'s a^do (used only by `Do`).
+    ///
+    /// Panics if the episode is over or `asked` is not legal (callers mask their choice).
+    pub fn step<A: Assistant<E>>(
+        &mut self,
+        env: &E,
+        assistant: &A,
+        cfg: &IntentionEnvConfig,
+        asked: Intention,
+        a_do: Option<E::Action>,
+        rng: &mut Rng,
+    ) -> StepOutcome {
+        assert!(self.end.is_none(), "step called on an episode that has ended");
+        assert!(self.mask(a_do.is_some()).contains(asked), "intention {asked:?} is not legal here");
+        let phi_before = self.potential(env);
+        let intention = if cfg.uncooperative && asked.is_request() {
+            self.random_request(rng)
+        } else {
+            asked
+        };
+        let costs = &cfg.costs;
+        let mut auto_pop = false;
+        let mut cost = match asked {
+            Intention::Cur => costs.cur,
+            Intention::Goal => costs.goal,
+            Intention::Sub => costs.sub,
+            Intention::Do => costs.do_,
+            Intention::Done => 0.0,
+        };
+        match intention {
+            Intention::Cur => {
+                self.state_desc = assistant.describe_state(env, self.state, self.state_desc, rng);
+            }
+            Intention::Goal => {
+                let top = self.stack.top().expect("running episode");
+                let desc = assistant.describe_goal(env, top.goal, top.desc, rng);
+                self.stack.replace_top_desc(desc);
+                self.goal_changed = true;
+            }
+            Intention::Sub => {
+                let g = self.stack.top().expect("running episode").goal;
+                let (sub, desc) = assistant.propose_subgoal(env, self.state, g, rng);
+                let budget = (cfg.subgoal_budget_factor * env.task_error(self.state, sub).max(1.0)).ceil() as u32;
+                self.stack.push(sub, desc, budget);
+                self.goal_changed = true;
+            }
+            Intention::Do => {
+                let a = a_do.expect("Do is legal only with a move");
+                self.state = env.transition(self.state, a, rng);
+                self.state_desc = env.perceive(self.state, rng);
+                let top = self.stack.top_mut().expect("running episode");
+                top.do_taken += 1;
+                if top.do_budget.is_some_and(|b| top.do_taken >= b) {
+                    self.stack.pop();
+                    self.goal_changed = true;
+                    auto_pop = true;
+                }
+            }
+            Intention::Done => {
+                if self.stack.len() == 1 {
+                    cost += env.task_error(self.state, self.main_goal);
+                    self.end = Some(EpisodeEnd::Done);
+                }
+                self.stack.pop();
+                self.goal_changed = true;
+            }
+        }
+        self.counts[asked.index()] += 1;
+        self.prev = Some(intention);
+        self.t += 1;
+        if self.end.is_none() && self.t as usize >= cfg.horizon {
+            cost += env.task_error(self.state, self.main_goal);
+            self.end = Some(EpisodeEnd::Horizon);
+        }
+        let phi_after = self.potential(env);
+        StepOutcome { asked, intention, cost, shaped_cost: shaped_cost(cost, phi_before, phi_after), auto_pop, end: self.end }
+    }
+
+    /// The uncooperative assistant's choice: a uniformly random legal request.
+    fn random_request(&self, rng: &mut Rng) -> Intention {
+        if self.stack.is_full() {
+            [Intention::Cur, Intention::Goal][rng.random_range(0..2)]
+        } else {
+            Intention::REQUESTS[rng.random_range(0..3)]
+        }
+    }
+}

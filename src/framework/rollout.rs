@@ -1,0 +1,207 @@
+//! Running a batch of intention episodes together: each time step runs π̂ once over all live
+//! episodes, then ψθ once, then steps every live episode; finished episodes drop out.
+
+use super::intention_env::{EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome};
+use super::pomdp::{Assistant, ExecInput, ExecView, ExecutionEnv, ExecutionPolicy, Rng, Task};
+
+/// What the intention policy ψθ observes for one live episode at one step: π̂'s outputs, the
+/// legality mask and the goal-description stack's shape (never the true states).
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct IntentionObs {
+    pub episode: usize,
+    /// Steps taken so far (t − 1).
+    pub t: u32,
+    /// Legal intentions.
+    pub mask: Mask,
+    /// π̂'s most probable action is a_done.
+    pub wants_stop: bool,
+    /// π̂'s largest action probability and entropy.
+    pub top_prob: f32,
+    pub entropy: f32,
+    /// |G_t| and L.
+    pub stack_len: usize,
+    pub stack_capacity: usize,
+    /// ā_{t−1}.
+    pub prev: Option<Intention>,
+    /// Intentions asked so far, by [`Intention::index`].
+    pub counts: [u32; 5],
+}
+
+/// The intention policy ψθ: B̄ → Δ(Ā), run over the live episodes of a batch.
+pub trait IntentionPolicy {
+    /// Prepares for `n` new episodes (indices 0..n).
+    fn reset(&mut self, n: usize, rng: &mut Rng);
+    /// Chooses a legal intention for each observation; `out[i]` answers `obs[i]`.
+    fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]);
+}
+
+/// One recorded step (kept only when a rollout records steps).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepRecord<E: ExecutionEnv> {
+    pub t: u32,
+    pub state: E::State,
+    pub next_state: E::State,
+    /// Goal states bottom to top, before and after the step.
+    pub stack: Vec<E::State>,
+    pub next_stack: Vec<E::State>,
+    pub outcome: StepOutcome,
+}
+
+/// The result of one episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeResult<E: ExecutionEnv> {
+    pub end: EpisodeEnd,
+    pub final_state: E::State,
+    /// d(s_final, g₁): the task error.
+    pub task_error: f32,
+    /// The agent ended exactly at g₁ (task error 0).
+    pub success: bool,
+    /// Intentions asked, by [`Intention::index`].
+    pub counts: [u32; 5],
+    /// Σ c̄_t and Σ c̃_t.
+    pub total_cost: f32,
+    pub total_shaped_cost: f32,
+    pub steps: Vec<StepRecord<E>>,
+}
+
+/// Reusable buffers for [`rollout`], so that repeated rollouts do not allocate per step.
+pub struct Rollout<E: ExecutionEnv> {
+    pub episodes: Vec<IntentionEpisode<E>>,
+    live: Vec<usize>,
+    inputs: Vec<ExecInput<E>>,
+    views: Vec<ExecView<E::Action>>,
+    obs: Vec<IntentionObs>,
+    chosen: Vec<Intention>,
+}
+
+impl<E: ExecutionEnv> Default for Rollout<E> {
+    fn default() -> Self {
+        Rollout { episodes: Vec::new(), live: Vec::new(), inputs: Vec::new(), views: Vec::new(), obs: Vec::new(), chosen: Vec::new() }
+    }
+}
+
+impl<E: ExecutionEnv> Rollout<E> {
+    /// Runs every task to its end, all in one batch. `record_steps` keeps per-step records.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run<A, P, Q>(
+        &mut self,
+        env: &E,
+        assistant: &A,
+        cfg: &IntentionEnvConfig,
+        tasks: &[Task<E>],
+        exec: &mut P,
+        policy: &mut Q,
+        rng: &mut Rng,
+        record_steps: bool,
+    ) -> Vec<EpisodeResult<E>>
+    where
+        A: Assistant<E>,
+        P: ExecutionPolicy<E>,
+        Q: IntentionPolicy,
+    {
+        let n = tasks.len();
+        self.episodes.truncate(n);
+        for (i, task) in tasks.iter().enumerate() {
+            if i < self.episodes.len() {
+                self.episodes[i].reset(env, task, rng);
+            } else {
+                self.episodes.push(IntentionEpisode::new(env, cfg, task, rng));
+            }
+        }
+        // A stack built for another L must be rebuilt.
+        for (ep, task) in self.episodes.iter_mut().zip(tasks) {
+            if ep.stack.capacity() != cfg.stack_size {
+                *ep = IntentionEpisode::new(env, cfg, task, rng);
+            }
+        }
+        exec.reset(n);
+        policy.reset(n, rng);
+        let mut results: Vec<Option<EpisodeResult<E>>> = (0..n).map(|_| None).collect();
+        let mut totals = vec![(0.0f32, 0.0f32); n];
+        let mut steps: Vec<Vec<StepRecord<E>>> = (0..n).map(|_| Vec::new()).collect();
+        self.live.clear();
+        self.live.extend(0..n);
+        while !self.live.is_empty() {
+            self.inputs.clear();
+            for &i in &self.live {
+                self.inputs.push(self.episodes[i].exec_input(i));
+            }
+            let m = self.live.len();
+            self.views.resize(m, ExecView { best_move: None, wants_stop: false, top_prob: 0.0, entropy: 0.0 });
+            exec.step(env, &self.inputs, rng, &mut self.views[..m]);
+            self.obs.clear();
+            for (k, &i) in self.live.iter().enumerate() {
+                let ep = &self.episodes[i];
+                let v = &self.views[k];
+                self.obs.push(IntentionObs {
+                    episode: i,
+                    t: ep.t,
+                    mask: ep.mask(v.best_move.is_some()),
+                    wants_stop: v.wants_stop,
+                    top_prob: v.top_prob,
+                    entropy: v.entropy,
+                    stack_len: ep.stack.len(),
+                    stack_capacity: ep.stack.capacity(),
+                    prev: ep.prev,
+                    counts: ep.counts,
+                });
+            }
+            self.chosen.resize(m, Intention::Done);
+            policy.act(&self.obs, rng, &mut self.chosen[..m]);
+            for k in 0..m {
+                let i = self.live[k];
+                let ep = &mut self.episodes[i];
+                let before = record_steps.then(|| (ep.state, ep.stack.entries().iter().map(|g| g.goal).collect::<Vec<_>>()));
+                let out = ep.step(env, assistant, cfg, self.chosen[k], self.views[k].best_move, rng);
+                totals[i].0 += out.cost;
+                totals[i].1 += out.shaped_cost;
+                if let Some((state, stack)) = before {
+                    steps[i].push(StepRecord {
+                        t: ep.t - 1,
+                        state,
+                        next_state: ep.state,
+                        stack,
+                        next_stack: ep.stack.entries().iter().map(|g| g.goal).collect(),
+                        outcome: out,
+                    });
+                }
+                if let Some(end) = out.end {
+                    let task_error = env.task_error(ep.state, ep.main_goal);
+                    results[i] = Some(EpisodeResult {
+                        end,
+                        final_state: ep.state,
+                        task_error,
+                        success: task_error == 0.0,
+                        counts: ep.counts,
+                        total_cost: totals[i].0,
+                        total_shaped_cost: totals[i].1,
+                        steps: std::mem::take(&mut steps[i]),
+                    });
+                }
+            }
+            let episodes = &self.episodes;
+            self.live.retain(|&i| !episodes[i].is_over());
+        }
+        results.into_iter().map(|r| r.expect("every episode ends by the horizon")).collect()
+    }
+}
+
+impl<Q: IntentionPolicy + ?Sized> IntentionPolicy for Box<Q> {
+    fn reset(&mut self, n: usize, rng: &mut Rng) {
+        (**self).reset(n, rng)
+    }
+
+    fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
+        (**self).act(obs, rng, out)
+    }
+}
+
+impl<Q: IntentionPolicy + ?Sized> IntentionPolicy for &mut Q {
+    fn reset(&mut self, n: usize, rng: &mut Rng) {
+        (**self).reset(n, rng)
+    }
+
+    fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
+        (**self).act(obs, rng, out)
+    }
+}

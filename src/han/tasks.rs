@@ -1,0 +1,550 @@
+//! Tasks "find <object> in <room>" and the data splits of §5 and the appendix (Tables 3–4).
+//!
+//! A task's goal is one viewpoint near an instance of the target object, in the instance's room
+//! (the human's imagined location: success means ending exactly there). Houses are partitioned
+//! into pre-training / training-only / val UnseenEnv / test UnseenEnv; within seen houses,
+//! UnseenStr tasks start in a room that is never a start for that (house, target type) in
+//! pre-training or training, and UnseenObj tasks have a target type never a target there.
+
+use std::collections::{HashMap, HashSet};
+use std::io::{BufRead, Write};
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use burn::config::Config;
+use rand::seq::SliceRandom;
+use rand::{Rng as _, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::description::{DescKind, GOAL_RADIUS, HanDesc};
+use super::house::UNREACHABLE;
+use super::world::{HanState, World};
+use crate::framework::{Rng, Task};
+
+/// The data splits of the appendix's Table 3.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    Pretrain,
+    PretrainVal,
+    Train,
+    ValUnseenStr,
+    ValUnseenObj,
+    ValUnseenEnv,
+    TestUnseenStr,
+    TestUnseenObj,
+    TestUnseenEnv,
+}
+
+impl Split {
+    pub const ALL: [Split; 9] = [
+        Split::Pretrain,
+        Split::PretrainVal,
+        Split::Train,
+        Split::ValUnseenStr,
+        Split::ValUnseenObj,
+        Split::ValUnseenEnv,
+        Split::TestUnseenStr,
+        Split::TestUnseenObj,
+        Split::TestUnseenEnv,
+    ];
+    pub const VAL: [Split; 3] = [Split::ValUnseenStr, Split::ValUnseenObj, Split::ValUnseenEnv];
+    pub const TEST: [Split; 3] = [Split::TestUnseenStr, Split::TestUnseenObj, Split::TestUnseenEnv];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Pretrain => "pretrain",
+            Split::PretrainVal => "pretrain_val",
+            Split::Train => "train",
+            Split::ValUnseenStr => "val_unseen_str",
+            Split::ValUnseenObj => "val_unseen_obj",
+            Split::ValUnseenEnv => "val_unseen_env",
+            Split::TestUnseenStr => "test_unseen_str",
+            Split::TestUnseenObj => "test_unseen_obj",
+            Split::TestUnseenEnv => "test_unseen_env",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Split, String> {
+        Split::ALL.into_iter().find(|x| x.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = Split::ALL.iter().map(|x| x.name()).collect();
+            format!("unknown split '{s}': expected one of {}", names.join(", "))
+        })
+    }
+
+    /// Path lengths (in hops) of this split's tasks: 1–10 for pre-training, else 5–10.
+    pub fn path_range(self, cfg: &DatasetConfig) -> (u8, u8) {
+        match self {
+            Split::Pretrain | Split::PretrainVal => (cfg.pretrain_min_path, cfg.max_path),
+            _ => (cfg.min_path, cfg.max_path),
+        }
+    }
+
+    fn size(self, cfg: &DatasetConfig) -> usize {
+        match self {
+            Split::Pretrain => cfg.pretrain,
+            Split::PretrainVal => cfg.pretrain_val,
+            Split::Train => cfg.train,
+            Split::ValUnseenStr => cfg.val_unseen_str,
+            Split::ValUnseenObj => cfg.val_unseen_obj,
+            Split::ValUnseenEnv => cfg.val_unseen_env,
+            Split::TestUnseenStr => cfg.test_unseen_str,
+            Split::TestUnseenObj => cfg.test_unseen_obj,
+            Split::TestUnseenEnv => cfg.test_unseen_env,
+        }
+    }
+}
+
+/// Sizes and rules of the datasets (appendix Table 3 at `paper`).
+#[derive(Config, Debug, PartialEq)]
+pub struct DatasetConfig {
+    /// Houses used for pre-training (and seen during training and UnseenStr/UnseenObj evaluation).
+    #[config(default = 36)]
+    pub houses_pretrain: usize,
+    /// Houses seen only in the training phase.
+    #[config(default = 18)]
+    pub houses_train_only: usize,
+    /// Unseen houses for validation UnseenEnv.
+    #[config(default = 7)]
+    pub houses_val_env: usize,
+    /// Unseen houses for test UnseenEnv.
+    #[config(default = 11)]
+    pub houses_test_env: usize,
+    /// Number of pre-training tasks.
+    #[config(default = 82104)]
+    pub pretrain: usize,
+    /// Number of pre-training validation tasks.
+    #[config(default = 3000)]
+    pub pretrain_val: usize,
+    /// Number of training tasks.
+    #[config(default = 65133)]
+    pub train: usize,
+    /// Validation UnseenStr tasks.
+    #[config(default = 1901)]
+    pub val_unseen_str: usize,
+    /// Validation UnseenObj tasks.
+    #[config(default = 1912)]
+    pub val_unseen_obj: usize,
+    /// Validation UnseenEnv tasks.
+    #[config(default = 1967)]
+    pub val_unseen_env: usize,
+    /// Test UnseenStr tasks.
+    #[config(default = 1653)]
+    pub test_unseen_str: usize,
+    /// Test UnseenObj tasks.
+    #[config(default = 1913)]
+    pub test_unseen_obj: usize,
+    /// Test UnseenEnv tasks.
+    #[config(default = 1777)]
+    pub test_unseen_env: usize,
+    /// Shortest path length (hops) of training and evaluation tasks, at least.
+    #[config(default = 5)]
+    pub min_path: u8,
+    /// Shortest path length (hops) of pre-training tasks, at least.
+    #[config(default = 1)]
+    pub pretrain_min_path: u8,
+    /// Shortest path length (hops) of every task, at most.
+    #[config(default = 10)]
+    pub max_path: u8,
+    /// Share of target object types held out for UnseenObj (half validation, half test).
+    #[config(default = 0.15)]
+    pub unseen_obj_share: f64,
+    /// Share of (house, target type, start room) triples held out for UnseenStr (half val, half test).
+    #[config(default = 0.2)]
+    pub unseen_str_share: f64,
+}
+
+impl DatasetConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        if self.houses_pretrain == 0 || self.houses_val_env == 0 || self.houses_test_env == 0 {
+            return Err("houses_pretrain, houses_val_env and houses_test_env must be ≥ 1".into());
+        }
+        if self.min_path == 0 || self.pretrain_min_path == 0 {
+            return Err("min_path and pretrain_min_path must be ≥ 1 (a task must need a move)".into());
+        }
+        if self.min_path > self.max_path || self.pretrain_min_path > self.max_path {
+            return Err(format!("path range: min_path {} / pretrain_min_path {} exceed max_path {}", self.min_path, self.pretrain_min_path, self.max_path));
+        }
+        for (name, v) in [("unseen_obj_share", self.unseen_obj_share), ("unseen_str_share", self.unseen_str_share)] {
+            if !(0.0..1.0).contains(&v) {
+                return Err(format!("{name} = {v}: expected a share in [0, 1)"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Houses in all.
+    pub fn houses(&self) -> usize {
+        self.houses_pretrain + self.houses_train_only + self.houses_val_env + self.houses_test_env
+    }
+}
+
+/// The role of each house in the partition.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct HousePartition {
+    pub pretrain: Vec<String>,
+    pub train_only: Vec<String>,
+    pub val_env: Vec<String>,
+    pub test_env: Vec<String>,
+}
+
+impl HousePartition {
+    /// The first houses of the world, in order, by the configured counts.
+    pub fn in_order(world: &World, cfg: &DatasetConfig) -> anyhow::Result<Self> {
+        let ids: Vec<String> = world.houses.iter().map(|h| h.id().to_string()).collect();
+        if ids.len() < cfg.houses() {
+            bail!("the world has {} houses but the dataset config asks for {}", ids.len(), cfg.houses());
+        }
+        let (a, rest) = ids.split_at(cfg.houses_pretrain);
+        let (b, rest) = rest.split_at(cfg.houses_train_only);
+        let (c, rest) = rest.split_at(cfg.houses_val_env);
+        let d = &rest[..cfg.houses_test_env];
+        Ok(HousePartition { pretrain: a.to_vec(), train_only: b.to_vec(), val_env: c.to_vec(), test_env: d.to_vec() })
+    }
+}
+
+/// One task "find <target_object> in <goal_room>".
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HanTask {
+    pub id: u32,
+    /// House id.
+    pub house: String,
+    /// Start viewpoint s₁ and goal viewpoint g₁ (node indices of the house).
+    pub start: u16,
+    pub goal: u16,
+    /// Index of the target instance among the house's objects.
+    pub target: u32,
+    /// Its category name.
+    pub target_object: String,
+    /// Room type of the goal.
+    pub goal_room: String,
+    /// Shortest-path length from start to goal, in hops.
+    pub path_len: u8,
+}
+
+impl HanTask {
+    /// (s₁, g₁, d^g₁) with the sparse goal description of §5 (room name + target object).
+    pub fn to_task(&self, house: u16) -> Task<World> {
+        Task {
+            start: HanState { house, node: self.start },
+            goal: HanState { house, node: self.goal },
+            goal_desc: HanDesc { house, node: self.goal, kind: DescKind::GoalSparse, extra: self.target },
+        }
+    }
+}
+
+/// A split's tasks with the stamp of what made them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dataset {
+    pub header: DatasetHeader,
+    pub tasks: Vec<HanTask>,
+}
+
+/// First line of a dataset file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatasetHeader {
+    /// Format marker and version.
+    pub hari_dataset: u32,
+    pub split: Split,
+    pub seed: u64,
+    /// Where the houses came from (e.g. `procedural`), and its config as JSON.
+    pub world: String,
+    pub world_config: serde_json::Value,
+    pub dataset_config: serde_json::Value,
+    pub count: usize,
+}
+
+/// A goal candidate: a viewpoint near an instance, in the instance's room.
+struct Goal {
+    node: u16,
+    target: u32,
+    category: u32,
+}
+
+/// Goal candidates of a house: for every object in a room, the nearest viewpoint of that room,
+/// if it lies within [`GOAL_RADIUS`] of the object (so the dense d^g at the goal shows it).
+fn goal_candidates(world: &World, house: u16) -> Vec<Goal> {
+    let h = world.house(house);
+    let mut out = Vec::new();
+    for (i, o) in h.spec.objects.iter().enumerate() {
+        let Some(room) = o.room else { continue };
+        let best = (0..h.len() as u16)
+            .filter(|&v| h.room_of(v) == room)
+            .map(|v| {
+                let p = h.pos(v);
+                let d = ((p[0] - o.pos[0]).powi(2) + (p[1] - o.pos[1]).powi(2) + (p[2] - o.pos[2]).powi(2)).sqrt();
+                (d, v)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if let Some((d, v)) = best {
+            if d < GOAL_RADIUS {
+                out.push(Goal { node: v, target: i as u32, category: world.object_tokens[house as usize][i] });
+            }
+        }
+    }
+    out
+}
+
+/// A candidate (house, goal, start) before sampling.
+#[derive(Copy, Clone)]
+struct Cand {
+    house: u16,
+    goal: u32,
+    start: u16,
+}
+
+/// Builds all nine splits of §5 from `world`, deterministically from `seed`.
+pub fn build_datasets(
+    world: &World,
+    partition: &HousePartition,
+    cfg: &DatasetConfig,
+    seed: u64,
+    world_name: &str,
+    world_config: serde_json::Value,
+) -> anyhow::Result<Vec<Dataset>> {
+    cfg.validate().map_err(anyhow::Error::msg)?;
+    let mut rng = Rng::seed_from_u64(seed ^ 0x5eed_da7a);
+    let index = |ids: &[String]| -> anyhow::Result<Vec<u16>> {
+        ids.iter().map(|id| world.house_index(id).with_context(|| format!("partition names house '{id}', which is not in the world"))).collect()
+    };
+    let pre = index(&partition.pretrain)?;
+    let train_only = index(&partition.train_only)?;
+    let val_env = index(&partition.val_env)?;
+    let test_env = index(&partition.test_env)?;
+    let seen: Vec<u16> = pre.iter().chain(&train_only).copied().collect();
+    let goals: HashMap<u16, Vec<Goal>> =
+        pre.iter().chain(&train_only).chain(&val_env).chain(&test_env).map(|&h| (h, goal_candidates(world, h))).collect();
+
+    // Target types held out for UnseenObj: a share of the categories that are targets in seen houses.
+    let mut cats: Vec<u32> = seen.iter().flat_map(|h| goals[h].iter().map(|g| g.category)).collect();
+    cats.sort_unstable();
+    cats.dedup();
+    cats.shuffle(&mut rng);
+    let n_held = ((cats.len() as f64) * cfg.unseen_obj_share).round() as usize;
+    let val_obj: HashSet<u32> = cats[..n_held / 2].iter().copied().collect();
+    let test_obj: HashSet<u32> = cats[n_held / 2..n_held].iter().copied().collect();
+
+    // UnseenStr: every (house, target type, start room) triple is train, val or test.
+    let mut triple_role: HashMap<(u16, u32, u32), Split> = HashMap::new();
+    let mut role_of = |key: (u16, u32, u32), rng: &mut Rng| -> Split {
+        *triple_role.entry(key).or_insert_with(|| {
+            let x: f64 = rng.random();
+            if x < cfg.unseen_str_share / 2.0 {
+                Split::ValUnseenStr
+            } else if x < cfg.unseen_str_share {
+                Split::TestUnseenStr
+            } else {
+                Split::Train
+            }
+        })
+    };
+
+    let mut pools: HashMap<Split, Vec<Cand>> = HashMap::new();
+    let (lo, hi) = (cfg.min_path, cfg.max_path);
+    let (plo, _) = Split::Pretrain.path_range(cfg);
+    let pre_set: HashSet<u16> = pre.iter().copied().collect();
+    // Pairs are visited in a fixed order (house, goal, start) so the triple roles are reproducible.
+    for &h in seen.iter() {
+        let house = world.house(h);
+        for (gi, g) in goals[&h].iter().enumerate() {
+            let held = if val_obj.contains(&g.category) {
+                Some(Split::ValUnseenObj)
+            } else if test_obj.contains(&g.category) {
+                Some(Split::TestUnseenObj)
+            } else {
+                None
+            };
+            for s in 0..house.len() as u16 {
+                let d = house.dist(s, g.node);
+                if d == UNREACHABLE || d < plo || d > hi {
+                    continue;
+                }
+                let c = Cand { house: h, goal: gi as u32, start: s };
+                if let Some(split) = held {
+                    if d >= lo {
+                        pools.entry(split).or_default().push(c);
+                    }
+                    continue;
+                }
+                match role_of((h, g.category, house.room_of(s)), &mut rng) {
+                    Split::Train => {
+                        if pre_set.contains(&h) {
+                            pools.entry(Split::Pretrain).or_default().push(c);
+                        }
+                        if d >= lo {
+                            pools.entry(Split::Train).or_default().push(c);
+                        }
+                    }
+                    split if d >= lo => pools.entry(split).or_default().push(c),
+                    _ => {}
+                }
+            }
+        }
+    }
+    // UnseenStr needs the (house, target type) to be a training target somewhere.
+    let trained: HashSet<(u16, u32)> = triple_role.iter().filter(|(_, r)| **r == Split::Train).map(|(k, _)| (k.0, k.1)).collect();
+    for split in [Split::ValUnseenStr, Split::TestUnseenStr] {
+        if let Some(p) = pools.get_mut(&split) {
+            p.retain(|c| trained.contains(&(c.house, goals[&c.house][c.goal as usize].category)));
+        }
+    }
+    for (split, houses) in [(Split::ValUnseenEnv, &val_env), (Split::TestUnseenEnv, &test_env)] {
+        let pool = pools.entry(split).or_default();
+        for &h in houses.iter() {
+            let house = world.house(h);
+            for (gi, g) in goals[&h].iter().enumerate() {
+                for s in 0..house.len() as u16 {
+                    let d = house.dist(s, g.node);
+                    if d != UNREACHABLE && d >= lo && d <= hi {
+                        pool.push(Cand { house: h, goal: gi as u32, start: s });
+                    }
+                }
+            }
+        }
+    }
+
+    let mut out = Vec::new();
+    let mut pretrain_rest: Vec<Cand> = Vec::new();
+    // (house, type) pairs that are targets of the sampled pre-training and training tasks.
+    let mut sampled: HashSet<(u16, u32)> = HashSet::new();
+    debug_assert!(Split::ALL.iter().position(|&s| s == Split::Train) < Split::ALL.iter().position(|&s| s == Split::ValUnseenStr));
+    for split in Split::ALL {
+        let mut pool = match split {
+            Split::PretrainVal => std::mem::take(&mut pretrain_rest),
+            _ => pools.remove(&split).unwrap_or_default(),
+        };
+        if matches!(split, Split::ValUnseenStr | Split::TestUnseenStr) {
+            pool.retain(|c| sampled.contains(&(c.house, goals[&c.house][c.goal as usize].category)));
+        }
+        pool.shuffle(&mut rng);
+        let n = split.size(cfg).min(pool.len());
+        if split == Split::Pretrain {
+            pretrain_rest = pool.split_off(n);
+        }
+        pool.truncate(n);
+        if matches!(split, Split::Pretrain | Split::Train) {
+            sampled.extend(pool.iter().map(|c| (c.house, goals[&c.house][c.goal as usize].category)));
+        }
+        let tasks: Vec<HanTask> = pool
+            .iter()
+            .enumerate()
+            .map(|(id, c)| {
+                let g = &goals[&c.house][c.goal as usize];
+                let house = world.house(c.house);
+                let room = house.room_of(g.node) as usize;
+                HanTask {
+                    id: id as u32,
+                    house: house.id().to_string(),
+                    start: c.start,
+                    goal: g.node,
+                    target: g.target,
+                    target_object: house.spec.objects[g.target as usize].name.clone(),
+                    goal_room: house.spec.rooms[room].name.clone(),
+                    path_len: house.dist(c.start, g.node),
+                }
+            })
+            .collect();
+        let header = DatasetHeader {
+            hari_dataset: 1,
+            split,
+            seed,
+            world: world_name.to_string(),
+            world_config: world_config.clone(),
+            dataset_config: serde_json::to_value(cfg)?,
+            count: tasks.len(),
+        };
+        out.push(Dataset { header, tasks });
+    }
+    Ok(out)
+}
+
+/// Writes `contents` to `path` through a temporary file and a rename, so nothing half-written is
+/// ever left at `path`.
+pub fn write_atomic(path: &Path, contents: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    {
+        let f = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        contents(&mut w).with_context(|| format!("writing {}", tmp.display()))?;
+        w.flush().with_context(|| format!("writing {}", tmp.display()))?;
+        w.get_ref().sync_all().ok();
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+impl Dataset {
+    /// Writes the dataset as JSON lines: the header, then one task per line.
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        write_atomic(path, |w| {
+            serde_json::to_writer(&mut *w, &self.header)?;
+            w.write_all(b"\n")?;
+            for t in &self.tasks {
+                serde_json::to_writer(&mut *w, t)?;
+                w.write_all(b"\n")?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Reads a dataset written by [`Dataset::save`]; errors name the file and line.
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let f = std::fs::File::open(path).with_context(|| format!("{}: cannot open dataset file", path.display()))?;
+        let mut lines = std::io::BufReader::new(f).lines();
+        let first = lines.next().with_context(|| format!("{}: empty file, expected a dataset header line", path.display()))?;
+        let first = first.with_context(|| format!("{}:1: unreadable", path.display()))?;
+        let header: DatasetHeader = serde_json::from_str(&first)
+            .with_context(|| format!("{}:1: expected a dataset header {{\"hari_dataset\": 1, \"split\", \"seed\", ...}}", path.display()))?;
+        if header.hari_dataset != 1 {
+            bail!("{}:1: hari_dataset = {}: expected format version 1", path.display(), header.hari_dataset);
+        }
+        let mut tasks = Vec::with_capacity(header.count);
+        for (i, line) in lines.enumerate() {
+            let line = line.with_context(|| format!("{}:{}: unreadable", path.display(), i + 2))?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let t: HanTask = serde_json::from_str(&line).with_context(|| {
+                format!("{}:{}: expected a task {{id, house, start, goal, target, target_object, goal_room, path_len}}", path.display(), i + 2)
+            })?;
+            tasks.push(t);
+        }
+        if tasks.len() != header.count {
+            bail!("{}: header says {} tasks but the file holds {} (truncated?)", path.display(), header.count, tasks.len());
+        }
+        Ok(Dataset { header, tasks })
+    }
+
+    /// Checks every task against `world`: house known, nodes in range, path length true.
+    pub fn check(&self, world: &World, path: &Path) -> anyhow::Result<()> {
+        for (i, t) in self.tasks.iter().enumerate() {
+            let line = i + 2;
+            let h = world.house_index(&t.house).with_context(|| format!("{}:{line}: house '{}' is not in the world", path.display(), t.house))?;
+            let house = world.house(h);
+            if t.start as usize >= house.len() || t.goal as usize >= house.len() {
+                bail!("{}:{line}: start {} / goal {} outside the house's {} viewpoints", path.display(), t.start, t.goal, house.len());
+            }
+            if t.target as usize >= house.spec.objects.len() {
+                bail!("{}:{line}: target {} outside the house's {} objects", path.display(), t.target, house.spec.objects.len());
+            }
+            if house.dist(t.start, t.goal) != t.path_len {
+                bail!("{}:{line}: path_len {} but the shortest path is {}", path.display(), t.path_len, house.dist(t.start, t.goal));
+            }
+        }
+        Ok(())
+    }
+
+    /// The tasks as framework tasks.
+    pub fn framework_tasks(&self, world: &World) -> anyhow::Result<Vec<Task<World>>> {
+        self.tasks
+            .iter()
+            .map(|t| {
+                let h = world.house_index(&t.house).with_context(|| format!("task {}: unknown house '{}'", t.id, t.house))?;
+                Ok(t.to_task(h))
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,416 @@
+//! Execution policy π̂ (appendix "Model Architecture"): a V&L-BERT-style encoder/decoder.
+//!
+//! * Encoder: feature-set embeddings (summed, see [`super::features`]) → LayerNorm → dropout →
+//!   Transformer over the feature sets of ONE description, padding-masked. No positional
+//!   encoding: a description is a set.
+//! * Decoder, once per step: Transformer self-attention over
+//!   `[b^s_{t−1}; enc(d^s_t); enc(d^g_t); cand_t]` (each segment gets a learned segment
+//!   embedding; `cand_t` are the embedded action candidates). The output at the belief position
+//!   is `b^s_t`; candidate `c` is scored `⟨W_q b^s_t, W_k h_c⟩ / √d` against the decoder's output
+//!   `h_c` at that candidate's position, and padding candidates get [`NEG_LOGIT`].
+
+use burn::config::Config;
+use burn::module::{Module, Param};
+use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
+use burn::nn::{
+    Dropout, DropoutConfig, Embedding, EmbeddingConfig, Initializer, LayerNorm, LayerNormConfig,
+    Linear, LinearConfig,
+};
+use burn::tensor::activation::log_softmax;
+use burn::tensor::{Bool, Device, Int, Tensor, TensorData, s};
+
+use super::features::{DescTensors, FeatureEmbedding, FeatureEmbeddingConfig};
+
+/// Logit given to padding candidates / illegal intentions: finite, so that
+/// `softmax → 0`, `p · log p → 0` and every gradient stays finite.
+pub const NEG_LOGIT: f32 = -1.0e9;
+
+/// Segment ids of the decoder input.
+const SEG_BELIEF: usize = 0;
+const SEG_STATE: usize = 1;
+const SEG_GOAL: usize = 2;
+const SEG_CAND: usize = 3;
+
+/// Configuration of [`ExecutionPolicy`]; defaults are the paper's Table 4.
+#[derive(Config, Debug)]
+pub struct ExecutionPolicyConfig {
+    /// Number of name tokens (object/room names, ActionGo, ActionStop, …; token 0 = padding).
+    pub vocab_size: usize,
+    /// Hidden size of encoder and decoder (Table 4: 256).
+    #[config(default = 256)]
+    pub hidden: usize,
+    /// Number of Transformer layers of the encoder (Table 4: 2 hidden layers).
+    #[config(default = 2)]
+    pub layers: usize,
+    /// Number of Transformer layers of the decoder.
+    #[config(default = 2)]
+    pub decoder_layers: usize,
+    /// Number of attention heads (Table 4: 8).
+    #[config(default = 8)]
+    pub heads: usize,
+    /// Inner size of the position-wise feed-forward blocks (BERT: 4 × hidden).
+    #[config(default = 1024)]
+    pub d_ff: usize,
+    /// Dropout on attention weights (Table 4: 0.1).
+    #[config(default = 0.1)]
+    pub attention_dropout: f64,
+    /// Dropout on embeddings, residual branches and feed-forward activations (Table 4: 0.1).
+    #[config(default = 0.1)]
+    pub hidden_dropout: f64,
+    /// Longest description accepted by [`ExecutionPolicy::encode`] (dense d^s ≤ 21 = room + 20
+    /// objects; d^g ≤ 22).
+    #[config(default = 32)]
+    pub max_desc_len: usize,
+    /// Most action candidates accepted per step.
+    #[config(default = 32)]
+    pub max_candidates: usize,
+    /// LayerNorm epsilon.
+    #[config(default = 1e-5)]
+    pub layer_norm_eps: f64,
+}
+
+impl ExecutionPolicyConfig {
+    fn transformer(&self, n_layers: usize, device: &Device) -> TransformerEncoder {
+        let mut t = TransformerEncoderConfig::new(self.hidden, self.d_ff, self.heads, n_layers)
+            .with_dropout(self.hidden_dropout)
+            .with_layer_norm_eps(self.layer_norm_eps)
+            .init(device);
+        // burn's config has one dropout; give the attention weights their own.
+        for layer in t.layers.iter_mut() {
+            layer.mha.dropout = DropoutConfig::new(self.attention_dropout).init();
+        }
+        t
+    }
+
+    /// Initialise and materialise every parameter (call `device.seed(..)` first for
+    /// reproducibility; on an autodiff device for training).
+    pub fn init(&self, device: &Device) -> ExecutionPolicy {
+        assert!(
+            self.hidden.is_multiple_of(self.heads),
+            "hidden must be divisible by heads"
+        );
+        let d = self.hidden;
+        ExecutionPolicy {
+            embed: FeatureEmbeddingConfig::new(self.vocab_size, d).init(device),
+            embed_norm: LayerNormConfig::new(d)
+                .with_epsilon(self.layer_norm_eps)
+                .init(device),
+            embed_dropout: DropoutConfig::new(self.hidden_dropout).init(),
+            encoder: self.transformer(self.layers, device),
+            segment: EmbeddingConfig::new(4, d)
+                .with_initializer(Initializer::Normal {
+                    mean: 0.0,
+                    std: 0.02,
+                })
+                .init(device),
+            decoder: self.transformer(self.decoder_layers, device),
+            init_belief: Initializer::Normal {
+                mean: 0.0,
+                std: 1.0,
+            }
+            .init([d], device),
+            query: LinearConfig::new(d, d).init(device),
+            key: LinearConfig::new(d, d).init(device),
+            hidden: d,
+            vocab_size: self.vocab_size,
+            max_desc_len: self.max_desc_len,
+            max_candidates: self.max_candidates,
+        }
+        .materialize()
+    }
+}
+
+/// π̂. Build with [`ExecutionPolicyConfig::init`].
+#[derive(Module, Debug)]
+pub struct ExecutionPolicy {
+    /// Summed feature-set embedding (shared by descriptions and candidates).
+    pub embed: FeatureEmbedding,
+    /// LayerNorm on embeddings.
+    pub embed_norm: LayerNorm,
+    /// Dropout on embeddings.
+    pub embed_dropout: Dropout,
+    /// Description encoder.
+    pub encoder: TransformerEncoder,
+    /// Segment embeddings (belief, state, goal, candidate).
+    pub segment: Embedding,
+    /// Decoder.
+    pub decoder: TransformerEncoder,
+    /// Learned b^s_0.
+    pub init_belief: Param<Tensor<1>>,
+    /// Query projection of b^s_t for candidate scoring.
+    pub query: Linear,
+    /// Key projection of the candidates' decoder outputs.
+    pub key: Linear,
+    /// Hidden size.
+    pub hidden: usize,
+    /// Vocabulary size (for building [`super::features::DescBatch`]es).
+    pub vocab_size: usize,
+    /// Longest accepted description.
+    pub max_desc_len: usize,
+    /// Most accepted candidates.
+    pub max_candidates: usize,
+}
+
+/// An encoded batch of descriptions: cache it while the description does not change.
+#[derive(Clone, Debug)]
+pub struct Encoded {
+    /// `[batch, len, hidden]` encoder outputs.
+    pub hidden: Tensor<3>,
+    /// `[batch, len]`, `true` on padding.
+    pub pad_mask: Tensor<2, Bool>,
+    /// Real lengths.
+    pub lengths: Vec<usize>,
+}
+
+impl Encoded {
+    /// Number of items.
+    pub fn batch(&self) -> usize {
+        self.lengths.len()
+    }
+
+    /// Padded length.
+    pub fn len(&self) -> usize {
+        self.pad_mask.dims()[1]
+    }
+
+    /// Whether the padded length is zero (never for encodings made by π̂).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Items `indices` (in that order; repeats allowed), keeping the padded length.
+    pub fn select(&self, indices: &[usize]) -> Encoded {
+        let device = self.hidden.device();
+        let idx = Tensor::<1, Int>::from_data(
+            TensorData::new(
+                indices.iter().map(|&i| i as i64).collect::<Vec<_>>(),
+                [indices.len()],
+            ),
+            &device,
+        );
+        Encoded {
+            hidden: self.hidden.clone().select(0, idx.clone()),
+            pad_mask: self.pad_mask.clone().int().select(0, idx).bool(),
+            lengths: indices.iter().map(|&i| self.lengths[i]).collect(),
+        }
+    }
+
+    /// Item `i` alone, trimmed to its real length (at least 1).
+    pub fn item(&self, i: usize) -> Encoded {
+        let l = self.lengths[i].max(1);
+        Encoded {
+            hidden: self.hidden.clone().slice(s![i..i + 1, 0..l, ..]),
+            pad_mask: self.pad_mask.clone().slice(s![i..i + 1, 0..l]),
+            lengths: vec![self.lengths[i]],
+        }
+    }
+
+    /// Concatenates encodings along the batch, padding each to the longest. Lets a caller keep
+    /// one cached encoding per episode (e.g. its goal description) and assemble a batch.
+    pub fn cat(items: Vec<Encoded>) -> Encoded {
+        assert!(!items.is_empty(), "Encoded::cat of nothing");
+        let len = items.iter().map(Encoded::len).max().unwrap();
+        let mut hiddens = Vec::with_capacity(items.len());
+        let mut masks = Vec::with_capacity(items.len());
+        let mut lengths = Vec::new();
+        for e in items {
+            let [b, l, d] = e.hidden.dims();
+            let device = e.hidden.device();
+            if l < len {
+                hiddens.push(Tensor::cat(
+                    vec![e.hidden, Tensor::zeros([b, len - l, d], &device)],
+                    1,
+                ));
+                let pad = Tensor::<2, Bool>::from_data(
+                    TensorData::new(vec![true; b * (len - l)], [b, len - l]),
+                    &device,
+                );
+                masks.push(Tensor::cat(vec![e.pad_mask, pad], 1));
+            } else {
+                hiddens.push(e.hidden);
+                masks.push(e.pad_mask);
+            }
+            lengths.extend(e.lengths);
+        }
+        Encoded {
+            hidden: Tensor::cat(hiddens, 0),
+            pad_mask: Tensor::cat(masks, 0),
+            lengths,
+        }
+    }
+
+    /// Cuts the autodiff graph.
+    pub fn detach(self) -> Encoded {
+        Encoded {
+            hidden: self.hidden.detach(),
+            ..self
+        }
+    }
+}
+
+impl ExecutionPolicy {
+    /// Embedding → LayerNorm → dropout, `[batch, len, hidden]`.
+    fn embed_sets(&self, ids: Tensor<2, Int>) -> Tensor<3> {
+        self.embed_dropout
+            .forward(self.embed_norm.forward(self.embed.forward(ids)))
+    }
+
+    /// Segment embedding `k` as `[1, 1, hidden]`.
+    fn seg(&self, k: usize) -> Tensor<3> {
+        self.segment
+            .weight
+            .val()
+            .slice(s![k..k + 1, ..])
+            .reshape([1, 1, self.hidden])
+    }
+
+    /// Encodes a batch of descriptions.
+    pub fn encode(&self, desc: DescTensors) -> Encoded {
+        let len = desc.len();
+        assert!(
+            len <= self.max_desc_len,
+            "description length {len} > max_desc_len {}",
+            self.max_desc_len
+        );
+        let x = self.embed_sets(desc.ids);
+        let hidden = self
+            .encoder
+            .forward(TransformerEncoderInput::new(x).mask_pad(desc.pad_mask.clone()));
+        Encoded {
+            hidden,
+            pad_mask: desc.pad_mask,
+            lengths: desc.lengths,
+        }
+    }
+
+    /// Learned b^s_0 expanded to `[batch, hidden]`.
+    pub fn initial_belief(&self, batch: usize) -> Tensor<2> {
+        self.init_belief
+            .val()
+            .reshape([1, self.hidden])
+            .expand([batch, self.hidden])
+    }
+
+    /// One decoder step. Returns `(b^s_t [batch, hidden], logits [batch, max_cands])`; padding
+    /// candidates have logit [`NEG_LOGIT`]. Every item must have at least one real candidate.
+    pub fn step(
+        &self,
+        prev_belief: Tensor<2>,
+        enc_state: &Encoded,
+        enc_goal: &Encoded,
+        candidates: DescTensors,
+    ) -> (Tensor<2>, Tensor<2>) {
+        let [batch, d] = prev_belief.dims();
+        assert_eq!(enc_state.batch(), batch, "state batch size");
+        assert_eq!(enc_goal.batch(), batch, "goal batch size");
+        assert_eq!(candidates.batch(), batch, "candidate batch size");
+        let n_cand = candidates.len();
+        assert!(
+            n_cand <= self.max_candidates,
+            "{n_cand} candidates > max_candidates {}",
+            self.max_candidates
+        );
+        debug_assert!(
+            candidates.lengths.iter().all(|&l| l > 0),
+            "an item has no action candidate"
+        );
+        let device = prev_belief.device();
+        let (ls, lg) = (enc_state.len(), enc_goal.len());
+
+        let cand = self.embed_sets(candidates.ids) + self.seg(SEG_CAND);
+        let seq = Tensor::cat(
+            vec![
+                prev_belief.reshape([batch, 1, d]) + self.seg(SEG_BELIEF),
+                enc_state.hidden.clone() + self.seg(SEG_STATE),
+                enc_goal.hidden.clone() + self.seg(SEG_GOAL),
+                cand,
+            ],
+            1,
+        );
+        let belief_pad = Tensor::<2, Bool>::from_data(
+            TensorData::new(vec![false; batch], [batch, 1]),
+            &device,
+        );
+        let mask = Tensor::cat(
+            vec![
+                belief_pad,
+                enc_state.pad_mask.clone(),
+                enc_goal.pad_mask.clone(),
+                candidates.pad_mask.clone(),
+            ],
+            1,
+        );
+        let out = self
+            .decoder
+            .forward(TransformerEncoderInput::new(seq).mask_pad(mask));
+        let start = 1 + ls + lg;
+        let belief = out.clone().slice(s![.., 0..1, ..]).reshape([batch, d]);
+        let cand_out = out.slice(s![.., start..start + n_cand, ..]);
+
+        let q = self.query.forward(belief.clone()).reshape([batch, d, 1]);
+        let k = self.key.forward(cand_out);
+        let logits = k
+            .matmul(q)
+            .reshape([batch, n_cand])
+            .div_scalar((d as f32).sqrt())
+            .mask_fill(candidates.pad_mask, NEG_LOGIT);
+        (belief, logits)
+    }
+}
+
+/// Mean cross-entropy of `logits [batch, n]` against oracle indices `targets [batch]`
+/// (DAgger). With `weights [batch]` (e.g. 1 for live episodes, 0 for finished ones) it is the
+/// weighted mean `Σ w·nll / max(Σ w, 1e-8)`. Returns shape `[1]`.
+pub fn action_cross_entropy(
+    logits: Tensor<2>,
+    targets: Tensor<1, Int>,
+    weights: Option<Tensor<1>>,
+) -> Tensor<1> {
+    let [batch, _] = logits.dims();
+    let nll = log_softmax(logits, 1)
+        .gather(1, targets.reshape([batch, 1]))
+        .reshape([batch])
+        .neg();
+    match weights {
+        None => nll.mean(),
+        Some(w) => (nll * w.clone()).sum().div(w.sum().clamp_min(1e-8)),
+    }
+}
+
+/// [`action_cross_entropy`] with CPU targets and optional CPU weights.
+pub fn action_cross_entropy_from(
+    logits: Tensor<2>,
+    targets: &[usize],
+    weights: Option<&[f32]>,
+) -> Tensor<1> {
+    let device = logits.device();
+    let t = Tensor::<1, Int>::from_data(
+        TensorData::new(
+            targets.iter().map(|&i| i as i64).collect::<Vec<_>>(),
+            [targets.len()],
+        ),
+        &device,
+    );
+    let w = weights
+        .map(|w| Tensor::<1>::from_data(TensorData::new(w.to_vec(), [w.len()]), &device));
+    action_cross_entropy(logits, t, w)
+}
+
+/// Row-wise argmax of `logits` (greedy action indices), on the CPU.
+pub fn argmax_rows(logits: &Tensor<2>) -> Vec<usize> {
+    let [_, n] = logits.dims();
+    let v = logits
+        .to_data()
+        .try_to_vec_as::<f32>()
+        .expect("logits are f32");
+    v.chunks(n)
+        .map(|row| {
+            row.iter()
+                .enumerate()
+                .fold((0, f32::NEG_INFINITY), |(bi, bv), (i, &x)| {
+                    if x > bv { (i, x) } else { (bi, bv) }
+                })
+                .0
+        })
+        .collect()
+}

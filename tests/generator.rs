@@ -1,0 +1,241 @@
+//! Procedural world: determinism, validity, shape, vocabulary and the category-mapping reader.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use hari::han::generator::{GeneratorConfig, generate_house, generate_houses};
+use hari::han::house::{House, UNREACHABLE};
+use hari::han::stats::world_stats;
+use hari::han::vocabulary::{CAMERA_HEIGHT, Vocabulary, room_name_for_code};
+
+const N: usize = 72;
+
+fn world(seed: u64) -> Vec<House> {
+    let vocab = Vocabulary::builtin();
+    generate_houses(&GeneratorConfig::new(), &vocab, N, seed)
+        .into_iter()
+        .map(|s| House::new(s).expect("generated house is valid"))
+        .collect()
+}
+
+fn shared(rel: &str) -> PathBuf {
+    let local = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared").join(rel);
+    if local.exists() { local } else { PathBuf::from("/work/shared").join(rel) }
+}
+
+#[test]
+fn deterministic_by_seed() {
+    let cfg = GeneratorConfig::new();
+    let vocab = Vocabulary::builtin();
+    let a = generate_houses(&cfg, &vocab, 8, 7);
+    let b = generate_houses(&cfg, &vocab, 8, 7);
+    assert_eq!(a, b);
+    assert_eq!(a[3], generate_house(&cfg, &vocab, 7, 3));
+    assert_eq!(a[5].id, "proc-7-5");
+    let c = generate_houses(&cfg, &vocab, 8, 8);
+    assert_ne!(a, c);
+    for (x, y) in a.iter().zip(&c) {
+        assert_ne!(x.pos, y.pos, "{} vs {}", x.id, y.id);
+    }
+    // Houses of one world differ from each other.
+    assert_ne!(a[0].pos, a[1].pos);
+}
+
+#[test]
+fn houses_valid_connected_and_sized() {
+    for seed in [0, 1, 2] {
+        for h in world(seed) {
+            let n = h.len();
+            assert!((40..=250).contains(&n), "{}: {n} viewpoints", h.id());
+            for b in 0..n as u16 {
+                assert_ne!(h.dist(0, b), UNREACHABLE, "{}: viewpoint {b} unreachable", h.id());
+            }
+            // Every room holds a viewpoint and every object lies in a room.
+            let mut seen = vec![false; h.spec.rooms.len()];
+            for &r in &h.spec.node_room {
+                seen[r as usize] = true;
+            }
+            assert!(seen.iter().all(|&s| s), "{}: a room without viewpoints", h.id());
+            assert!(h.spec.objects.iter().all(|o| o.room.is_some()));
+            // Plausible programme.
+            let count = |name: &str| h.spec.rooms.iter().filter(|r| r.name == name).count();
+            assert_eq!(count("kitchen"), 1, "{}", h.id());
+            assert_eq!(count("living room"), 1, "{}", h.id());
+            assert!(count("bedroom") >= 1 && count("bathroom") >= 1 && count("hallway") >= 1, "{}", h.id());
+        }
+    }
+}
+
+#[test]
+fn graph_shape_like_matterport() {
+    let houses = world(0);
+    let s = world_stats(&houses);
+    println!("{}", s.table());
+    // Matterport3D (90 scans): degree median 4, diameter median 24, path median 11, edge ≈ 2 m.
+    assert!((3.0..=6.0).contains(&s.degree.median), "{:?}", s.degree);
+    assert!((12.0..=36.0).contains(&s.diameter.median), "{:?}", s.diameter);
+    assert!((6.0..=16.0).contains(&s.path_len.median), "{:?}", s.path_len);
+    assert!((1.5..=2.7).contains(&s.edge_len.median), "{:?}", s.edge_len);
+    assert!((70.0..=140.0).contains(&s.nodes.median), "{:?}", s.nodes);
+    assert_eq!(s.components.max, 1.0);
+    let multi = houses.iter().filter(|h| h.spec.rooms.iter().any(|r| r.name == "stairs")).count();
+    assert!(multi > N / 3 && multi < N, "{multi} multi-floor houses");
+}
+
+/// Vertical-angle bin of an object seen from a viewpoint: −1, 0, +1 (−30°, 0°, +30°).
+fn vbin(v: [f32; 3], o: [f32; 3]) -> i32 {
+    let h = ((o[0] - v[0]).powi(2) + (o[1] - v[1]).powi(2)).sqrt();
+    let e = (o[2] - v[2]).atan2(h).to_degrees();
+    ((e / 30.0).round() as i32).clamp(-1, 1)
+}
+
+#[test]
+fn every_vertical_bin_occurs() {
+    let houses = world(3);
+    let mut bins = [0usize; 3];
+    for h in &houses {
+        for a in 0..h.len() as u16 {
+            let v = h.pos(a);
+            for o in &h.spec.objects {
+                let d2: f32 = (0..3).map(|k| (o.pos[k] - v[k]).powi(2)).sum();
+                if d2 <= 25.0 {
+                    bins[(vbin(v, o.pos) + 1) as usize] += 1;
+                }
+            }
+        }
+    }
+    let total: usize = bins.iter().sum();
+    for (k, &c) in bins.iter().enumerate() {
+        assert!(c as f64 > 0.05 * total as f64, "bin {k}: {c} of {total} ({bins:?})");
+    }
+    // Viewpoints sit at camera height above their floor.
+    assert!((CAMERA_HEIGHT - 1.5).abs() < 1e-6);
+}
+
+#[test]
+fn long_tail_beyond_top_100() {
+    let houses = world(4);
+    let mut count: HashMap<&str, usize> = HashMap::new();
+    for h in &houses {
+        for o in &h.spec.objects {
+            *count.entry(o.name.as_str()).or_default() += 1;
+        }
+    }
+    let mut c: Vec<usize> = count.values().copied().collect();
+    c.sort_unstable_by(|a, b| b.cmp(a));
+    let total: usize = c.iter().sum();
+    let tail: usize = c.iter().skip(100).sum();
+    let share = tail as f64 / total as f64;
+    println!("{} categories used, {total} objects, tail share {share:.3}", c.len());
+    assert!(c.len() >= 300, "only {} categories used", c.len());
+    // In the 90 REVERIE houses of ../shared/data/mp3d, 19.4% of the 21,863 objects belong to
+    // categories outside the 100 most frequent (1,325 categories).
+    assert!((0.15..=0.35).contains(&share), "tail share {share}");
+}
+
+#[test]
+fn room_affinity_honoured() {
+    let houses = world(5);
+    let mut tally: HashMap<(&str, &str), usize> = HashMap::new();
+    for h in &houses {
+        for o in &h.spec.objects {
+            let room = &h.spec.rooms[o.room.unwrap() as usize].name;
+            *tally.entry((o.name.as_str(), room.as_str())).or_default() += 1;
+        }
+    }
+    let share = |obj: &str, rooms: &[&str]| {
+        let all: usize = tally.iter().filter(|((o, _), _)| *o == obj).map(|(_, c)| c).sum();
+        let in_rooms: usize = tally.iter().filter(|((o, r), _)| *o == obj && rooms.contains(r)).map(|(_, c)| c).sum();
+        assert!(all > 10, "{obj}: only {all}");
+        in_rooms as f64 / all as f64
+    };
+    assert!(share("stove", &["kitchen"]) > 0.8);
+    assert!(share("toilet", &["bathroom", "toilet"]) > 0.8);
+    assert!(share("bed", &["bedroom"]) > 0.8);
+    assert!(share("refrigerator", &["kitchen"]) > 0.8);
+    // A stove in a kitchen is far likelier than in a bathroom.
+    let k = tally.get(&("stove", "kitchen")).copied().unwrap_or(0);
+    let b = tally.get(&("stove", "bathroom")).copied().unwrap_or(0);
+    assert!(k > 20 * b.max(1) || b == 0, "kitchen {k} bathroom {b}");
+}
+
+#[test]
+fn builtin_vocabulary() {
+    let v = Vocabulary::builtin();
+    let mut names: Vec<&str> = v.categories.iter().map(|c| c.name.as_str()).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert!(names.len() >= 400, "{} names", names.len());
+    assert_eq!(names.len(), v.categories.len(), "duplicate names");
+    for c in &v.categories {
+        assert_eq!(c.room_affinity.len(), v.room_types.len());
+        assert!(c.weight > 0.0 && c.height[0] <= c.height[1] && c.height[0] >= 0.0, "{c:?}");
+        assert!(c.room_affinity.iter().any(|&a| a > 0.0), "{}", c.name);
+    }
+    // Zipf-like: weights never increase along the table.
+    assert!(v.categories.windows(2).all(|w| w[0].weight >= w[1].weight));
+    let stove = &v.categories[v.category("stove").unwrap()];
+    let (k, a) = (v.room_type("kitchen").unwrap(), v.room_type("bathroom").unwrap());
+    assert!(stove.room_affinity[k] > 50.0 * stove.room_affinity[a]);
+    // Room names follow the Matterport3D region codes.
+    assert_eq!(room_name_for_code('k'), Some("kitchen"));
+    assert_eq!(room_name_for_code('l'), Some("living room"));
+    assert_eq!(room_name_for_code('j'), Some("laundryroom"));
+    assert_eq!(room_name_for_code('-'), None);
+    for t in &v.room_types {
+        assert_eq!(room_name_for_code(t.code), Some(t.name.as_str()));
+    }
+}
+
+#[test]
+fn reads_category_mapping() {
+    let path = shared("data/mp3d/category_mapping.tsv");
+    if !path.exists() {
+        eprintln!("skipping: {} not found", path.display());
+        return;
+    }
+    let v = Vocabulary::from_category_mapping(&path).expect("reads the shared mapping");
+    assert!(v.categories.len() > 1000, "{}", v.categories.len());
+    let by = v.by_frequency();
+    assert_eq!(v.categories[by[0]].name, "wall");
+    let chair = &v.categories[v.category("chair").unwrap()];
+    assert!(chair.weight > 1000.0);
+    let toilet = &v.categories[v.category("toilet").unwrap()];
+    let (a, k) = (v.room_type("bathroom").unwrap(), v.room_type("kitchen").unwrap());
+    assert!(toilet.room_affinity[a] > toilet.room_affinity[k]);
+    // A world built on it is valid too.
+    let h = generate_house(&GeneratorConfig::new(), &v, 1, 0);
+    House::new(h).unwrap();
+}
+
+#[test]
+fn rejects_malformed_mapping() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("category_mapping.tsv");
+    std::fs::write(&bad, "index\traw_category\tcount\tmpcat40\n1\twall\t7667\twall\n2\tdoor\tmany\tdoor\n").unwrap();
+    let e = format!("{:#}", Vocabulary::from_category_mapping(&bad).unwrap_err());
+    assert!(e.contains("line 3") && e.contains("count") && e.contains("category_mapping.tsv"), "{e}");
+
+    let short = dir.path().join("short.tsv");
+    std::fs::write(&short, "index\traw_category\tcount\tmpcat40\n1\twall\n").unwrap();
+    let e = format!("{:#}", Vocabulary::from_category_mapping(&short).unwrap_err());
+    assert!(e.contains("line 2") && e.contains("count"), "{e}");
+
+    let header = dir.path().join("header.tsv");
+    std::fs::write(&header, "index\tname\tcount\n1\twall\t3\n").unwrap();
+    let e = format!("{:#}", Vocabulary::from_category_mapping(&header).unwrap_err());
+    assert!(e.contains("line 1") && e.contains("raw_category"), "{e}");
+
+    let missing = dir.path().join("missing.tsv");
+    let e = format!("{:#}", Vocabulary::from_category_mapping(&missing).unwrap_err());
+    assert!(e.contains("missing.tsv"), "{e}");
+}
+
+#[test]
+fn generation_is_fast() {
+    let t = std::time::Instant::now();
+    let houses = generate_houses(&GeneratorConfig::new(), &Vocabulary::builtin(), N, 9);
+    let el = t.elapsed();
+    assert_eq!(houses.len(), N);
+    assert!(el.as_secs_f64() < 1.0, "{el:?}");
+}
