@@ -52,7 +52,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     // (b) Whole batched rollouts: oracle π̂ + dense-d^g-and-d^s rule, 256 episodes per batch.
-    let batch: Vec<_> = tasks.iter().take(256).copied().collect();
+    let batch: Vec<_> = tasks.iter().take(256).cloned().collect();
     let mut rollout = Rollout::default();
     let mut rng = Rng::seed_from_u64(2);
     let probe = rollout.run(world, &assistant, &cfg, &batch, &mut Oracle, &mut RuleAgent { kind: RuleKind::DenseGoalAndState }, &mut rng, false);

@@ -13,6 +13,9 @@ use crate::agents::rules::Budgets;
 use crate::framework::IntentionEnvConfig;
 use crate::han::generator::GeneratorConfig;
 use crate::han::tasks::DatasetConfig;
+use crate::model::{ExecutionPolicyConfig, IntentionPolicyConfig};
+use crate::train::a2c::A2cConfig;
+use crate::train::dagger::DaggerConfig;
 
 /// The presets shipped in `experiments/`, embedded so the binary runs from any directory.
 pub const BUILTIN: [(&str, &str); 3] = [
@@ -47,6 +50,19 @@ pub struct Preset {
     /// Mean counts X_a the random baseline matches (Table 1's learned-RL row until tuned).
     #[config(default = "Budgets::PAPER")]
     pub random_budgets: Budgets,
+    /// π̂'s architecture (Table 4: hidden 256, 2 layers, 8 heads, dropout 0.1).
+    #[config(default = "ExecutionPolicyConfig::new()")]
+    pub exec_model: ExecutionPolicyConfig,
+    /// DAgger pre-training of π̂ (Table 4: Adam 10⁻⁴, batch 32, 10⁵ iterations, H = 15).
+    #[config(default = "DaggerConfig::new()")]
+    pub dagger: DaggerConfig,
+    /// ψθ / V_φ architecture (Table 4: LSTM hidden 512, 1 layer); `belief_size` must equal
+    /// `exec_model.hidden`.
+    #[config(default = "IntentionPolicyConfig::new()")]
+    pub intent_model: IntentionPolicyConfig,
+    /// Critic pre-training and A2C (Table 4: Adam 10⁻⁵, batch 32, 5·10³ + 5·10⁴ iterations).
+    #[config(default = "A2cConfig::new()")]
+    pub a2c: A2cConfig,
 }
 
 impl Preset {
@@ -83,6 +99,30 @@ impl Preset {
         self.data.validate().map_err(|e| anyhow::anyhow!("data: {e}"))?;
         if self.l_max == 0 {
             bail!("l_max = 0: expected l_max ≥ 1 (a subgoal must be a step ahead)");
+        }
+        if self.intent_model.belief_size != self.exec_model.hidden {
+            bail!(
+                "intent_model.belief_size = {} but exec_model.hidden = {}: ψθ reads π̂'s belief, so they must be equal",
+                self.intent_model.belief_size,
+                self.exec_model.hidden
+            );
+        }
+        if self.exec_model.hidden % self.exec_model.heads != 0 {
+            bail!("exec_model.hidden = {} is not divisible by exec_model.heads = {}", self.exec_model.hidden, self.exec_model.heads);
+        }
+        for (name, v) in [
+            ("dagger.iterations", self.dagger.iterations),
+            ("dagger.batch_size", self.dagger.batch_size),
+            ("dagger.max_steps", self.dagger.max_steps),
+            ("dagger.eval_every", self.dagger.eval_every),
+            ("dagger.checkpoint_every", self.dagger.checkpoint_every),
+            ("a2c.batch_size", self.a2c.batch_size),
+            ("a2c.eval_every", self.a2c.eval_every),
+            ("a2c.checkpoint_every", self.a2c.checkpoint_every),
+        ] {
+            if v == 0 {
+                bail!("{name} = 0: expected ≥ 1");
+            }
         }
         if self.eval_batch == 0 {
             bail!("eval_batch = 0: expected ≥ 1");

@@ -51,7 +51,8 @@ fn stop() -> FeatureSet {
 }
 
 fn tiny_exec(dropout: f64) -> ExecutionPolicyConfig {
-    ExecutionPolicyConfig::new(VOCAB)
+    ExecutionPolicyConfig::new()
+        .with_vocab_size(VOCAB)
         .with_hidden(16)
         .with_layers(1)
         .with_decoder_layers(1)

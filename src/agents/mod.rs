@@ -4,6 +4,7 @@
 pub mod learned;
 pub mod oracle;
 pub mod rules;
+pub mod uncertainty;
 
 pub use oracle::{NoisyOracle, Oracle};
 pub use rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};

@@ -36,6 +36,106 @@ pub enum Command {
     Describe(DescribeArgs),
     /// Write the nine datasets and the vocabulary to disk (JSON lines, stamped with seed and config).
     Data(DataArgs),
+    /// Pre-train the execution policy π̂ with DAgger (reused when already done; resumes).
+    Pretrain(PretrainArgs),
+    /// Train ψθ with critic pre-training + A2C on top of the pre-trained π̂.
+    Train(TrainArgs),
+    /// Run an experiment of §6 end to end: main (Table 1, Figure 2), stack (Table 2), cost (Figure 3) or all.
+    Experiment(ExperimentArgs),
+}
+
+/// Where runs go and which backend runs the models.
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// CPU backend: flex (default) or ndarray.
+    #[arg(long, default_value = "flex")]
+    pub backend: String,
+    /// Folder of run directories (checkpoints, metrics).
+    #[arg(long, default_value = "runs")]
+    pub runs: PathBuf,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PretrainArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Overrides of the intention environment that define a training variant.
+#[derive(Args, Debug, Clone)]
+pub struct VariantArgs {
+    /// cooperative or uncooperative (answers a random request instead of the one asked).
+    #[arg(long, default_value = "cooperative")]
+    pub assistant: String,
+    /// π̂ fulfils subgoals perfectly (the skyline of Table 1).
+    #[arg(long)]
+    pub skyline: bool,
+    /// Goal stack size L.
+    #[arg(long)]
+    pub stack_size: Option<usize>,
+    /// Cost of each Cur, Goal, Sub and Do.
+    #[arg(long)]
+    pub cost: Option<f32>,
+    /// Horizon H.
+    #[arg(long)]
+    pub horizon: Option<usize>,
+}
+
+impl VariantArgs {
+    fn apply(&self, preset: &mut Preset) -> anyhow::Result<crate::experiment::Variant> {
+        if let Some(l) = self.stack_size {
+            preset.env.stack_size = l;
+        }
+        if let Some(h) = self.horizon {
+            preset.env.horizon = h;
+        }
+        if let Some(c) = self.cost {
+            preset.env.costs = crate::framework::Costs::uniform(c);
+        }
+        preset.env.uncooperative = match self.assistant.as_str() {
+            "cooperative" => false,
+            "uncooperative" => true,
+            s => bail!("--assistant {s}: expected cooperative or uncooperative"),
+        };
+        preset.validate().context("command-line overrides")?;
+        let mut v = crate::experiment::Variant::of(preset);
+        v.skyline = self.skyline;
+        Ok(v)
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
+    #[command(flatten)]
+    pub run: RunArgs,
+    #[command(flatten)]
+    pub variant: VariantArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct ExperimentArgs {
+    /// main, stack, cost or all.
+    pub name: String,
+    #[command(flatten)]
+    pub world: WorldArgs,
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Folder for tables and figures (a subfolder per preset).
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+}
+
+fn pipeline(world: &WorldArgs, run: &RunArgs, preset: Preset) -> anyhow::Result<crate::experiment::Pipeline> {
+    let backend: crate::model::BackendKind = run.backend.parse()?;
+    let source = WorldSource::parse(&world.world, world.mp3d_dir.clone())?;
+    crate::experiment::Pipeline::new(preset, &source, run.runs.clone(), backend, run.quiet)
 }
 
 /// Options shared by every command that builds a world.
@@ -146,6 +246,48 @@ pub struct EvalArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval(a),
+        Command::Pretrain(a) => {
+            let preset = Preset::load(&a.world.preset)?;
+            let p = pipeline(&a.world, &a.run, preset)?;
+            p.pretrained()?;
+            println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
+            Ok(())
+        }
+        Command::Train(a) => {
+            let mut preset = Preset::load(&a.world.preset)?;
+            let v = a.variant.apply(&mut preset)?;
+            let p = pipeline(&a.world, &a.run, preset)?;
+            let exec = p.pretrained()?;
+            let actor = p.trained(&exec, &v)?;
+            let device = p.backend.device();
+            let mut rows = Vec::new();
+            for s in Split::VAL {
+                let r = p.evaluate(&exec, &v, s, &mut crate::experiment::Learned { actor: &actor, device: device.clone() }, false)?;
+                rows.push(EvalRow::from_results("learned_rl", s, &r));
+            }
+            println!("{}", crate::experiment::variant_name(&v));
+            print!("{}", table(&rows));
+            Ok(())
+        }
+        Command::Experiment(a) => {
+            let preset = Preset::load(&a.world.preset)?;
+            let names: Vec<&str> = match a.name.as_str() {
+                "all" => vec!["main", "stack", "cost"],
+                n @ ("main" | "stack" | "cost") => vec![n],
+                n => bail!("unknown experiment '{n}': expected main, stack, cost or all"),
+            };
+            let p = pipeline(&a.world, &a.run, preset)?;
+            let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
+            for n in names {
+                match n {
+                    "main" => crate::experiment::main_experiment(&p, &out)?,
+                    "stack" => crate::experiment::stack_experiment(&p, &out)?,
+                    _ => crate::experiment::cost_experiment(&p, &out)?,
+                };
+                println!("experiment {n}: results in {}", out.display());
+            }
+            Ok(())
+        }
         Command::World { command: WorldCommand::Stats { world, csv } } => {
             let (_, w) = world.load()?;
             let stats = world_stats(&w.world.houses);

@@ -34,7 +34,9 @@ const SEG_CAND: usize = 3;
 /// Configuration of [`ExecutionPolicy`]; defaults are the paper's Table 4.
 #[derive(Config, Debug)]
 pub struct ExecutionPolicyConfig {
-    /// Number of name tokens (object/room names, ActionGo, ActionStop, …; token 0 = padding).
+    /// Number of name tokens (object/room names, ActionGo, ActionStop, …; token 0 = padding);
+    /// 0 in a preset means "the world's vocabulary size", filled in before `init`.
+    #[config(default = 0)]
     pub vocab_size: usize,
     /// Hidden size of encoder and decoder (Table 4: 256).
     #[config(default = 256)]

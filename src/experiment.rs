@@ -1,0 +1,472 @@
+//! The experiments of §6: pre-train π̂, train ψθ in each setting, evaluate every agent, and
+//! write the tables and figures.
+//!
+//! * `main`  — Table 1 (test splits, all agents) and Figure 2 (ψθ's requests per split and over
+//!   time, on validation).
+//! * `stack` — Table 2 (stack sizes L = 1, 2, 3, validation).
+//! * `cost`  — Figure 3 (one cost for Cur, Goal, Sub and Do, varied; validation).
+//!
+//! Every stage lives in a run directory named by its configuration ([`crate::train::run`]), so a
+//! stage that already finished is loaded instead of retrained, and an interrupted one resumes.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use rand::SeedableRng;
+
+use crate::agents::learned::{LearnedExec, LearnedIntention};
+use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
+use crate::agents::uncertainty::{Signal, ThresholdAgent};
+use crate::config::Preset;
+use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv};
+use crate::framework::{Costs, EpisodeResult, Intention, IntentionEnvConfig, IntentionPolicy, Rng, Task};
+use crate::han::assistant::HanAssistant;
+use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
+use crate::han::tasks::{Dataset, HanTask, Split, write_atomic};
+use crate::han::world::World;
+use crate::model::{BackendKind, ExecutionPolicy as ExecModel, IntentionActor};
+use crate::train::a2c::{Exec, TrainSpec, train};
+use crate::train::dagger::{PretrainSpec, pretrain};
+use crate::train::run::RunDir;
+
+/// A setting ψθ is trained and evaluated in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub uncooperative: bool,
+    /// π̂ fulfils subgoals perfectly.
+    pub skyline: bool,
+    pub stack_size: usize,
+    pub horizon: usize,
+    pub costs: Costs,
+}
+
+impl Variant {
+    pub fn of(preset: &Preset) -> Self {
+        Variant {
+            uncooperative: preset.env.uncooperative,
+            skyline: false,
+            stack_size: preset.env.stack_size,
+            horizon: preset.env.horizon,
+            costs: preset.env.costs.clone(),
+        }
+    }
+
+    pub fn env(&self, preset: &Preset) -> IntentionEnvConfig {
+        let mut env = preset.env.clone();
+        env.uncooperative = self.uncooperative;
+        env.stack_size = self.stack_size;
+        env.horizon = self.horizon;
+        env.costs = self.costs.clone();
+        env
+    }
+}
+
+/// A world, its datasets and where runs go.
+pub struct Pipeline {
+    pub preset: Preset,
+    pub world: LoadedWorld,
+    pub datasets: Vec<Dataset>,
+    pub runs: PathBuf,
+    pub backend: BackendKind,
+    pub quiet: bool,
+}
+
+impl Pipeline {
+    pub fn new(preset: Preset, source: &WorldSource, runs: PathBuf, backend: BackendKind, quiet: bool) -> anyhow::Result<Self> {
+        let world = load_world(&preset, source)?;
+        let datasets = datasets(&preset, &world)?;
+        Ok(Pipeline { preset, world, datasets, runs, backend, quiet })
+    }
+
+    pub fn dataset(&self, s: Split) -> &Dataset {
+        self.datasets.iter().find(|d| d.header.split == s).expect("all nine splits are built")
+    }
+
+    fn resolved(&self, s: Split) -> anyhow::Result<Vec<(u16, &HanTask)>> {
+        let w = &self.world.world;
+        self.dataset(s)
+            .tasks
+            .iter()
+            .map(|t| Ok((w.house_index(&t.house).with_context(|| format!("task {} names unknown house {}", t.id, t.house))?, t)))
+            .collect()
+    }
+
+    pub fn tasks(&self, s: Split) -> anyhow::Result<Vec<Task<World>>> {
+        self.dataset(s).framework_tasks(&self.world.world)
+    }
+
+    fn exec_config(&self) -> crate::model::ExecutionPolicyConfig {
+        let mut c = self.preset.exec_model.clone();
+        if c.vocab_size == 0 {
+            c.vocab_size = self.world.world.tokens.len();
+        }
+        c
+    }
+
+    /// The run directory of π̂'s pre-training.
+    pub fn pretrain_dir(&self) -> anyhow::Result<RunDir> {
+        let cfg = serde_json::json!({
+            "stage": "pretrain",
+            "world": self.world.stamp,
+            "data": self.preset.data,
+            "exec_model": self.exec_config(),
+            "dagger": self.preset.dagger,
+            "seed": self.preset.seed,
+            "backend": self.backend.name(),
+        });
+        RunDir::open(&self.runs, "pretrain", &self.preset.name, cfg)
+    }
+
+    /// π̂, pre-trained with DAgger (or loaded when that stage finished before).
+    pub fn pretrained(&self) -> anyhow::Result<ExecModel> {
+        let dir = self.pretrain_dir()?;
+        let spec = PretrainSpec {
+            world: &self.world.world,
+            train: self.resolved(Split::Pretrain)?,
+            val: self.resolved(Split::PretrainVal)?,
+            model: self.exec_config(),
+            dagger: self.preset.dagger.clone(),
+            seed: self.preset.seed,
+            device: self.backend.device(),
+            top_k: self.preset.intent_model.top_k,
+            quiet: self.quiet,
+        };
+        if !self.quiet {
+            eprintln!("π̂ pre-training: {}", dir.path.display());
+        }
+        pretrain(&spec, &dir)
+    }
+
+    pub fn learned_exec(&self, model: &ExecModel) -> LearnedExec {
+        LearnedExec::new(model.clone(), self.backend.device(), self.preset.intent_model.top_k)
+    }
+
+    /// ψθ trained in `v` (or loaded).
+    pub fn trained(&self, exec_model: &ExecModel, v: &Variant) -> anyhow::Result<IntentionActor> {
+        let pre = self.pretrain_dir()?;
+        let env = v.env(&self.preset);
+        let cfg = serde_json::json!({
+            "stage": "train",
+            "pretrain": pre.path.file_name().map(|s| s.to_string_lossy().to_string()),
+            "env": env,
+            "l_max": self.preset.l_max,
+            "skyline": v.skyline,
+            "intent_model": self.preset.intent_model,
+            "a2c": self.preset.a2c,
+            "seed": self.preset.seed,
+            "backend": self.backend.name(),
+        });
+        let dir = RunDir::open(&self.runs, "train", &self.preset.name, cfg)?;
+        if !self.quiet {
+            eprintln!("ψθ training ({}): {}", variant_name(v), dir.path.display());
+        }
+        let spec = TrainSpec {
+            world: &self.world.world,
+            assistant: HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?,
+            env,
+            train: self.tasks(Split::Train)?,
+            val: Split::VAL.iter().map(|&s| Ok((s, self.tasks(s)?))).collect::<anyhow::Result<_>>()?,
+            model: self.preset.intent_model.clone(),
+            a2c: self.preset.a2c.clone(),
+            skyline: v.skyline,
+            seed: self.preset.seed,
+            device: self.backend.device(),
+            quiet: self.quiet,
+        };
+        let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
+        train(&spec, &mut exec, &dir)
+    }
+
+    /// Runs `policy` on split `s` with π̂ (skyline optional) in `v`.
+    pub fn evaluate(&self, exec_model: &ExecModel, v: &Variant, s: Split, policy: &mut dyn AgentFactory, record: bool) -> anyhow::Result<Vec<EpisodeResult<World>>> {
+        let env = v.env(&self.preset);
+        let assistant = HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?;
+        let tasks = self.tasks(s)?;
+        let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
+        let mut psi = policy.make(&exec);
+        // Every (agent, split) pair draws from its own stream.
+        let mut rng = Rng::seed_from_u64(self.preset.seed ^ ((s as u64) << 8));
+        Ok(run_agent(&self.world.world, &assistant, &env, &tasks, exec.as_policy(), &mut *psi, &mut rng, self.preset.eval_batch, record))
+    }
+}
+
+/// Builds an intention policy once π̂'s shared outputs exist.
+pub trait AgentFactory {
+    fn make(&mut self, exec: &Exec) -> Box<dyn IntentionPolicy>;
+}
+
+/// Any ready-made policy (rules, thresholds, random budgets).
+pub struct Fixed<F: FnMut() -> Box<dyn IntentionPolicy>>(pub F);
+
+impl<F: FnMut() -> Box<dyn IntentionPolicy>> AgentFactory for Fixed<F> {
+    fn make(&mut self, _exec: &Exec) -> Box<dyn IntentionPolicy> {
+        (self.0)()
+    }
+}
+
+/// The learned ψθ (greedy).
+pub struct Learned<'a> {
+    pub actor: &'a IntentionActor,
+    pub device: burn::tensor::Device,
+}
+
+impl AgentFactory for Learned<'_> {
+    fn make(&mut self, exec: &Exec) -> Box<dyn IntentionPolicy> {
+        Box::new(LearnedIntention::new(self.actor.clone(), self.device.clone(), exec.features(), false))
+    }
+}
+
+pub fn variant_name(v: &Variant) -> String {
+    let mut s = format!("L={} H={} cost={:?}", v.stack_size, v.horizon, v.costs);
+    if v.uncooperative {
+        s.push_str(" uncooperative");
+    }
+    if v.skyline {
+        s.push_str(" skyline");
+    }
+    s
+}
+
+/// Mean counts of Cur, Goal, Sub, Do over results (the random baseline's budgets).
+pub fn mean_budgets(results: &[EpisodeResult<World>]) -> Budgets {
+    let n = results.len().max(1) as f32;
+    let m = |i: Intention| results.iter().map(|r| r.counts[i.index()] as f32).sum::<f32>() / n;
+    Budgets { cur: m(Intention::Cur), goal: m(Intention::Goal), sub: m(Intention::Sub), r#do: m(Intention::Do) }
+}
+
+fn mean_cost(results: &[EpisodeResult<World>]) -> f64 {
+    results.iter().map(|r| f64::from(r.total_cost)).sum::<f64>() / results.len().max(1) as f64
+}
+
+/// Where an experiment writes: `results/<preset>[-<world>]/`.
+pub fn results_dir(root: &Path, preset: &Preset, source: &WorldSource) -> PathBuf {
+    match source {
+        WorldSource::Procedural => root.join(&preset.name),
+        s => root.join(format!("{}-{}", preset.name, s.name())),
+    }
+}
+
+fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    write_atomic(path, |f| f.write_all(text.as_bytes()))
+}
+
+fn stamp(p: &Pipeline, experiment: &str) -> String {
+    format!(
+        "# experiment {experiment} · preset {} · world {} · seed {} · backend {}\n{}",
+        p.preset.name,
+        p.world.source.name(),
+        p.preset.seed,
+        p.backend.name(),
+        p.preset.to_toml()
+    )
+}
+
+/// Table 1 and Figure 2.
+pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let exec = p.pretrained()?;
+    let base = Variant::of(&p.preset);
+    let device = p.backend.device();
+    let ours = p.trained(&exec, &base)?;
+    let unco = Variant { uncooperative: true, ..base.clone() };
+    let unco_actor = p.trained(&exec, &unco)?;
+    let sky = Variant { skyline: true, ..base.clone() };
+    let sky_actor = p.trained(&exec, &sky)?;
+
+    // Tuning on validation: the random baseline's budgets and the uncertainty thresholds.
+    let mut val_results: Vec<EpisodeResult<World>> = Vec::new();
+    let mut fig_rows: Vec<EvalRow> = Vec::new();
+    let mut env_results: Vec<EpisodeResult<World>> = Vec::new();
+    for s in Split::VAL {
+        let r = p.evaluate(&exec, &base, s, &mut Learned { actor: &ours, device: device.clone() }, true)?;
+        fig_rows.push(EvalRow::from_results("learned_rl", s, &r));
+        val_results.extend(r.iter().cloned());
+        if s == Split::ValUnseenEnv {
+            env_results = r;
+        }
+    }
+    let budgets = mean_budgets(&val_results);
+    let mut thresholds: Vec<(Signal, Intention, f32, f64)> = Vec::new();
+    for signal in [Signal::TopProb, Signal::Entropy] {
+        for request in [Intention::Cur, Intention::Sub] {
+            let mut best = (f32::NAN, f64::INFINITY);
+            for tau in ThresholdAgent::grid(signal) {
+                let mut all = Vec::new();
+                for s in Split::VAL {
+                    let agent = ThresholdAgent { signal, threshold: tau, request };
+                    all.extend(p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>), false)?);
+                }
+                let c = mean_cost(&all);
+                if c < best.1 {
+                    best = (tau, c);
+                }
+            }
+            thresholds.push((signal, request, best.0, best.1));
+        }
+    }
+
+    let mut rows: Vec<EvalRow> = Vec::new();
+    for s in Split::TEST {
+        for kind in RuleKind::ALL {
+            let r = p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(RuleAgent { kind }) as Box<dyn IntentionPolicy>), false)?;
+            rows.push(EvalRow::from_results(kind.name(), s, &r));
+        }
+        let r = p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(RandomBudgets::new(budgets).expect("budgets ≥ 0")) as Box<dyn IntentionPolicy>), false)?;
+        rows.push(EvalRow::from_results("random_matched", s, &r));
+        for &(signal, request, tau, _) in &thresholds {
+            let agent = ThresholdAgent { signal, threshold: tau, request };
+            let r = p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>), false)?;
+            rows.push(EvalRow::from_results(&ThresholdAgent::name(signal, request), s, &r));
+        }
+        let r = p.evaluate(&exec, &base, s, &mut Learned { actor: &ours, device: device.clone() }, false)?;
+        rows.push(EvalRow::from_results("learned_rl", s, &r));
+        let r = p.evaluate(&exec, &unco, s, &mut Learned { actor: &unco_actor, device: device.clone() }, false)?;
+        rows.push(EvalRow::from_results("learned_rl_uncooperative", s, &r));
+        let r = p.evaluate(&exec, &sky, s, &mut Learned { actor: &sky_actor, device: device.clone() }, false)?;
+        rows.push(EvalRow::from_results("skyline_perfect_subgoals", s, &r));
+    }
+    write_csv(&out.join("table1_test_long.csv"), &rows)?;
+    write_text(&out.join("table1_test.csv"), &paper_shape(&rows))?;
+    let mut notes = stamp(p, "main");
+    notes.push_str(&format!("\n# random_matched budgets (learned_rl's mean counts on validation): {budgets:?}\n"));
+    for (signal, request, tau, cost) in &thresholds {
+        notes.push_str(&format!("# {}: threshold {tau} (validation mean cost {cost:.3})\n", ThresholdAgent::name(*signal, *request)));
+    }
+    write_text(&out.join("table1_config.txt"), &notes)?;
+    if !p.quiet {
+        print!("{}", table(&rows));
+        print!("{notes}");
+    }
+
+    // Figure 2a: requests per validation split; 2b: share of each request by time step.
+    let groups: Vec<String> = ["Cur", "Goal", "Sub", "Do"].iter().map(|s| s.to_string()).collect();
+    let series: Vec<String> = fig_rows.iter().map(|r| r.split.clone()).collect();
+    let values: Vec<Vec<f64>> = fig_rows.iter().map(|r| vec![r.cur, r.goal, r.sub, r.r#do]).collect();
+    crate::plot::grouped_bars(&out.join("figure2a_actions_per_split.png"), "learned-RL ψθ: requests per episode (validation)", "mean count per episode", &groups, &series, &values)?;
+    let env = base.env(&p.preset);
+    let h = env.horizon;
+    let mut share = vec![vec![0.0f64; h]; 4];
+    let mut totals = vec![0.0f64; h];
+    for e in &env_results {
+        for st in &e.steps {
+            let t = st.t as usize;
+            if t < h {
+                totals[t] += 1.0;
+                if let Some(k) = [Intention::Cur, Intention::Goal, Intention::Sub, Intention::Do].iter().position(|&a| a == st.outcome.asked) {
+                    share[k][t] += 1.0;
+                }
+            }
+        }
+    }
+    let last = totals.iter().rposition(|&n| n >= 5.0).map_or(1, |t| t + 1);
+    let xs: Vec<f64> = (1..=last).map(|t| t as f64).collect();
+    let ys: Vec<Vec<f64>> = share.iter().map(|row| (0..last).map(|t| if totals[t] > 0.0 { row[t] / totals[t] } else { 0.0 }).collect()).collect();
+    crate::plot::lines(&out.join("figure2b_actions_over_time.png"), "learned-RL ψθ on val UnseenEnv: intention share by step", "time step t", "share of live episodes", &xs, &groups, &ys)?;
+    let mut csv = String::from("t,cur,goal,sub,do,live_episodes\n");
+    for t in 0..last {
+        csv.push_str(&format!("{},{:.4},{:.4},{:.4},{:.4},{}\n", t + 1, ys[0][t], ys[1][t], ys[2][t], ys[3][t], totals[t]));
+    }
+    write_text(&out.join("figure2b_actions_over_time.csv"), &csv)?;
+    write_csv(&out.join("figure2a_actions_per_split.csv"), &fig_rows)?;
+    Ok(rows)
+}
+
+/// Rows in the layout of `../shared/paper/table1_test.csv`: one line per agent, success per test
+/// split, and the mean counts averaged over the three test splits.
+pub fn paper_shape(rows: &[EvalRow]) -> String {
+    let mut agents: Vec<&str> = Vec::new();
+    for r in rows {
+        if !agents.contains(&r.agent.as_str()) {
+            agents.push(&r.agent);
+        }
+    }
+    let mut out = String::from("agent,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n");
+    for a in agents {
+        let mine: Vec<&EvalRow> = rows.iter().filter(|r| r.agent == a).collect();
+        let succ = |suffix: &str| mine.iter().find(|r| r.split.ends_with(suffix)).map_or(String::new(), |r| format!("{:.1}", r.success));
+        let n = mine.len().max(1) as f64;
+        let m = |f: &dyn Fn(&EvalRow) -> f64| format!("{:.1}", mine.iter().map(|r| f(r)).sum::<f64>() / n);
+        out.push_str(&format!(
+            "{a},{},{},{},{},{},{},{}\n",
+            succ("unseen_str"),
+            succ("unseen_obj"),
+            succ("unseen_env"),
+            m(&|r| r.cur),
+            m(&|r| r.goal),
+            m(&|r| r.sub),
+            m(&|r| r.r#do)
+        ));
+    }
+    out
+}
+
+/// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
+pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out)?;
+    let exec = p.pretrained()?;
+    let device = p.backend.device();
+    let mut rows = Vec::new();
+    let mut text = String::from("stack_size,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n");
+    for l in 1..=3 {
+        let v = Variant { stack_size: l, ..Variant::of(&p.preset) };
+        let actor = p.trained(&exec, &v)?;
+        let mut mine = Vec::new();
+        for s in Split::VAL {
+            let r = p.evaluate(&exec, &v, s, &mut Learned { actor: &actor, device: device.clone() }, false)?;
+            mine.push(EvalRow::from_results(&format!("learned_rl_L{l}"), s, &r));
+        }
+        let line = paper_shape(&mine);
+        let body = line.lines().nth(1).unwrap_or_default();
+        text.push_str(&format!("{l}{}\n", &body[body.find(',').unwrap_or(0)..]));
+        rows.extend(mine);
+    }
+    write_text(&out.join("table2_val_stack_size.csv"), &text)?;
+    write_csv(&out.join("table2_val_stack_size_long.csv"), &rows)?;
+    write_text(&out.join("table2_config.txt"), &stamp(p, "stack"))?;
+    if !p.quiet {
+        print!("{}", table(&rows));
+    }
+    Ok(rows)
+}
+
+/// The costs of Figure 3.
+pub const COSTS: [f32; 5] = [0.0, 0.01, 0.05, 0.1, 0.2];
+
+/// Figure 3: one cost for Cur, Goal, Sub and Do, varied (validation).
+pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out)?;
+    let exec = p.pretrained()?;
+    let device = p.backend.device();
+    let mut rows = Vec::new();
+    let mut success = vec![Vec::new(); 3];
+    let mut actions = vec![Vec::new(); 4];
+    let mut csv = String::from("cost,split,success,cur,goal,sub,do\n");
+    for &c in &COSTS {
+        let v = Variant { costs: Costs::uniform(c), ..Variant::of(&p.preset) };
+        let actor = p.trained(&exec, &v)?;
+        let mut mine = Vec::new();
+        for (k, s) in Split::VAL.into_iter().enumerate() {
+            let r = p.evaluate(&exec, &v, s, &mut Learned { actor: &actor, device: device.clone() }, false)?;
+            let row = EvalRow::from_results(&format!("learned_rl_cost{c}"), s, &r);
+            success[k].push(row.success);
+            csv.push_str(&format!("{c},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n", row.split, row.success, row.cur, row.goal, row.sub, row.r#do));
+            mine.push(row);
+        }
+        let n = mine.len() as f64;
+        for (a, f) in actions.iter_mut().zip([|r: &EvalRow| r.cur, |r: &EvalRow| r.goal, |r: &EvalRow| r.sub, |r: &EvalRow| r.r#do]) {
+            a.push(mine.iter().map(f).sum::<f64>() / n);
+        }
+        rows.extend(mine);
+    }
+    let xs: Vec<f64> = COSTS.iter().map(|&c| f64::from(c)).collect();
+    let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
+    crate::plot::lines(&out.join("figure3a_cost_vs_success.png"), "Effect of cost on success (validation)", "cost of each Cur/Goal/Sub/Do", "success rate (%)", &xs, &split_names, &success)?;
+    let names: Vec<String> = ["Cur", "Goal", "Sub", "Do"].iter().map(|s| s.to_string()).collect();
+    crate::plot::lines(&out.join("figure3b_cost_vs_actions.png"), "Effect of cost on actions (validation)", "cost of each Cur/Goal/Sub/Do", "mean count per episode", &xs, &names, &actions)?;
+    write_text(&out.join("figure3_cost.csv"), &csv)?;
+    write_text(&out.join("figure3_config.txt"), &stamp(p, "cost"))?;
+    if !p.quiet {
+        print!("{}", csv_string(&rows));
+    }
+    Ok(rows)
+}

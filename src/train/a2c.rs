@@ -1,0 +1,334 @@
+//! Advantage actor-critic for the intention policy ψθ and its critic V_φ (appendix "Training
+//! Algorithms"), with the critic pre-trained alone first.
+//!
+//! An iteration samples a batch of training tasks, rolls them out in the intention environment
+//! with the frozen π̂ ([`LearnedExec`]) and ψθ sampling its intentions, then replays the recorded
+//! inputs through ψθ and V_φ with autodiff and takes one Adam step on
+//!
+//! * critic: ½ Σ_t (V_φ(b̄_t) − C_t)², whose gradient is the appendix's (V_φ − C_t) ∇V_φ;
+//! * actor:  Σ_t (C_t − V_φ(b̄_t)) log ψθ(ā_t | b̄_t) − λ_H H(ψθ(· | b̄_t)). The appendix writes the
+//!   actor gradient with (V_φ − C_t) for ascent; with costs, descending this loss lowers the
+//!   probability of intentions whose cost-to-go C_t exceeds the critic's estimate.
+//!
+//! C_t = Σ_{j ≥ t} c̃_j is the shaped cost-to-go (undiscounted, horizon H). Losses are averaged
+//! over the live (episode, step) pairs of the batch.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use burn::config::Config;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::{Rng as _, SeedableRng};
+
+use super::run::{MetricsCsv, Progress, RunDir, load_module, load_optim, save_module, save_optim};
+use crate::agents::learned::{ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input};
+use crate::eval::{EvalRow, run_agent};
+use crate::framework::{ExecutionPolicy, IntentionEnvConfig, Rng, Rollout, Task};
+use crate::han::assistant::HanAssistant;
+use crate::han::tasks::Split;
+use crate::han::world::World;
+use crate::model::{IntentionActor, IntentionCritic, IntentionPolicyConfig, legal_mask, masked_entropy, masked_log_prob};
+
+/// A2C hyper-parameters (Table 4 at `paper`).
+#[derive(Config, Debug, PartialEq)]
+pub struct A2cConfig {
+    /// Critic pre-training iterations (Table 4: 5 × 10³).
+    #[config(default = 5000)]
+    pub critic_pretrain_iterations: usize,
+    /// Joint actor-critic iterations (Table 4: 5 × 10⁴).
+    #[config(default = 50000)]
+    pub iterations: usize,
+    /// Episodes per iteration (Table 4: 32).
+    #[config(default = 32)]
+    pub batch_size: usize,
+    /// Adam learning rate of both actor and critic (Table 4: 10⁻⁵).
+    #[config(default = 1e-5)]
+    pub learning_rate: f64,
+    /// Entropy regularisation weight λ_H (Table 4: 0.001).
+    #[config(default = 0.001)]
+    pub entropy_weight: f64,
+    /// Evaluate (greedy) on the validation splits every this many joint iterations.
+    #[config(default = 5000)]
+    pub eval_every: usize,
+    /// Validation tasks per split at each evaluation.
+    #[config(default = 500)]
+    pub eval_tasks: usize,
+    /// Write a checkpoint every this many iterations (critic pre-training included).
+    #[config(default = 1000)]
+    pub checkpoint_every: usize,
+}
+
+/// Losses and rollout statistics of one iteration.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct A2cStats {
+    pub actor_loss: f32,
+    pub critic_loss: f32,
+    pub entropy: f32,
+    /// Mean Σ c̄_t and Σ c̃_t per episode.
+    pub cost: f32,
+    pub shaped_cost: f32,
+    pub success: f32,
+    /// Mean intentions per episode, by index.
+    pub counts: [f32; 5],
+}
+
+/// The trainable pair.
+#[derive(Clone, Debug)]
+pub struct ActorCritic {
+    pub actor: IntentionActor,
+    pub critic: IntentionCritic,
+}
+
+/// Per-step arrays of a rollout, padded to the batch: what the A2C losses need.
+pub struct Replay {
+    pub steps: Vec<StepInputs>,
+    /// `[t][i]` shaped cost-to-go C_t (0 where the episode has ended).
+    pub cost_to_go: Vec<Vec<f32>>,
+}
+
+/// Builds the cost-to-go table from the rollout's per-step records.
+pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize) -> Vec<Vec<f32>> {
+    let n = shaped.len();
+    let mut out = vec![vec![0.0f32; n]; steps];
+    for (i, costs) in shaped.iter().enumerate() {
+        let mut acc = 0.0f32;
+        for t in (0..costs.len().min(steps)).rev() {
+            acc += costs[t];
+            out[t][i] = acc;
+        }
+    }
+    out
+}
+
+/// The A2C losses over a replay: (actor loss, critic loss, mean entropy), each `[1]`.
+pub fn losses(ac: &ActorCritic, replay: &Replay, width: usize, entropy_weight: f64, device: &Device) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+    let mut actor_state = None;
+    let mut critic_state = None;
+    let alive_total: usize = replay.steps.iter().map(|s| s.alive.iter().filter(|&&a| a).count()).sum();
+    let norm = 1.0 / alive_total.max(1) as f32;
+    let mut actor_terms: Vec<Tensor<1>> = Vec::new();
+    let mut critic_terms: Vec<Tensor<1>> = Vec::new();
+    let mut entropy_terms: Vec<Tensor<1>> = Vec::new();
+    for (t, step) in replay.steps.iter().enumerate() {
+        let n = step.alive.len();
+        let input = batch_input(step, width, device);
+        let (logits, st) = ac.actor.step(input.clone(), actor_state.take());
+        actor_state = Some(st);
+        let (value, st) = ac.critic.step(input, critic_state.take());
+        critic_state = Some(st);
+        let alive = Tensor::<1>::from_data(TensorData::new(step.alive.iter().map(|&a| if a { norm } else { 0.0 }).collect::<Vec<f32>>(), [n]), device);
+        let ctg = Tensor::<1>::from_data(TensorData::new(replay.cost_to_go[t].clone(), [n]), device);
+        let legal = legal_mask(&step.legal, 5, device);
+        let actions = Tensor::<1, Int>::from_data(TensorData::new(step.action.iter().map(|&a| a as i64).collect::<Vec<_>>(), [n]), device);
+        let logp = masked_log_prob(logits.clone(), legal.clone(), actions);
+        let ent = masked_entropy(logits, legal);
+        let advantage = (ctg.clone() - value.clone().detach()) * alive.clone();
+        actor_terms.push((advantage * logp).sum() - (ent.clone() * alive.clone()).sum().mul_scalar(entropy_weight as f32));
+        let err = value - ctg;
+        critic_terms.push((err.clone() * err * alive.clone()).sum().mul_scalar(0.5));
+        entropy_terms.push((ent * alive).sum());
+    }
+    let sum = |v: Vec<Tensor<1>>| v.into_iter().reduce(|a, b| a + b).expect("a rollout has a step");
+    (sum(actor_terms), sum(critic_terms), sum(entropy_terms))
+}
+
+/// What a training run needs.
+pub struct TrainSpec<'a> {
+    pub world: &'a World,
+    pub assistant: HanAssistant,
+    pub env: IntentionEnvConfig,
+    pub train: Vec<Task<World>>,
+    /// Validation splits (name, tasks) evaluated every `eval_every` iterations.
+    pub val: Vec<(Split, Vec<Task<World>>)>,
+    pub model: IntentionPolicyConfig,
+    pub a2c: A2cConfig,
+    /// The skyline: π̂ fulfils subgoals perfectly.
+    pub skyline: bool,
+    pub seed: u64,
+    pub device: Device,
+    pub quiet: bool,
+}
+
+/// Columns of the training metrics CSV.
+pub const METRICS: [&str; 14] = [
+    "iteration", "phase", "actor_loss", "critic_loss", "entropy", "cost", "shaped_cost", "success", "cur", "goal", "sub", "do", "done",
+    "val_success",
+];
+
+/// The frozen π̂ as the execution policy of the intention phase (optionally the skyline).
+pub enum Exec {
+    Learned(LearnedExec),
+    Skyline(SkylineExec<LearnedExec>),
+}
+
+impl Exec {
+    pub fn new(exec: LearnedExec, skyline: bool) -> Self {
+        if skyline { Exec::Skyline(SkylineExec { inner: exec }) } else { Exec::Learned(exec) }
+    }
+
+    pub fn features(&self) -> Rc<RefCell<ExecFeatures>> {
+        match self {
+            Exec::Learned(e) => e.features.clone(),
+            Exec::Skyline(s) => s.inner.features.clone(),
+        }
+    }
+
+    pub fn as_policy(&mut self) -> &mut dyn ExecutionPolicy<World> {
+        match self {
+            Exec::Learned(e) => e,
+            Exec::Skyline(s) => s,
+        }
+    }
+}
+
+/// One A2C (or critic-only) iteration; returns the updated pair and its statistics.
+#[allow(clippy::too_many_arguments)]
+pub fn a2c_step(
+    ac: ActorCritic,
+    optim_actor: &mut burn::optim::ModuleOptimizer,
+    optim_critic: &mut burn::optim::ModuleOptimizer,
+    critic_only: bool,
+    spec: &TrainSpec,
+    exec: &mut Exec,
+    tasks: &[Task<World>],
+    ad: &Device,
+    rng: &mut Rng,
+) -> (ActorCritic, A2cStats) {
+    let feats = exec.features();
+    let width = feats.borrow().width;
+    let mut psi = LearnedIntention::new(ac.actor.valid(), spec.device.clone(), feats, true);
+    psi.record = true;
+    let mut rollout = Rollout::default();
+    let results = rollout.run(spec.world, &spec.assistant, &spec.env, tasks, &mut exec.as_policy(), &mut psi, rng, true);
+    let shaped: Vec<Vec<f32>> = results.iter().map(|r| r.steps.iter().map(|s| s.outcome.shaped_cost).collect()).collect();
+    let steps = std::mem::take(&mut psi.recorded);
+    let replay = Replay { cost_to_go: cost_to_go(&shaped, steps.len()), steps };
+    let (actor_loss, critic_loss, entropy) = losses(&ac, &replay, width, spec.a2c.entropy_weight, ad);
+    let scalar = |t: &Tensor<1>| t.clone().into_data().convert::<f32>().try_to_vec::<f32>().unwrap()[0];
+    let n = results.len() as f32;
+    let mut counts = [0.0f32; 5];
+    for r in &results {
+        for (c, &k) in counts.iter_mut().zip(&r.counts) {
+            *c += k as f32 / n;
+        }
+    }
+    let stats = A2cStats {
+        actor_loss: scalar(&actor_loss),
+        critic_loss: scalar(&critic_loss),
+        entropy: scalar(&entropy),
+        cost: results.iter().map(|r| r.total_cost).sum::<f32>() / n,
+        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>() / n,
+        success: results.iter().filter(|r| r.success).count() as f32 / n,
+        counts,
+    };
+    let ActorCritic { actor, critic } = ac;
+    let loss = if critic_only { critic_loss } else { actor_loss + critic_loss };
+    let mut grads = loss.backward();
+    let critic_grads = GradientsParams::from_module(&mut grads, &critic);
+    let critic = optim_critic.step(spec.a2c.learning_rate, critic, critic_grads);
+    let actor = if critic_only {
+        actor
+    } else {
+        let actor_grads = GradientsParams::from_module(&mut grads, &actor);
+        optim_actor.step(spec.a2c.learning_rate, actor, actor_grads)
+    };
+    (ActorCritic { actor, critic }, stats)
+}
+
+/// Greedy evaluation of ψθ on `tasks`.
+pub fn evaluate(actor: &IntentionActor, exec: &mut Exec, spec: &TrainSpec, tasks: &[Task<World>], split: Split, agent: &str) -> EvalRow {
+    let mut psi = LearnedIntention::new(actor.valid(), spec.device.clone(), exec.features(), false);
+    let mut rng = Rng::seed_from_u64(spec.seed ^ 0xe7a1);
+    let results = run_agent(spec.world, &spec.assistant, &spec.env, tasks, exec.as_policy(), &mut psi, &mut rng, 256, false);
+    EvalRow::from_results(agent, split, &results)
+}
+
+/// Runs (or resumes, or reuses) critic pre-training + A2C in `dir`.
+pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<IntentionActor> {
+    let cfg = &spec.a2c;
+    let ad = spec.device.clone().autodiff();
+    crate::model::backend::seed(&ad, spec.seed);
+    let fresh = ActorCritic { actor: spec.model.init_actor(&ad), critic: spec.model.init_critic(&ad) };
+    let progress = dir.progress()?;
+    if progress.done {
+        return Ok(load_module(fresh.actor, &dir.file("actor.bpk"))?.valid());
+    }
+    let mut optim_actor = AdamConfig::new().init();
+    let mut optim_critic = AdamConfig::new().init();
+    let start = progress.iteration;
+    let mut ac = if start > 0 {
+        optim_actor = load_optim(optim_actor, &dir.file("optim_actor.bpk"))?;
+        optim_critic = load_optim(optim_critic, &dir.file("optim_critic.bpk"))?;
+        ActorCritic {
+            actor: load_module(fresh.actor, &dir.file("checkpoint_actor.bpk"))?,
+            critic: load_module(fresh.critic, &dir.file("checkpoint_critic.bpk"))?,
+        }
+    } else {
+        fresh
+    };
+    anyhow::ensure!(!spec.train.is_empty(), "the training split is empty");
+    let total = cfg.critic_pretrain_iterations + cfg.iterations;
+    let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
+    let bar = if spec.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total as u64) };
+    bar.set_style(indicatif::ProgressStyle::with_template("train ψθ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]").unwrap());
+    bar.set_position(start as u64);
+    let mut batch: Vec<Task<World>> = Vec::with_capacity(cfg.batch_size);
+    for it in start..total {
+        let mut rng = Rng::seed_from_u64(spec.seed ^ 0xa2c ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        ad.seed(spec.seed.wrapping_add(it as u64));
+        batch.clear();
+        batch.extend((0..cfg.batch_size).map(|_| spec.train[rng.random_range(0..spec.train.len())].clone()));
+        let critic_only = it < cfg.critic_pretrain_iterations;
+        let (next, s) = a2c_step(ac, &mut optim_actor, &mut optim_critic, critic_only, spec, exec, &batch, &ad, &mut rng);
+        ac = next;
+        let done_it = it + 1;
+        let joint = done_it.saturating_sub(cfg.critic_pretrain_iterations);
+        let mut val = String::new();
+        if !critic_only && (joint % cfg.eval_every == 0 || done_it == total) {
+            let mut parts = Vec::new();
+            let mut sum = 0.0;
+            for (name, tasks) in &spec.val {
+                let take = &tasks[..tasks.len().min(cfg.eval_tasks)];
+                let row = evaluate(&ac.actor, exec, spec, take, *name, "learned_rl");
+                parts.push(format!("{} {:.1}%", name.name(), row.success));
+                sum += row.success;
+            }
+            val = format!("{:.2}", sum / spec.val.len().max(1) as f64);
+            bar.println(format!("iteration {done_it}: cost {:.3}, val success {}", s.cost, parts.join(", ")));
+        }
+        let c = s.counts;
+        metrics.push(&[
+            done_it.to_string(),
+            if critic_only { "critic".into() } else { "joint".into() },
+            format!("{:.5}", s.actor_loss),
+            format!("{:.5}", s.critic_loss),
+            format!("{:.4}", s.entropy),
+            format!("{:.4}", s.cost),
+            format!("{:.4}", s.shaped_cost),
+            format!("{:.4}", s.success),
+            format!("{:.3}", c[0]),
+            format!("{:.3}", c[1]),
+            format!("{:.3}", c[2]),
+            format!("{:.3}", c[3]),
+            format!("{:.3}", c[4]),
+            val,
+        ]);
+        bar.set_message(format!("cost {:.3} critic {:.3}", s.cost, s.critic_loss));
+        bar.inc(1);
+        if done_it % cfg.checkpoint_every == 0 || done_it == total {
+            save_module(ac.actor.clone(), &dir.file("checkpoint_actor.bpk"))?;
+            save_module(ac.critic.clone(), &dir.file("checkpoint_critic.bpk"))?;
+            save_optim(&optim_actor, &dir.file("optim_actor.bpk"))?;
+            save_optim(&optim_critic, &dir.file("optim_critic.bpk"))?;
+            metrics.flush()?;
+            dir.set_progress(&Progress { iteration: done_it, done: false })?;
+        }
+    }
+    bar.finish_and_clear();
+    save_module(ac.actor.clone(), &dir.file("actor.bpk"))?;
+    save_module(ac.critic.clone(), &dir.file("critic.bpk"))?;
+    dir.set_progress(&Progress { iteration: total, done: true })?;
+    Ok(ac.actor.valid())
+}

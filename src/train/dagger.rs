@@ -1,0 +1,377 @@
+//! DAgger pre-training of the execution policy π̂ (appendix "Training Algorithms" and
+//! "Representation of State Descriptions"; Ross et al. 2011).
+//!
+//! Each iteration rolls out a batch of pre-training tasks with a mixture of the learner and the
+//! shortest-path oracle π* (the oracle's action is executed with probability β_i, which decays
+//! linearly from 1 to 0 over `beta_decay` of the iterations), labels every visited state with
+//! π*'s action and takes one Adam step on the mean cross-entropy of the batch's trajectories
+//! (back-propagated through the belief b^s). This is the online form of DAgger used for
+//! sequence policies (e.g. VNLA, Nguyen et al. 2019): the aggregated data set is the stream of
+//! on-policy batches, and the loss keeps the belief's recurrence.
+//!
+//! Descriptions follow the appendix: d^s_t is the dense description with feature sets dropped
+//! (keep m ~ Uniform(min(5, M+1), M+1) of its M+1 sets); d^g is dense or sparse (target object +
+//! goal room) with equal probability, and when g₁ is adjacent to s₁ one third each of dense,
+//! sparse, and the next ground-truth action.
+
+use std::path::Path;
+
+use burn::config::Config;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::seq::SliceRandom;
+use rand::{Rng as _, SeedableRng};
+
+use super::run::{MetricsCsv, Progress, RunDir, load_module, load_optim, save_module, save_optim};
+use crate::agents::learned::LearnedExec;
+use crate::framework::{ExecInput, ExecView, ExecutionPolicy as _, Rng};
+use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative, room_feature};
+use crate::han::tasks::HanTask;
+use crate::han::world::{HanState, Tokens, World};
+use crate::model::{DescTensors, ExecutionPolicy, ExecutionPolicyConfig, action_cross_entropy_from, argmax_rows};
+
+/// DAgger hyper-parameters (Table 4 at `paper`).
+#[derive(Config, Debug, PartialEq)]
+pub struct DaggerConfig {
+    /// Training iterations (Table 4: 10⁵).
+    #[config(default = 100000)]
+    pub iterations: usize,
+    /// Episodes per iteration (Table 4: 32).
+    #[config(default = 32)]
+    pub batch_size: usize,
+    /// Adam learning rate (Table 4: 10⁻⁴).
+    #[config(default = 1e-4)]
+    pub learning_rate: f64,
+    /// Max. time steps per episode H (Table 4: 15).
+    #[config(default = 15)]
+    pub max_steps: usize,
+    /// Share of the iterations over which β (probability of executing π*'s action) decays from 1 to 0.
+    #[config(default = 0.5)]
+    pub beta_decay: f64,
+    /// Evaluate on the pre-training validation split every this many iterations.
+    #[config(default = 2000)]
+    pub eval_every: usize,
+    /// Pre-training validation tasks evaluated (at most the split's size).
+    #[config(default = 3000)]
+    pub eval_tasks: usize,
+    /// Write a checkpoint every this many iterations.
+    #[config(default = 1000)]
+    pub checkpoint_every: usize,
+}
+
+/// The d^g variants of pre-training.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum GoalVariant {
+    Dense,
+    /// Target object's feature set and the goal room's name only.
+    TargetAndRoom,
+    /// The Action feature set of the next ground-truth move.
+    NextAction,
+}
+
+/// Draws the d^g variant of the appendix for a task whose start is `d` hops from its goal.
+pub fn goal_variant(d: u8, rng: &mut Rng) -> GoalVariant {
+    if d == 1 {
+        [GoalVariant::Dense, GoalVariant::TargetAndRoom, GoalVariant::NextAction][rng.random_range(0..3)]
+    } else if rng.random::<bool>() {
+        GoalVariant::Dense
+    } else {
+        GoalVariant::TargetAndRoom
+    }
+}
+
+/// The feature sets of a pre-training d^g.
+pub fn goal_features(world: &World, house: u16, task: &HanTask, variant: GoalVariant, out: &mut Vec<FeatureSet>) {
+    out.clear();
+    let h = world.house(house);
+    match variant {
+        GoalVariant::Dense => world.features(HanDesc { house, node: task.goal, kind: DescKind::GoalDense, extra: 0 }, out),
+        GoalVariant::TargetAndRoom => {
+            let room = world.room_tokens[house as usize][h.room_of(task.goal) as usize];
+            out.push(room_feature(room));
+            let name = world.object_tokens[house as usize][task.target as usize];
+            out.push(relative(name, FeatureType::Object, h.pos(task.goal), h.spec.objects[task.target as usize].pos));
+        }
+        GoalVariant::NextAction => {
+            let next = h.next_hop(task.start, task.goal);
+            out.push(relative(Tokens::ACTION_GO, FeatureType::Action, h.pos(task.start), h.pos(next)));
+        }
+    }
+}
+
+/// Random feature dropping of d^s: keep m ~ Uniform(min(5, M+1), M+1) of the M+1 sets, in order.
+pub fn drop_features(dense: &[FeatureSet], rng: &mut Rng, out: &mut Vec<FeatureSet>) {
+    out.clear();
+    let total = dense.len();
+    if total == 0 {
+        return;
+    }
+    let m = rng.random_range(total.min(5)..=total);
+    let mut keep = rand::seq::index::sample(rng, total, m).into_vec();
+    keep.sort_unstable();
+    out.extend(keep.into_iter().map(|i| dense[i]));
+}
+
+/// π*'s action at `s` toward `g` as an index into `World::candidates(s)`.
+pub fn oracle_index(world: &World, s: HanState, goal: u16) -> usize {
+    let h = world.house(s.house);
+    let nb = h.neighbours(s.node);
+    if s.node == goal {
+        nb.len()
+    } else {
+        let next = h.next_hop(s.node, goal);
+        nb.iter().position(|&u| u == next).expect("next hop is a neighbour")
+    }
+}
+
+/// Statistics of one DAgger iteration.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct IterStats {
+    pub loss: f32,
+    /// Labelled states in the batch.
+    pub states: usize,
+    /// Share of learner moves that agreed with π*.
+    pub agreement: f32,
+}
+
+/// One DAgger iteration on `tasks` (house indices resolved). Returns the updated model.
+#[allow(clippy::too_many_arguments)]
+pub fn dagger_step(
+    model: ExecutionPolicy,
+    optim: &mut burn::optim::ModuleOptimizer,
+    cfg: &DaggerConfig,
+    world: &World,
+    tasks: &[(u16, &HanTask)],
+    beta: f64,
+    device: &Device,
+    rng: &mut Rng,
+) -> (ExecutionPolicy, IterStats) {
+    let b = tasks.len();
+    let vocab = model.vocab_size;
+    let mut goal_bufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
+    for (buf, &(house, task)) in goal_bufs.iter_mut().zip(tasks) {
+        let v = goal_variant(task.path_len, rng);
+        goal_features(world, house, task, v, buf);
+    }
+    let refs: Vec<&[FeatureSet]> = goal_bufs.iter().map(Vec::as_slice).collect();
+    let enc_goal_all = model.encode(DescTensors::from_descs(&refs, vocab, device));
+    let mut states: Vec<HanState> = tasks.iter().map(|&(house, t)| HanState { house, node: t.start }).collect();
+    let mut live: Vec<usize> = (0..b).collect();
+    let mut belief = model.initial_belief(b);
+    let mut enc_goal = enc_goal_all;
+    let mut losses: Vec<Tensor<1>> = Vec::new();
+    let mut weights: Vec<f32> = Vec::new();
+    let (mut agree, mut moves) = (0usize, 0usize);
+    let mut sbufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
+    let mut dense = Vec::new();
+    for _t in 0..cfg.max_steps {
+        if live.is_empty() {
+            break;
+        }
+        for (k, &i) in live.iter().enumerate() {
+            let s = states[i];
+            dense.clear();
+            world.features(HanDesc { house: s.house, node: s.node, kind: DescKind::StateDense, extra: 0 }, &mut dense);
+            drop_features(&dense, rng, &mut sbufs[k]);
+        }
+        let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
+        let enc_s = model.encode(DescTensors::from_descs(&srefs, vocab, device));
+        let cands: Vec<&[FeatureSet]> = live.iter().map(|&i| world.candidates(states[i])).collect();
+        let (new_belief, logits) = model.step(belief, &enc_s, &enc_goal, DescTensors::from_descs(&cands, vocab, device));
+        let targets: Vec<usize> = live.iter().map(|&i| oracle_index(world, states[i], tasks[i].1.goal)).collect();
+        let learner = argmax_rows(&logits);
+        losses.push(action_cross_entropy_from(logits, &targets, None));
+        weights.push(live.len() as f32);
+        let mut keep = Vec::with_capacity(live.len());
+        for (k, &i) in live.iter().enumerate() {
+            let act = if rng.random::<f64>() < beta { targets[k] } else { learner[k] };
+            let s = states[i];
+            let nb = world.house(s.house).neighbours(s.node);
+            if targets[k] < nb.len() {
+                moves += 1;
+                agree += usize::from(learner[k] == targets[k]);
+            }
+            if act < nb.len() {
+                states[i] = HanState { house: s.house, node: nb[act] };
+                keep.push(k);
+            }
+        }
+        if keep.len() < live.len() && !keep.is_empty() {
+            let idx = Tensor::<1, Int>::from_data(TensorData::new(keep.iter().map(|&k| k as i64).collect::<Vec<_>>(), [keep.len()]), device);
+            belief = new_belief.select(0, idx);
+            enc_goal = enc_goal.select(&keep);
+        } else {
+            belief = new_belief;
+        }
+        live = keep.iter().map(|&k| live[k]).collect();
+    }
+    let total: f32 = weights.iter().sum();
+    let loss = losses.into_iter().zip(&weights).map(|(l, &w)| l.mul_scalar(w / total)).reduce(|a, c| a + c).expect("at least one step");
+    let loss_value = loss.clone().into_data().convert::<f32>().try_to_vec::<f32>().unwrap()[0];
+    let grads = GradientsParams::from_grads(loss.backward(), &model);
+    let model = optim.step(cfg.learning_rate, model, grads);
+    (model, IterStats { loss: loss_value, states: total as usize, agreement: if moves == 0 { 1.0 } else { agree as f32 / moves as f32 } })
+}
+
+/// Greedy success rate of a frozen π̂ on `tasks`, alone (no assistance), with dense or sparse
+/// descriptions: it stops when a_done is its most probable action or after `max_steps` moves;
+/// success = it ends at the goal.
+pub fn exec_success(exec: &mut LearnedExec, world: &World, tasks: &[(u16, &HanTask)], dense: bool, max_steps: usize, batch: usize) -> f64 {
+    let mut rng = Rng::seed_from_u64(0);
+    let mut ok = 0usize;
+    for chunk in tasks.chunks(batch.max(1)) {
+        exec.reset(chunk.len());
+        let mut states: Vec<HanState> = chunk.iter().map(|&(house, t)| HanState { house, node: t.start }).collect();
+        let mut live: Vec<usize> = (0..chunk.len()).collect();
+        let mut views = vec![ExecView { best_move: None, wants_stop: false, top_prob: 0.0, entropy: 0.0 }; chunk.len()];
+        let mut first = true;
+        for _ in 0..=max_steps {
+            if live.is_empty() {
+                break;
+            }
+            let inputs: Vec<ExecInput<World>> = live
+                .iter()
+                .map(|&i| {
+                    let (house, t) = chunk[i];
+                    let s = states[i];
+                    let goal_desc = if dense {
+                        HanDesc { house, node: t.goal, kind: DescKind::GoalDense, extra: 0 }
+                    } else {
+                        t.to_task(house).goal_desc
+                    };
+                    let kind = if dense { DescKind::StateDense } else { DescKind::StateSparse };
+                    ExecInput {
+                        episode: i,
+                        state_desc: HanDesc { house, node: s.node, kind, extra: 0 },
+                        goal_desc,
+                        state: s,
+                        goal: HanState { house, node: t.goal },
+                        goal_changed: first,
+                        depth: 1,
+                    }
+                })
+                .collect();
+            first = false;
+            exec.step(world, &inputs, &mut rng, &mut views[..live.len()]);
+            let mut next = Vec::with_capacity(live.len());
+            for (k, &i) in live.iter().enumerate() {
+                match views[k].best_move {
+                    Some(m) if !views[k].wants_stop => {
+                        states[i] = HanState { house: states[i].house, node: m };
+                        next.push(i);
+                    }
+                    _ => {}
+                }
+            }
+            live = next;
+        }
+        ok += chunk.iter().zip(&states).filter(|((_, t), s)| s.node == t.goal).count();
+    }
+    ok as f64 / tasks.len().max(1) as f64
+}
+
+/// Everything `pretrain` needs.
+pub struct PretrainSpec<'a> {
+    pub world: &'a World,
+    pub train: Vec<(u16, &'a HanTask)>,
+    pub val: Vec<(u16, &'a HanTask)>,
+    pub model: ExecutionPolicyConfig,
+    pub dagger: DaggerConfig,
+    pub seed: u64,
+    /// Plain device of the chosen backend (training runs on its autodiff decorator).
+    pub device: Device,
+    /// ψθ's top-k, for the frozen π̂ handed back.
+    pub top_k: usize,
+    pub quiet: bool,
+}
+
+/// Columns of the pre-training metrics CSV.
+pub const METRICS: [&str; 7] = ["iteration", "loss", "agreement", "beta", "states", "val_success_dense", "val_success_sparse"];
+
+/// Runs (or resumes, or reuses) DAgger pre-training in `dir`; returns the trained π̂ on the
+/// plain device.
+pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPolicy> {
+    let cfg = &spec.dagger;
+    let ad = spec.device.clone().autodiff();
+    let model_path = dir.file("model.bpk");
+    let ckpt_path = dir.file("checkpoint.bpk");
+    let optim_path = dir.file("optim.bpk");
+    let progress = dir.progress()?;
+    crate::model::backend::seed(&ad, spec.seed);
+    let fresh = spec.model.init(&ad);
+    if progress.done {
+        return Ok(load_module(fresh, &model_path)?.valid());
+    }
+    let mut optim = AdamConfig::new().init();
+    let (mut model, start) = if progress.iteration > 0 {
+        optim = load_optim(optim, &optim_path)?;
+        (load_module(fresh, &ckpt_path)?, progress.iteration)
+    } else {
+        (fresh, 0)
+    };
+    let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
+    anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
+    let bar = if spec.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(cfg.iterations as u64) };
+    bar.set_style(indicatif::ProgressStyle::with_template("pretrain π̂ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]").unwrap());
+    bar.set_position(start as u64);
+    let mut order: Vec<usize> = Vec::new();
+    for it in start..cfg.iterations {
+        // Everything random in iteration `it` derives from (seed, it): resuming is exact.
+        let mut rng = Rng::seed_from_u64(spec.seed ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        ad.seed(spec.seed.wrapping_add(it as u64));
+        order.clear();
+        order.extend((0..cfg.batch_size).map(|_| rng.random_range(0..spec.train.len())));
+        let batch: Vec<(u16, &HanTask)> = order.iter().map(|&i| spec.train[i]).collect();
+        let beta = (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0);
+        let (m, stats) = dagger_step(model, &mut optim, cfg, spec.world, &batch, beta, &ad, &mut rng);
+        model = m;
+        let done_it = it + 1;
+        let eval = done_it % cfg.eval_every == 0 || done_it == cfg.iterations;
+        let (mut dense, mut sparse) = (String::new(), String::new());
+        if eval {
+            let mut exec = LearnedExec::new(model.valid(), spec.device.clone(), spec.top_k);
+            let mut val = spec.val.clone();
+            val.shuffle(&mut Rng::seed_from_u64(spec.seed));
+            val.truncate(cfg.eval_tasks);
+            let d = exec_success(&mut exec, spec.world, &val, true, cfg.max_steps, 256);
+            let s = exec_success(&mut exec, spec.world, &val, false, cfg.max_steps, 256);
+            bar.println(format!("iteration {done_it}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%", stats.loss, 100.0 * d, 100.0 * s));
+            dense = format!("{d:.4}");
+            sparse = format!("{s:.4}");
+        }
+        metrics.push(&[
+            done_it.to_string(),
+            format!("{:.5}", stats.loss),
+            format!("{:.4}", stats.agreement),
+            format!("{beta:.4}"),
+            stats.states.to_string(),
+            dense,
+            sparse,
+        ]);
+        bar.set_message(format!("loss {:.3}", stats.loss));
+        bar.inc(1);
+        if done_it % cfg.checkpoint_every == 0 || done_it == cfg.iterations {
+            checkpoint(&model, &optim, dir, &ckpt_path, &optim_path, &metrics, done_it)?;
+        }
+    }
+    bar.finish_and_clear();
+    save_module(model.clone(), &model_path)?;
+    dir.set_progress(&Progress { iteration: cfg.iterations, done: true })?;
+    Ok(model.valid())
+}
+
+fn checkpoint(
+    model: &ExecutionPolicy,
+    optim: &burn::optim::ModuleOptimizer,
+    dir: &RunDir,
+    ckpt: &Path,
+    optim_path: &Path,
+    metrics: &MetricsCsv,
+    iteration: usize,
+) -> anyhow::Result<()> {
+    save_module(model.clone(), ckpt)?;
+    save_optim(optim, optim_path)?;
+    metrics.flush()?;
+    dir.set_progress(&Progress { iteration, done: false })
+}
