@@ -21,7 +21,16 @@ fn bench(c: &mut Criterion) {
     let cfg = preset.env.clone();
 
     // (a) The step alone: a fixed cycle of intentions, a^do from the precomputed next hops.
-    let cycle = [Intention::Goal, Intention::Cur, Intention::Do, Intention::Sub, Intention::Do, Intention::Do, Intention::Cur, Intention::Do];
+    let cycle = [
+        Intention::Goal,
+        Intention::Cur,
+        Intention::Do,
+        Intention::Sub,
+        Intention::Do,
+        Intention::Do,
+        Intention::Cur,
+        Intention::Do,
+    ];
     let steps_per_iter = 1_000_000u64;
     let mut g = c.benchmark_group("intention_env");
     g.throughput(Throughput::Elements(steps_per_iter));
@@ -40,10 +49,19 @@ fn bench(c: &mut Criterion) {
                 }
                 let top = ep.stack.top().unwrap().goal;
                 let h = world.house(ep.state.house);
-                let a_do = Some(h.next_hop(ep.state.node, top.node)).filter(|&m| m != ep.state.node);
-                let mut it = if ep.state == top { Intention::Done } else { cycle[k % cycle.len()] };
+                let a_do =
+                    Some(h.next_hop(ep.state.node, top.node)).filter(|&m| m != ep.state.node);
+                let mut it = if ep.state == top {
+                    Intention::Done
+                } else {
+                    cycle[k % cycle.len()]
+                };
                 if !ep.mask(a_do.is_some()).contains(it) {
-                    it = if a_do.is_some() { Intention::Do } else { Intention::Done };
+                    it = if a_do.is_some() {
+                        Intention::Do
+                    } else {
+                        Intention::Done
+                    };
                 }
                 k += 1;
                 std::hint::black_box(ep.step(world, &assistant, &cfg, it, a_do, &mut rng));
@@ -55,11 +73,38 @@ fn bench(c: &mut Criterion) {
     let batch: Vec<_> = tasks.iter().take(256).cloned().collect();
     let mut rollout = Rollout::default();
     let mut rng = Rng::seed_from_u64(2);
-    let probe = rollout.run(world, &assistant, &cfg, &batch, &mut Oracle, &mut RuleAgent { kind: RuleKind::DenseGoalAndState }, &mut rng, false);
-    let steps: u64 = probe.iter().map(|r| r.counts.iter().sum::<u32>() as u64).sum();
+    let probe = rollout.run(
+        world,
+        &assistant,
+        &cfg,
+        &batch,
+        &mut Oracle,
+        &mut RuleAgent {
+            kind: RuleKind::DenseGoalAndState,
+        },
+        &mut rng,
+        false,
+    );
+    let steps: u64 = probe
+        .iter()
+        .map(|r| r.counts.iter().sum::<u32>() as u64)
+        .sum();
     g.throughput(Throughput::Elements(steps));
     g.bench_function("batched_rollout_256", |b| {
-        b.iter(|| rollout.run(world, &assistant, &cfg, &batch, &mut Oracle, &mut RuleAgent { kind: RuleKind::DenseGoalAndState }, &mut rng, false))
+        b.iter(|| {
+            rollout.run(
+                world,
+                &assistant,
+                &cfg,
+                &batch,
+                &mut Oracle,
+                &mut RuleAgent {
+                    kind: RuleKind::DenseGoalAndState,
+                },
+                &mut rng,
+                false,
+            )
+        })
     });
     g.finish();
     let mut g = c.benchmark_group("world");

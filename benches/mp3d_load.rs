@@ -13,7 +13,10 @@ fn main() {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mp3d"));
     if !dir.join("connectivity").is_dir() {
-        eprintln!("mp3d_load: no Matterport3D data at {} (set HARI_MP3D_DIR)", dir.display());
+        eprintln!(
+            "mp3d_load: no Matterport3D data at {} (set HARI_MP3D_DIR)",
+            dir.display()
+        );
         return;
     }
     let mut times = Vec::new();

@@ -19,17 +19,32 @@ use rand::{Rng as _, SeedableRng};
 
 fn peak_rss_mib() -> f64 {
     let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)).and_then(|k| k.parse::<f64>().ok()).unwrap_or(0.0) / 1024.0
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|k| k.parse::<f64>().ok())
+        .unwrap_or(0.0)
+        / 1024.0
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     let preset_name = args.first().cloned().unwrap_or_else(|| "paper".into());
     let iters: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3).max(2);
     let mut preset = Preset::load(&preset_name).unwrap();
     // The world and datasets only need to exist; the smallest procedural world is enough.
     preset.data = Preset::load("tiny").unwrap().data;
-    let p = Pipeline::new(preset, &WorldSource::Procedural, std::env::temp_dir().join("hari-bench-runs"), BackendKind::Flex, true).unwrap();
+    let p = Pipeline::new(
+        preset,
+        &WorldSource::Procedural,
+        std::env::temp_dir().join("hari-bench-runs"),
+        BackendKind::Flex,
+        true,
+    )
+    .unwrap();
     let world = &p.world.world;
     let device = p.backend.device();
     let ad = device.clone().autodiff();
@@ -37,13 +52,19 @@ fn main() {
     cfg.vocab_size = world.tokens.len();
     let mut model = cfg.init(&ad);
     let mut optim = AdamConfig::new().init();
-    let pre: Vec<(u16, &hari::han::tasks::HanTask)> =
-        p.dataset(Split::Pretrain).tasks.iter().map(|t| (world.house_index(&t.house).unwrap(), t)).collect();
+    let pre: Vec<(u16, &hari::han::tasks::HanTask)> = p
+        .dataset(Split::Pretrain)
+        .tasks
+        .iter()
+        .map(|t| (world.house_index(&t.house).unwrap(), t))
+        .collect();
     let mut rng = hari::framework::Rng::seed_from_u64(1);
     let dcfg = p.preset.dagger.clone();
     let (mut samples, mut secs) = (0usize, 0.0f64);
     for i in 0..iters {
-        let batch: Vec<_> = (0..dcfg.batch_size).map(|_| pre[rng.random_range(0..pre.len())]).collect();
+        let batch: Vec<_> = (0..dcfg.batch_size)
+            .map(|_| pre[rng.random_range(0..pre.len())])
+            .collect();
         let t = Instant::now();
         let (m, s) = dagger_step(model, &mut optim, &dcfg, world, &batch, 0.5, &ad, &mut rng);
         model = m;
@@ -78,15 +99,23 @@ fn main() {
         seed: 1,
         device: device.clone(),
         quiet: true,
+        stop_after: None,
     };
     let mut exec = Exec::new(p.learned_exec(&exec_model), false);
-    let mut ac = ActorCritic { actor: spec.model.init_actor(&ad), critic: spec.model.init_critic(&ad) };
+    let mut ac = ActorCritic {
+        actor: spec.model.init_actor(&ad),
+        critic: spec.model.init_critic(&ad),
+    };
     let (mut oa, mut oc) = (AdamConfig::new().init(), AdamConfig::new().init());
     let (mut steps, mut secs) = (0.0f64, 0.0f64);
     for i in 0..iters {
-        let batch: Vec<_> = (0..spec.a2c.batch_size).map(|_| spec.train[rng.random_range(0..spec.train.len())].clone()).collect();
+        let batch: Vec<_> = (0..spec.a2c.batch_size)
+            .map(|_| spec.train[rng.random_range(0..spec.train.len())].clone())
+            .collect();
         let t = Instant::now();
-        let (next, s): (ActorCritic, A2cStats) = a2c_step(ac, &mut oa, &mut oc, false, &spec, &mut exec, &batch, &ad, &mut rng);
+        let (next, s): (ActorCritic, A2cStats) = a2c_step(
+            ac, &mut oa, &mut oc, false, &spec, &mut exec, &batch, &ad, &mut rng,
+        );
         ac = next;
         if i > 0 {
             steps += s.counts.iter().map(|&c| f64::from(c)).sum::<f64>() * batch.len() as f64;

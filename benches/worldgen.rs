@@ -13,9 +13,13 @@ fn bench(c: &mut Criterion) {
     let n = preset.data.houses();
     let mut g = c.benchmark_group("worldgen");
     g.sample_size(10);
-    g.bench_function("generate_72_houses", |b| b.iter(|| generate_houses(&preset.generator, &vocab, n, preset.seed).len()));
+    g.bench_function("generate_72_houses", |b| {
+        b.iter(|| generate_houses(&preset.generator, &vocab, n, preset.seed).len())
+    });
     let specs = generate_houses(&preset.generator, &vocab, n, preset.seed);
-    g.bench_function("build_world_72_houses", |b| b.iter(|| World::build(specs.clone()).unwrap().houses.len()));
+    g.bench_function("build_world_72_houses", |b| {
+        b.iter(|| World::build(specs.clone()).unwrap().houses.len())
+    });
     g.finish();
 }
 

@@ -73,30 +73,44 @@ impl Preset {
         }
         let path = Path::new(name_or_path);
         if path.extension().is_some_and(|e| e == "toml") || path.exists() {
-            let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read preset file", path.display()))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read preset file", path.display()))?;
             return Self::parse(&text, &path.display().to_string());
         }
         let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-        bail!("unknown preset '{name_or_path}': expected one of {} or a path to a .toml file", names.join(", "))
+        bail!(
+            "unknown preset '{name_or_path}': expected one of {} or a path to a .toml file",
+            names.join(", ")
+        )
     }
 
     /// Parses and validates preset TOML; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
-        let value: toml::Table = toml::from_str(text).with_context(|| format!("{origin}: not valid TOML"))?;
-        let reference = toml::Table::try_from(Preset::new("reference".into())).expect("presets serialise to TOML");
+        let value: toml::Table =
+            toml::from_str(text).with_context(|| format!("{origin}: not valid TOML"))?;
+        let reference = toml::Table::try_from(Preset::new("reference".into()))
+            .expect("presets serialise to TOML");
         check_keys(&value, &reference, "", origin)?;
         // Fields a preset leaves out take their defaults (burn's Config derive needs them all).
         let mut merged = reference;
         merge(&mut merged, value);
-        let preset: Preset = merged.try_into().with_context(|| format!("{origin}: a field has the wrong type"))?;
-        preset.validate().with_context(|| format!("{origin}: invalid value"))?;
+        let preset: Preset = merged
+            .try_into()
+            .with_context(|| format!("{origin}: a field has the wrong type"))?;
+        preset
+            .validate()
+            .with_context(|| format!("{origin}: invalid value"))?;
         Ok(preset)
     }
 
     /// Checks every value that has a valid range.
     pub fn validate(&self) -> anyhow::Result<()> {
-        self.env.validate().map_err(|e| anyhow::anyhow!("env.{e}"))?;
-        self.data.validate().map_err(|e| anyhow::anyhow!("data: {e}"))?;
+        self.env
+            .validate()
+            .map_err(|e| anyhow::anyhow!("env.{e}"))?;
+        self.data
+            .validate()
+            .map_err(|e| anyhow::anyhow!("data: {e}"))?;
         if self.l_max == 0 {
             bail!("l_max = 0: expected l_max ≥ 1 (a subgoal must be a step ahead)");
         }
@@ -108,7 +122,11 @@ impl Preset {
             );
         }
         if self.exec_model.hidden % self.exec_model.heads != 0 {
-            bail!("exec_model.hidden = {} is not divisible by exec_model.heads = {}", self.exec_model.hidden, self.exec_model.heads);
+            bail!(
+                "exec_model.hidden = {} is not divisible by exec_model.heads = {}",
+                self.exec_model.hidden,
+                self.exec_model.heads
+            );
         }
         for (name, v) in [
             ("dagger.iterations", self.dagger.iterations),
@@ -149,12 +167,24 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 /// Rejects keys that the reference table does not have, naming the full dotted key.
-fn check_keys(value: &toml::Table, reference: &toml::Table, prefix: &str, origin: &str) -> anyhow::Result<()> {
+fn check_keys(
+    value: &toml::Table,
+    reference: &toml::Table,
+    prefix: &str,
+    origin: &str,
+) -> anyhow::Result<()> {
     for (k, v) in value {
-        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         let Some(r) = reference.get(k) else {
             let known: Vec<&str> = reference.keys().map(String::as_str).collect();
-            bail!("{origin}: unknown field '{key}' (known here: {})", known.join(", "));
+            bail!(
+                "{origin}: unknown field '{key}' (known here: {})",
+                known.join(", ")
+            );
         };
         if let (toml::Value::Table(vt), toml::Value::Table(rt)) = (v, r) {
             check_keys(vt, rt, &key, origin)?;

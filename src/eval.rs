@@ -7,7 +7,8 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::framework::{
-    EpisodeEnd, EpisodeResult, ExecutionPolicy, Intention, IntentionEnvConfig, IntentionPolicy, Rng, Rollout, Task,
+    EpisodeEnd, EpisodeResult, ExecutionPolicy, Intention, IntentionEnvConfig, IntentionPolicy,
+    Rng, Rollout, Task,
 };
 use crate::han::assistant::HanAssistant;
 use crate::han::tasks::{Dataset, Split, write_atomic};
@@ -36,7 +37,8 @@ pub struct EvalRow {
 impl EvalRow {
     pub fn from_results(agent: &str, split: Split, results: &[EpisodeResult<World>]) -> Self {
         let n = results.len().max(1) as f64;
-        let mean = |f: &dyn Fn(&EpisodeResult<World>) -> f64| results.iter().map(f).sum::<f64>() / n;
+        let mean =
+            |f: &dyn Fn(&EpisodeResult<World>) -> f64| results.iter().map(f).sum::<f64>() / n;
         let count = |i: Intention| mean(&|r| r.counts[i.index()] as f64);
         EvalRow {
             agent: agent.to_string(),
@@ -71,7 +73,16 @@ pub fn run_agent<P: ExecutionPolicy<World> + ?Sized, Q: IntentionPolicy + ?Sized
     let mut out = Vec::with_capacity(tasks.len());
     for chunk in tasks.chunks(batch.max(1)) {
         let (mut e, mut p) = (&mut *exec, &mut *policy);
-        out.extend(rollout.run(world, assistant, cfg, chunk, &mut e, &mut p, rng, record_steps));
+        out.extend(rollout.run(
+            world,
+            assistant,
+            cfg,
+            chunk,
+            &mut e,
+            &mut p,
+            rng,
+            record_steps,
+        ));
     }
     out
 }
@@ -158,7 +169,12 @@ pub fn write_trace(
             stack_size: cfg.stack_size,
             horizon: cfg.horizon,
             l_max,
-            costs: TraceCosts { cur: cfg.costs.cur, goal: cfg.costs.goal, sub: cfg.costs.sub, r#do: cfg.costs.do_ },
+            costs: TraceCosts {
+                cur: cfg.costs.cur,
+                goal: cfg.costs.goal,
+                sub: cfg.costs.sub,
+                r#do: cfg.costs.do_,
+            },
             steps,
             end: r.end,
             final_node: r.final_state.node,
@@ -180,7 +196,16 @@ pub fn table(rows: &[EvalRow]) -> String {
     for r in rows {
         s += &format!(
             "{:<26} {:<16} {:>6} {:>8.1} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2}\n",
-            r.agent, r.split, r.episodes, r.success, r.cur, r.goal, r.sub, r.r#do, r.done, r.task_error
+            r.agent,
+            r.split,
+            r.episodes,
+            r.success,
+            r.cur,
+            r.goal,
+            r.sub,
+            r.r#do,
+            r.done,
+            r.task_error
         );
     }
     s

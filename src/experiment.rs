@@ -19,7 +19,9 @@ use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
 use crate::agents::uncertainty::{Signal, ThresholdAgent};
 use crate::config::Preset;
 use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv};
-use crate::framework::{Costs, EpisodeResult, Intention, IntentionEnvConfig, IntentionPolicy, Rng, Task};
+use crate::framework::{
+    Costs, EpisodeResult, Intention, IntentionEnvConfig, IntentionPolicy, Rng, Task,
+};
 use crate::han::assistant::HanAssistant;
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::tasks::{Dataset, HanTask, Split, write_atomic};
@@ -72,14 +74,30 @@ pub struct Pipeline {
 }
 
 impl Pipeline {
-    pub fn new(preset: Preset, source: &WorldSource, runs: PathBuf, backend: BackendKind, quiet: bool) -> anyhow::Result<Self> {
+    pub fn new(
+        preset: Preset,
+        source: &WorldSource,
+        runs: PathBuf,
+        backend: BackendKind,
+        quiet: bool,
+    ) -> anyhow::Result<Self> {
         let world = load_world(&preset, source)?;
         let datasets = datasets(&preset, &world)?;
-        Ok(Pipeline { preset, world, datasets, runs, backend, quiet })
+        Ok(Pipeline {
+            preset,
+            world,
+            datasets,
+            runs,
+            backend,
+            quiet,
+        })
     }
 
     pub fn dataset(&self, s: Split) -> &Dataset {
-        self.datasets.iter().find(|d| d.header.split == s).expect("all nine splits are built")
+        self.datasets
+            .iter()
+            .find(|d| d.header.split == s)
+            .expect("all nine splits are built")
     }
 
     fn resolved(&self, s: Split) -> anyhow::Result<Vec<(u16, &HanTask)>> {
@@ -87,7 +105,14 @@ impl Pipeline {
         self.dataset(s)
             .tasks
             .iter()
-            .map(|t| Ok((w.house_index(&t.house).with_context(|| format!("task {} names unknown house {}", t.id, t.house))?, t)))
+            .map(|t| {
+                Ok((
+                    w.house_index(&t.house).with_context(|| {
+                        format!("task {} names unknown house {}", t.id, t.house)
+                    })?,
+                    t,
+                ))
+            })
             .collect()
     }
 
@@ -130,6 +155,7 @@ impl Pipeline {
             device: self.backend.device(),
             top_k: self.preset.intent_model.top_k,
             quiet: self.quiet,
+            stop_after: None,
         };
         if !self.quiet {
             eprintln!("π̂ pre-training: {}", dir.path.display());
@@ -138,7 +164,11 @@ impl Pipeline {
     }
 
     pub fn learned_exec(&self, model: &ExecModel) -> LearnedExec {
-        LearnedExec::new(model.clone(), self.backend.device(), self.preset.intent_model.top_k)
+        LearnedExec::new(
+            model.clone(),
+            self.backend.device(),
+            self.preset.intent_model.top_k,
+        )
     }
 
     /// ψθ trained in `v` (or loaded).
@@ -165,20 +195,31 @@ impl Pipeline {
             assistant: HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?,
             env,
             train: self.tasks(Split::Train)?,
-            val: Split::VAL.iter().map(|&s| Ok((s, self.tasks(s)?))).collect::<anyhow::Result<_>>()?,
+            val: Split::VAL
+                .iter()
+                .map(|&s| Ok((s, self.tasks(s)?)))
+                .collect::<anyhow::Result<_>>()?,
             model: self.preset.intent_model.clone(),
             a2c: self.preset.a2c.clone(),
             skyline: v.skyline,
             seed: self.preset.seed,
             device: self.backend.device(),
             quiet: self.quiet,
+            stop_after: None,
         };
         let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
         train(&spec, &mut exec, &dir)
     }
 
     /// Runs `policy` on split `s` with π̂ (skyline optional) in `v`.
-    pub fn evaluate(&self, exec_model: &ExecModel, v: &Variant, s: Split, policy: &mut dyn AgentFactory, record: bool) -> anyhow::Result<Vec<EpisodeResult<World>>> {
+    pub fn evaluate(
+        &self,
+        exec_model: &ExecModel,
+        v: &Variant,
+        s: Split,
+        policy: &mut dyn AgentFactory,
+        record: bool,
+    ) -> anyhow::Result<Vec<EpisodeResult<World>>> {
         let env = v.env(&self.preset);
         let assistant = HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?;
         let tasks = self.tasks(s)?;
@@ -186,7 +227,17 @@ impl Pipeline {
         let mut psi = policy.make(&exec);
         // Every (agent, split) pair draws from its own stream.
         let mut rng = Rng::seed_from_u64(self.preset.seed ^ ((s as u64) << 8));
-        Ok(run_agent(&self.world.world, &assistant, &env, &tasks, exec.as_policy(), &mut *psi, &mut rng, self.preset.eval_batch, record))
+        Ok(run_agent(
+            &self.world.world,
+            &assistant,
+            &env,
+            &tasks,
+            exec.as_policy(),
+            &mut *psi,
+            &mut rng,
+            self.preset.eval_batch,
+            record,
+        ))
     }
 }
 
@@ -212,7 +263,12 @@ pub struct Learned<'a> {
 
 impl AgentFactory for Learned<'_> {
     fn make(&mut self, exec: &Exec) -> Box<dyn IntentionPolicy> {
-        Box::new(LearnedIntention::new(self.actor.clone(), self.device.clone(), exec.features(), false))
+        Box::new(LearnedIntention::new(
+            self.actor.clone(),
+            self.device.clone(),
+            exec.features(),
+            false,
+        ))
     }
 }
 
@@ -230,8 +286,19 @@ pub fn variant_name(v: &Variant) -> String {
 /// Mean counts of Cur, Goal, Sub, Do over results (the random baseline's budgets).
 pub fn mean_budgets(results: &[EpisodeResult<World>]) -> Budgets {
     let n = results.len().max(1) as f32;
-    let m = |i: Intention| results.iter().map(|r| r.counts[i.index()] as f32).sum::<f32>() / n;
-    Budgets { cur: m(Intention::Cur), goal: m(Intention::Goal), sub: m(Intention::Sub), r#do: m(Intention::Do) }
+    let m = |i: Intention| {
+        results
+            .iter()
+            .map(|r| r.counts[i.index()] as f32)
+            .sum::<f32>()
+            / n
+    };
+    Budgets {
+        cur: m(Intention::Cur),
+        goal: m(Intention::Goal),
+        sub: m(Intention::Sub),
+        r#do: m(Intention::Do),
+    }
 }
 
 fn mean_cost(results: &[EpisodeResult<World>]) -> f64 {
@@ -268,9 +335,15 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     let base = Variant::of(&p.preset);
     let device = p.backend.device();
     let ours = p.trained(&exec, &base)?;
-    let unco = Variant { uncooperative: true, ..base.clone() };
+    let unco = Variant {
+        uncooperative: true,
+        ..base.clone()
+    };
     let unco_actor = p.trained(&exec, &unco)?;
-    let sky = Variant { skyline: true, ..base.clone() };
+    let sky = Variant {
+        skyline: true,
+        ..base.clone()
+    };
     let sky_actor = p.trained(&exec, &sky)?;
 
     // Tuning on validation: the random baseline's budgets and the uncertainty thresholds.
@@ -278,7 +351,16 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     let mut fig_rows: Vec<EvalRow> = Vec::new();
     let mut env_results: Vec<EpisodeResult<World>> = Vec::new();
     for s in Split::VAL {
-        let r = p.evaluate(&exec, &base, s, &mut Learned { actor: &ours, device: device.clone() }, true)?;
+        let r = p.evaluate(
+            &exec,
+            &base,
+            s,
+            &mut Learned {
+                actor: &ours,
+                device: device.clone(),
+            },
+            true,
+        )?;
         fig_rows.push(EvalRow::from_results("learned_rl", s, &r));
         val_results.extend(r.iter().cloned());
         if s == Split::ValUnseenEnv {
@@ -293,8 +375,18 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
             for tau in ThresholdAgent::grid(signal) {
                 let mut all = Vec::new();
                 for s in Split::VAL {
-                    let agent = ThresholdAgent { signal, threshold: tau, request };
-                    all.extend(p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>), false)?);
+                    let agent = ThresholdAgent {
+                        signal,
+                        threshold: tau,
+                        request,
+                    };
+                    all.extend(p.evaluate(
+                        &exec,
+                        &base,
+                        s,
+                        &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>),
+                        false,
+                    )?);
                 }
                 let c = mean_cost(&all);
                 if c < best.1 {
@@ -308,29 +400,90 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     let mut rows: Vec<EvalRow> = Vec::new();
     for s in Split::TEST {
         for kind in RuleKind::ALL {
-            let r = p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(RuleAgent { kind }) as Box<dyn IntentionPolicy>), false)?;
+            let r = p.evaluate(
+                &exec,
+                &base,
+                s,
+                &mut Fixed(move || Box::new(RuleAgent { kind }) as Box<dyn IntentionPolicy>),
+                false,
+            )?;
             rows.push(EvalRow::from_results(kind.name(), s, &r));
         }
-        let r = p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(RandomBudgets::new(budgets).expect("budgets ≥ 0")) as Box<dyn IntentionPolicy>), false)?;
+        let r = p.evaluate(
+            &exec,
+            &base,
+            s,
+            &mut Fixed(move || {
+                Box::new(RandomBudgets::new(budgets).expect("budgets ≥ 0"))
+                    as Box<dyn IntentionPolicy>
+            }),
+            false,
+        )?;
         rows.push(EvalRow::from_results("random_matched", s, &r));
         for &(signal, request, tau, _) in &thresholds {
-            let agent = ThresholdAgent { signal, threshold: tau, request };
-            let r = p.evaluate(&exec, &base, s, &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>), false)?;
-            rows.push(EvalRow::from_results(&ThresholdAgent::name(signal, request), s, &r));
+            let agent = ThresholdAgent {
+                signal,
+                threshold: tau,
+                request,
+            };
+            let r = p.evaluate(
+                &exec,
+                &base,
+                s,
+                &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>),
+                false,
+            )?;
+            rows.push(EvalRow::from_results(
+                &ThresholdAgent::name(signal, request),
+                s,
+                &r,
+            ));
         }
-        let r = p.evaluate(&exec, &base, s, &mut Learned { actor: &ours, device: device.clone() }, false)?;
+        let r = p.evaluate(
+            &exec,
+            &base,
+            s,
+            &mut Learned {
+                actor: &ours,
+                device: device.clone(),
+            },
+            false,
+        )?;
         rows.push(EvalRow::from_results("learned_rl", s, &r));
-        let r = p.evaluate(&exec, &unco, s, &mut Learned { actor: &unco_actor, device: device.clone() }, false)?;
+        let r = p.evaluate(
+            &exec,
+            &unco,
+            s,
+            &mut Learned {
+                actor: &unco_actor,
+                device: device.clone(),
+            },
+            false,
+        )?;
         rows.push(EvalRow::from_results("learned_rl_uncooperative", s, &r));
-        let r = p.evaluate(&exec, &sky, s, &mut Learned { actor: &sky_actor, device: device.clone() }, false)?;
+        let r = p.evaluate(
+            &exec,
+            &sky,
+            s,
+            &mut Learned {
+                actor: &sky_actor,
+                device: device.clone(),
+            },
+            false,
+        )?;
         rows.push(EvalRow::from_results("skyline_perfect_subgoals", s, &r));
     }
     write_csv(&out.join("table1_test_long.csv"), &rows)?;
     write_text(&out.join("table1_test.csv"), &paper_shape(&rows))?;
     let mut notes = stamp(p, "main");
-    notes.push_str(&format!("\n# random_matched budgets (learned_rl's mean counts on validation): {budgets:?}\n"));
+    notes.push_str(&format!(
+        "\n# random_matched budgets (learned_rl's mean counts on validation): {budgets:?}\n"
+    ));
     for (signal, request, tau, cost) in &thresholds {
-        notes.push_str(&format!("# {}: threshold {tau} (validation mean cost {cost:.3})\n", ThresholdAgent::name(*signal, *request)));
+        notes.push_str(&format!(
+            "# {}: threshold {tau} (validation mean cost {cost:.3})\n",
+            ThresholdAgent::name(*signal, *request)
+        ));
     }
     write_text(&out.join("table1_config.txt"), &notes)?;
     if !p.quiet {
@@ -339,10 +492,23 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     }
 
     // Figure 2a: requests per validation split; 2b: share of each request by time step.
-    let groups: Vec<String> = ["Cur", "Goal", "Sub", "Do"].iter().map(|s| s.to_string()).collect();
+    let groups: Vec<String> = ["Cur", "Goal", "Sub", "Do"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let series: Vec<String> = fig_rows.iter().map(|r| r.split.clone()).collect();
-    let values: Vec<Vec<f64>> = fig_rows.iter().map(|r| vec![r.cur, r.goal, r.sub, r.r#do]).collect();
-    crate::plot::grouped_bars(&out.join("figure2a_actions_per_split.png"), "learned-RL ψθ: requests per episode (validation)", "mean count per episode", &groups, &series, &values)?;
+    let values: Vec<Vec<f64>> = fig_rows
+        .iter()
+        .map(|r| vec![r.cur, r.goal, r.sub, r.r#do])
+        .collect();
+    crate::plot::grouped_bars(
+        &out.join("figure2a_actions_per_split.png"),
+        "learned-RL ψθ: requests per episode (validation)",
+        "mean count per episode",
+        &groups,
+        &series,
+        &values,
+    )?;
     let env = base.env(&p.preset);
     let h = env.horizon;
     let mut share = vec![vec![0.0f64; h]; 4];
@@ -352,7 +518,15 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
             let t = st.t as usize;
             if t < h {
                 totals[t] += 1.0;
-                if let Some(k) = [Intention::Cur, Intention::Goal, Intention::Sub, Intention::Do].iter().position(|&a| a == st.outcome.asked) {
+                if let Some(k) = [
+                    Intention::Cur,
+                    Intention::Goal,
+                    Intention::Sub,
+                    Intention::Do,
+                ]
+                .iter()
+                .position(|&a| a == st.outcome.asked)
+                {
                     share[k][t] += 1.0;
                 }
             }
@@ -360,11 +534,40 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     }
     let last = totals.iter().rposition(|&n| n >= 5.0).map_or(1, |t| t + 1);
     let xs: Vec<f64> = (1..=last).map(|t| t as f64).collect();
-    let ys: Vec<Vec<f64>> = share.iter().map(|row| (0..last).map(|t| if totals[t] > 0.0 { row[t] / totals[t] } else { 0.0 }).collect()).collect();
-    crate::plot::lines(&out.join("figure2b_actions_over_time.png"), "learned-RL ψθ on val UnseenEnv: intention share by step", "time step t", "share of live episodes", &xs, &groups, &ys)?;
+    let ys: Vec<Vec<f64>> = share
+        .iter()
+        .map(|row| {
+            (0..last)
+                .map(|t| {
+                    if totals[t] > 0.0 {
+                        row[t] / totals[t]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    crate::plot::lines(
+        &out.join("figure2b_actions_over_time.png"),
+        "learned-RL ψθ on val UnseenEnv: intention share by step",
+        "time step t",
+        "share of live episodes",
+        &xs,
+        &groups,
+        &ys,
+    )?;
     let mut csv = String::from("t,cur,goal,sub,do,live_episodes\n");
     for t in 0..last {
-        csv.push_str(&format!("{},{:.4},{:.4},{:.4},{:.4},{}\n", t + 1, ys[0][t], ys[1][t], ys[2][t], ys[3][t], totals[t]));
+        csv.push_str(&format!(
+            "{},{:.4},{:.4},{:.4},{:.4},{}\n",
+            t + 1,
+            ys[0][t],
+            ys[1][t],
+            ys[2][t],
+            ys[3][t],
+            totals[t]
+        ));
     }
     write_text(&out.join("figure2b_actions_over_time.csv"), &csv)?;
     write_csv(&out.join("figure2a_actions_per_split.csv"), &fig_rows)?;
@@ -380,12 +583,20 @@ pub fn paper_shape(rows: &[EvalRow]) -> String {
             agents.push(&r.agent);
         }
     }
-    let mut out = String::from("agent,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n");
+    let mut out = String::from(
+        "agent,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n",
+    );
     for a in agents {
         let mine: Vec<&EvalRow> = rows.iter().filter(|r| r.agent == a).collect();
-        let succ = |suffix: &str| mine.iter().find(|r| r.split.ends_with(suffix)).map_or(String::new(), |r| format!("{:.1}", r.success));
+        let succ = |suffix: &str| {
+            mine.iter()
+                .find(|r| r.split.ends_with(suffix))
+                .map_or(String::new(), |r| format!("{:.1}", r.success))
+        };
         let n = mine.len().max(1) as f64;
-        let m = |f: &dyn Fn(&EvalRow) -> f64| format!("{:.1}", mine.iter().map(|r| f(r)).sum::<f64>() / n);
+        let m = |f: &dyn Fn(&EvalRow) -> f64| {
+            format!("{:.1}", mine.iter().map(|r| f(r)).sum::<f64>() / n)
+        };
         out.push_str(&format!(
             "{a},{},{},{},{},{},{},{}\n",
             succ("unseen_str"),
@@ -406,13 +617,27 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     let exec = p.pretrained()?;
     let device = p.backend.device();
     let mut rows = Vec::new();
-    let mut text = String::from("stack_size,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n");
+    let mut text = String::from(
+        "stack_size,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n",
+    );
     for l in 1..=3 {
-        let v = Variant { stack_size: l, ..Variant::of(&p.preset) };
+        let v = Variant {
+            stack_size: l,
+            ..Variant::of(&p.preset)
+        };
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for s in Split::VAL {
-            let r = p.evaluate(&exec, &v, s, &mut Learned { actor: &actor, device: device.clone() }, false)?;
+            let r = p.evaluate(
+                &exec,
+                &v,
+                s,
+                &mut Learned {
+                    actor: &actor,
+                    device: device.clone(),
+                },
+                false,
+            )?;
             mine.push(EvalRow::from_results(&format!("learned_rl_L{l}"), s, &r));
         }
         let line = paper_shape(&mine);
@@ -442,27 +667,66 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     let mut actions = vec![Vec::new(); 4];
     let mut csv = String::from("cost,split,success,cur,goal,sub,do\n");
     for &c in &COSTS {
-        let v = Variant { costs: Costs::uniform(c), ..Variant::of(&p.preset) };
+        let v = Variant {
+            costs: Costs::uniform(c),
+            ..Variant::of(&p.preset)
+        };
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for (k, s) in Split::VAL.into_iter().enumerate() {
-            let r = p.evaluate(&exec, &v, s, &mut Learned { actor: &actor, device: device.clone() }, false)?;
+            let r = p.evaluate(
+                &exec,
+                &v,
+                s,
+                &mut Learned {
+                    actor: &actor,
+                    device: device.clone(),
+                },
+                false,
+            )?;
             let row = EvalRow::from_results(&format!("learned_rl_cost{c}"), s, &r);
             success[k].push(row.success);
-            csv.push_str(&format!("{c},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n", row.split, row.success, row.cur, row.goal, row.sub, row.r#do));
+            csv.push_str(&format!(
+                "{c},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n",
+                row.split, row.success, row.cur, row.goal, row.sub, row.r#do
+            ));
             mine.push(row);
         }
         let n = mine.len() as f64;
-        for (a, f) in actions.iter_mut().zip([|r: &EvalRow| r.cur, |r: &EvalRow| r.goal, |r: &EvalRow| r.sub, |r: &EvalRow| r.r#do]) {
+        for (a, f) in actions.iter_mut().zip([
+            |r: &EvalRow| r.cur,
+            |r: &EvalRow| r.goal,
+            |r: &EvalRow| r.sub,
+            |r: &EvalRow| r.r#do,
+        ]) {
             a.push(mine.iter().map(f).sum::<f64>() / n);
         }
         rows.extend(mine);
     }
     let xs: Vec<f64> = COSTS.iter().map(|&c| f64::from(c)).collect();
     let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
-    crate::plot::lines(&out.join("figure3a_cost_vs_success.png"), "Effect of cost on success (validation)", "cost of each Cur/Goal/Sub/Do", "success rate (%)", &xs, &split_names, &success)?;
-    let names: Vec<String> = ["Cur", "Goal", "Sub", "Do"].iter().map(|s| s.to_string()).collect();
-    crate::plot::lines(&out.join("figure3b_cost_vs_actions.png"), "Effect of cost on actions (validation)", "cost of each Cur/Goal/Sub/Do", "mean count per episode", &xs, &names, &actions)?;
+    crate::plot::lines(
+        &out.join("figure3a_cost_vs_success.png"),
+        "Effect of cost on success (validation)",
+        "cost of each Cur/Goal/Sub/Do",
+        "success rate (%)",
+        &xs,
+        &split_names,
+        &success,
+    )?;
+    let names: Vec<String> = ["Cur", "Goal", "Sub", "Do"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    crate::plot::lines(
+        &out.join("figure3b_cost_vs_actions.png"),
+        "Effect of cost on actions (validation)",
+        "cost of each Cur/Goal/Sub/Do",
+        "mean count per episode",
+        &xs,
+        &names,
+        &actions,
+    )?;
     write_text(&out.join("figure3_cost.csv"), &csv)?;
     write_text(&out.join("figure3_config.txt"), &stamp(p, "cost"))?;
     if !p.quiet {

@@ -11,9 +11,13 @@ static FONT: Once = Once::new();
 
 fn font() {
     FONT.call_once(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, include_bytes!("../assets/DejaVuSans.ttf"))
-            .map_err(|_| ())
-            .expect("embedded font parses");
+        plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../assets/DejaVuSans.ttf"),
+        )
+        .map_err(|_| ())
+        .expect("embedded font parses");
     });
 }
 
@@ -31,13 +35,26 @@ fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> anyhow::Error 
 }
 
 /// Grouped bars: one group per `groups` entry, one bar per series (`values[series][group]`).
-pub fn grouped_bars(path: &Path, title: &str, y_label: &str, groups: &[String], series: &[String], values: &[Vec<f64>]) -> anyhow::Result<()> {
+pub fn grouped_bars(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    groups: &[String],
+    series: &[String],
+    values: &[Vec<f64>],
+) -> anyhow::Result<()> {
     font();
     let tmp = path.with_extension("tmp.png");
     {
         let root = BitMapBackend::new(&tmp, (800, 480)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err(path))?;
-        let ymax = values.iter().flatten().copied().fold(0.0f64, f64::max).max(1e-6) * 1.15;
+        let ymax = values
+            .iter()
+            .flatten()
+            .copied()
+            .fold(0.0f64, f64::max)
+            .max(1e-6)
+            * 1.15;
         let ng = groups.len().max(1);
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 22))
@@ -53,7 +70,11 @@ pub fn grouped_bars(path: &Path, title: &str, y_label: &str, groups: &[String], 
             .x_labels(ng * 2 + 1)
             .x_label_formatter(&|x| {
                 let k = (x - 0.5).round();
-                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() { labels[k as usize].clone() } else { String::new() }
+                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
+                    labels[k as usize].clone()
+                } else {
+                    String::new()
+                }
             })
             .y_desc(y_label)
             .label_style(("sans-serif", 14))
@@ -70,7 +91,9 @@ pub fn grouped_bars(path: &Path, title: &str, y_label: &str, groups: &[String], 
                 }))
                 .map_err(draw_err(path))?
                 .label(name.as_str())
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
+                });
         }
         chart
             .configure_series_labels()
@@ -86,15 +109,36 @@ pub fn grouped_bars(path: &Path, title: &str, y_label: &str, groups: &[String], 
 }
 
 /// Lines over a shared x axis: `ys[series][i]` at `xs[i]`.
-pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, xs: &[f64], series: &[String], ys: &[Vec<f64>]) -> anyhow::Result<()> {
+pub fn lines(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    xs: &[f64],
+    series: &[String],
+    ys: &[Vec<f64>],
+) -> anyhow::Result<()> {
     font();
     let tmp = path.with_extension("tmp.png");
     {
         let root = BitMapBackend::new(&tmp, (800, 480)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err(path))?;
-        let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-        let (x0, x1) = if x1 > x0 { (x0, x1) } else { (x0 - 1.0, x0 + 1.0) };
-        let ymax = ys.iter().flatten().copied().fold(0.0f64, f64::max).max(1e-6) * 1.1;
+        let (x0, x1) = (
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let (x0, x1) = if x1 > x0 {
+            (x0, x1)
+        } else {
+            (x0 - 1.0, x0 + 1.0)
+        };
+        let ymax = ys
+            .iter()
+            .flatten()
+            .copied()
+            .fold(0.0f64, f64::max)
+            .max(1e-6)
+            * 1.1;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
@@ -102,7 +146,13 @@ pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, xs: &[f64],
             .y_label_area_size(55)
             .build_cartesian_2d(x0..x1, 0.0..ymax)
             .map_err(draw_err(path))?;
-        chart.configure_mesh().x_desc(x_label).y_desc(y_label).label_style(("sans-serif", 14)).draw().map_err(draw_err(path))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(draw_err(path))?;
         for (s, name) in series.iter().enumerate() {
             let color = COLORS[s % COLORS.len()];
             let pts: Vec<(f64, f64)> = xs.iter().copied().zip(ys[s].iter().copied()).collect();
@@ -110,8 +160,12 @@ pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, xs: &[f64],
                 .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                 .map_err(draw_err(path))?
                 .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], color.stroke_width(2)));
-            chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled()))).map_err(draw_err(path))?;
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 14, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+                .map_err(draw_err(path))?;
         }
         chart
             .configure_series_labels()

@@ -55,10 +55,21 @@ struct Toward;
 
 impl ExecutionPolicy<Corridor> for Toward {
     fn reset(&mut self, _: usize) {}
-    fn step(&mut self, _: &Corridor, inputs: &[ExecInput<Corridor>], _: &mut Rng, out: &mut [ExecView<i32>]) {
+    fn step(
+        &mut self,
+        _: &Corridor,
+        inputs: &[ExecInput<Corridor>],
+        _: &mut Rng,
+        out: &mut [ExecView<i32>],
+    ) {
         for (i, o) in inputs.iter().zip(out) {
             let dir = if i.goal >= i.state { 1 } else { -1 };
-            *o = ExecView { best_move: Some(dir), wants_stop: i.state == i.goal, top_prob: 1.0, entropy: 0.0 };
+            *o = ExecView {
+                best_move: Some(dir),
+                wants_stop: i.state == i.goal,
+                top_prob: 1.0,
+                entropy: 0.0,
+            };
         }
     }
 }
@@ -81,11 +92,20 @@ fn rng() -> Rng {
 }
 
 fn cfg() -> IntentionEnvConfig {
-    IntentionEnvConfig::new().with_costs(Costs { cur: 0.1, goal: 0.2, sub: 0.3, do_: 0.05 })
+    IntentionEnvConfig::new().with_costs(Costs {
+        cur: 0.1,
+        goal: 0.2,
+        sub: 0.3,
+        do_: 0.05,
+    })
 }
 
 fn task() -> Task<Corridor> {
-    Task { start: 2, goal: 9, goal_desc: CDesc::Vague }
+    Task {
+        start: 2,
+        goal: 9,
+        goal_desc: CDesc::Vague,
+    }
 }
 
 fn episode(c: &Corridor, cfg: &IntentionEnvConfig) -> IntentionEpisode<Corridor> {
@@ -101,7 +121,10 @@ fn goal_stack_replace_push_pop() {
     assert_eq!(g.len(), 1, "Goal replaces, never pushes");
     assert!(g.push(5, CDesc::Exact(5), 6));
     assert!(g.is_full());
-    assert!(!g.push(4, CDesc::Exact(4), 3), "Sub cannot push onto a full stack");
+    assert!(
+        !g.push(4, CDesc::Exact(4), 3),
+        "Sub cannot push onto a full stack"
+    );
     assert_eq!(g.top().unwrap().goal, 5);
     assert_eq!(g.pop().unwrap().goal, 5);
     assert_eq!(g.top().unwrap().goal, 9);
@@ -151,7 +174,10 @@ fn sub_pushes_and_is_masked_when_full() {
     assert_eq!(out.cost, 0.3);
     // Φ goes from d(2, 9) = 7 to d(2, 5) = 3.
     assert!((out.shaped_cost - (0.3 + 3.0 - 7.0)).abs() < 1e-6);
-    assert!(!ep.mask(true).contains(Intention::Sub), "L = 2: the stack is full");
+    assert!(
+        !ep.mask(true).contains(Intention::Sub),
+        "L = 2: the stack is full"
+    );
     assert!(ep.mask(true).contains(Intention::Cur) && ep.mask(true).contains(Intention::Done));
     assert!(!ep.mask(false).contains(Intention::Do), "no move, no Do");
 }
@@ -200,7 +226,11 @@ fn do_moves_perceives_and_costs() {
     for _ in 0..2 {
         ep.step(&c, &Guide, &cfg, Intention::Do, Some(1), &mut rng());
     }
-    assert_eq!(ep.state_desc, CDesc::Third(1), "ρ(s_{{t+1}}) after the move");
+    assert_eq!(
+        ep.state_desc,
+        CDesc::Third(1),
+        "ρ(s_{{t+1}}) after the move"
+    );
 }
 
 #[test]
@@ -212,7 +242,11 @@ fn subgoal_auto_pops_after_its_do_budget() {
     for i in 0..9 {
         let a = if i % 2 == 0 { 1 } else { -1 }; // dither, never settling
         let out = ep.step(&c, &Guide, &cfg, Intention::Do, Some(a), &mut rng());
-        assert_eq!(out.auto_pop, i == 8, "auto pop exactly at the 9th Do (step {i})");
+        assert_eq!(
+            out.auto_pop,
+            i == 8,
+            "auto pop exactly at the 9th Do (step {i})"
+        );
     }
     assert_eq!(ep.stack.len(), 1);
     assert_eq!(ep.stack.top().unwrap().goal, 9);
@@ -227,7 +261,10 @@ fn horizon_truncates_and_charges_task_error() {
     ep.step(&c, &Guide, &cfg, Intention::Do, Some(1), &mut rng());
     let out = ep.step(&c, &Guide, &cfg, Intention::Do, Some(1), &mut rng());
     assert_eq!(out.end, Some(EpisodeEnd::Horizon));
-    assert!((out.cost - (0.05 + 5.0)).abs() < 1e-6, "Do cost plus d(4, 9)");
+    assert!(
+        (out.cost - (0.05 + 5.0)).abs() < 1e-6,
+        "Do cost plus d(4, 9)"
+    );
 }
 
 #[test]
@@ -235,16 +272,37 @@ fn shaping_telescopes_over_random_episodes() {
     let c = Corridor { len: 30 };
     for l in 1..=3 {
         let cfg = cfg().with_stack_size(l).with_horizon(25);
-        let tasks: Vec<Task<Corridor>> = (0..200).map(|i| Task { start: i % 30, goal: (i * 7 + 3) % 30, goal_desc: CDesc::Vague }).collect();
+        let tasks: Vec<Task<Corridor>> = (0..200)
+            .map(|i| Task {
+                start: i % 30,
+                goal: (i * 7 + 3) % 30,
+                goal_desc: CDesc::Vague,
+            })
+            .collect();
         let mut r = Rng::seed_from_u64(l as u64);
-        let results = Rollout::default().run(&c, &Guide, &cfg, &tasks, &mut Toward, &mut RandomPsi, &mut r, true);
+        let results = Rollout::default().run(
+            &c,
+            &Guide,
+            &cfg,
+            &tasks,
+            &mut Toward,
+            &mut RandomPsi,
+            &mut r,
+            true,
+        );
         for (t, res) in tasks.iter().zip(&results) {
             let phi1 = c.task_error(t.start, t.goal);
-            assert!((res.total_shaped_cost - (res.total_cost - phi1)).abs() < 1e-3, "Σc̃ = Σc̄ − Φ(s1, g1)");
+            assert!(
+                (res.total_shaped_cost - (res.total_cost - phi1)).abs() < 1e-3,
+                "Σc̃ = Σc̄ − Φ(s1, g1)"
+            );
             let sum: f32 = res.steps.iter().map(|s| s.outcome.cost).sum();
             assert!((sum - res.total_cost).abs() < 1e-4);
             for s in &res.steps {
-                assert!(s.stack.len() <= l && s.next_stack.len() <= l, "stack never exceeds L");
+                assert!(
+                    s.stack.len() <= l && s.next_stack.len() <= l,
+                    "stack never exceeds L"
+                );
             }
             assert!(res.steps.len() <= 25);
         }
@@ -258,16 +316,42 @@ fn oracle_with_no_requests_always_succeeds() {
         fn reset(&mut self, _: usize, _: &mut Rng) {}
         fn act(&mut self, obs: &[IntentionObs], _: &mut Rng, out: &mut [Intention]) {
             for (o, a) in obs.iter().zip(out) {
-                *a = if o.wants_stop { Intention::Done } else { Intention::Do };
+                *a = if o.wants_stop {
+                    Intention::Done
+                } else {
+                    Intention::Do
+                };
             }
         }
     }
     let c = Corridor { len: 20 };
-    let tasks: Vec<Task<Corridor>> = (0..20).map(|i| Task { start: i, goal: 19 - i, goal_desc: CDesc::Vague }).collect();
-    let results = Rollout::default().run(&c, &Guide, &IntentionEnvConfig::new(), &tasks, &mut Toward, &mut DoUntilStop, &mut rng(), false);
-    assert!(results.iter().all(|r| r.success && r.end == EpisodeEnd::Done));
+    let tasks: Vec<Task<Corridor>> = (0..20)
+        .map(|i| Task {
+            start: i,
+            goal: 19 - i,
+            goal_desc: CDesc::Vague,
+        })
+        .collect();
+    let results = Rollout::default().run(
+        &c,
+        &Guide,
+        &IntentionEnvConfig::new(),
+        &tasks,
+        &mut Toward,
+        &mut DoUntilStop,
+        &mut rng(),
+        false,
+    );
+    assert!(
+        results
+            .iter()
+            .all(|r| r.success && r.end == EpisodeEnd::Done)
+    );
     for (t, r) in tasks.iter().zip(&results) {
-        assert_eq!(r.counts[Intention::Do.index()] as i32, (t.start - t.goal).abs());
+        assert_eq!(
+            r.counts[Intention::Do.index()] as i32,
+            (t.start - t.goal).abs()
+        );
     }
 }
 
@@ -288,7 +372,14 @@ fn uncooperative_assistant_answers_a_random_legal_request() {
         assert_eq!(out.cost, 0.1, "the agent pays for what it asked");
         // With a full stack, Sub is never the answer.
         if !ep.stack.is_full() {
-            ep.step(&c, &Guide, &IntentionEnvConfig::new(), Intention::Sub, Some(1), &mut r);
+            ep.step(
+                &c,
+                &Guide,
+                &IntentionEnvConfig::new(),
+                Intention::Sub,
+                Some(1),
+                &mut r,
+            );
         }
         if ep.stack.is_full() {
             let o2 = ep.step(&c, &Guide, &cfg, Intention::Goal, Some(1), &mut r);
@@ -298,15 +389,35 @@ fn uncooperative_assistant_answers_a_random_legal_request() {
         let o3 = ep.step(&c, &Guide, &cfg, Intention::Do, Some(1), &mut r);
         assert_eq!(o3.intention, Intention::Do);
     }
-    assert!(seen.iter().all(|&n| n > 60), "all three requests answered: {seen:?}");
+    assert!(
+        seen.iter().all(|&n| n > 60),
+        "all three requests answered: {seen:?}"
+    );
     assert!(differ > 150);
 }
 
 #[test]
 fn config_validation_names_the_field() {
-    assert!(IntentionEnvConfig::new().with_stack_size(0).validate().unwrap_err().contains("stack_size"));
-    assert!(IntentionEnvConfig::new().with_horizon(0).validate().unwrap_err().contains("horizon"));
-    let neg = IntentionEnvConfig::new().with_costs(Costs { cur: -1.0, goal: 0.0, sub: 0.0, do_: 0.0 });
+    assert!(
+        IntentionEnvConfig::new()
+            .with_stack_size(0)
+            .validate()
+            .unwrap_err()
+            .contains("stack_size")
+    );
+    assert!(
+        IntentionEnvConfig::new()
+            .with_horizon(0)
+            .validate()
+            .unwrap_err()
+            .contains("horizon")
+    );
+    let neg = IntentionEnvConfig::new().with_costs(Costs {
+        cur: -1.0,
+        goal: 0.0,
+        sub: 0.0,
+        do_: 0.0,
+    });
     assert!(neg.validate().unwrap_err().contains("costs.cur"));
     assert!(IntentionEnvConfig::new().validate().is_ok());
 }

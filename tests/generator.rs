@@ -19,8 +19,14 @@ fn world(seed: u64) -> Vec<House> {
 }
 
 fn shared(rel: &str) -> PathBuf {
-    let local = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared").join(rel);
-    if local.exists() { local } else { PathBuf::from("/work/shared").join(rel) }
+    let local = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared")
+        .join(rel);
+    if local.exists() {
+        local
+    } else {
+        PathBuf::from("/work/shared").join(rel)
+    }
 }
 
 #[test]
@@ -48,20 +54,33 @@ fn houses_valid_connected_and_sized() {
             let n = h.len();
             assert!((40..=250).contains(&n), "{}: {n} viewpoints", h.id());
             for b in 0..n as u16 {
-                assert_ne!(h.dist(0, b), UNREACHABLE, "{}: viewpoint {b} unreachable", h.id());
+                assert_ne!(
+                    h.dist(0, b),
+                    UNREACHABLE,
+                    "{}: viewpoint {b} unreachable",
+                    h.id()
+                );
             }
             // Every room holds a viewpoint and every object lies in a room.
             let mut seen = vec![false; h.spec.rooms.len()];
             for &r in &h.spec.node_room {
                 seen[r as usize] = true;
             }
-            assert!(seen.iter().all(|&s| s), "{}: a room without viewpoints", h.id());
+            assert!(
+                seen.iter().all(|&s| s),
+                "{}: a room without viewpoints",
+                h.id()
+            );
             assert!(h.spec.objects.iter().all(|o| o.room.is_some()));
             // Plausible programme.
             let count = |name: &str| h.spec.rooms.iter().filter(|r| r.name == name).count();
             assert_eq!(count("kitchen"), 1, "{}", h.id());
             assert_eq!(count("living room"), 1, "{}", h.id());
-            assert!(count("bedroom") >= 1 && count("bathroom") >= 1 && count("hallway") >= 1, "{}", h.id());
+            assert!(
+                count("bedroom") >= 1 && count("bathroom") >= 1 && count("hallway") >= 1,
+                "{}",
+                h.id()
+            );
         }
     }
 }
@@ -73,12 +92,23 @@ fn graph_shape_like_matterport() {
     println!("{}", s.table());
     // Matterport3D (90 scans): degree median 4, diameter median 24, path median 11, edge ≈ 2 m.
     assert!((3.0..=6.0).contains(&s.degree.median), "{:?}", s.degree);
-    assert!((12.0..=36.0).contains(&s.diameter.median), "{:?}", s.diameter);
-    assert!((6.0..=16.0).contains(&s.path_len.median), "{:?}", s.path_len);
+    assert!(
+        (12.0..=36.0).contains(&s.diameter.median),
+        "{:?}",
+        s.diameter
+    );
+    assert!(
+        (6.0..=16.0).contains(&s.path_len.median),
+        "{:?}",
+        s.path_len
+    );
     assert!((1.5..=2.7).contains(&s.edge_len.median), "{:?}", s.edge_len);
     assert!((70.0..=140.0).contains(&s.nodes.median), "{:?}", s.nodes);
     assert_eq!(s.components.max, 1.0);
-    let multi = houses.iter().filter(|h| h.spec.rooms.iter().any(|r| r.name == "stairs")).count();
+    let multi = houses
+        .iter()
+        .filter(|h| h.spec.rooms.iter().any(|r| r.name == "stairs"))
+        .count();
     assert!(multi > N / 3 && multi < N, "{multi} multi-floor houses");
 }
 
@@ -106,7 +136,10 @@ fn every_vertical_bin_occurs() {
     }
     let total: usize = bins.iter().sum();
     for (k, &c) in bins.iter().enumerate() {
-        assert!(c as f64 > 0.05 * total as f64, "bin {k}: {c} of {total} ({bins:?})");
+        assert!(
+            c as f64 > 0.05 * total as f64,
+            "bin {k}: {c} of {total} ({bins:?})"
+        );
     }
     // Viewpoints sit at camera height above their floor.
     assert!((CAMERA_HEIGHT - 1.5).abs() < 1e-6);
@@ -126,7 +159,10 @@ fn long_tail_beyond_top_100() {
     let total: usize = c.iter().sum();
     let tail: usize = c.iter().skip(100).sum();
     let share = tail as f64 / total as f64;
-    println!("{} categories used, {total} objects, tail share {share:.3}", c.len());
+    println!(
+        "{} categories used, {total} objects, tail share {share:.3}",
+        c.len()
+    );
     assert!(c.len() >= 300, "only {} categories used", c.len());
     // In the 90 REVERIE houses of ../shared/data/mp3d, 19.4% of the 21,863 objects belong to
     // categories outside the 100 most frequent (1,325 categories).
@@ -144,8 +180,16 @@ fn room_affinity_honoured() {
         }
     }
     let share = |obj: &str, rooms: &[&str]| {
-        let all: usize = tally.iter().filter(|((o, _), _)| *o == obj).map(|(_, c)| c).sum();
-        let in_rooms: usize = tally.iter().filter(|((o, r), _)| *o == obj && rooms.contains(r)).map(|(_, c)| c).sum();
+        let all: usize = tally
+            .iter()
+            .filter(|((o, _), _)| *o == obj)
+            .map(|(_, c)| c)
+            .sum();
+        let in_rooms: usize = tally
+            .iter()
+            .filter(|((o, r), _)| *o == obj && rooms.contains(r))
+            .map(|(_, c)| c)
+            .sum();
         assert!(all > 10, "{obj}: only {all}");
         in_rooms as f64 / all as f64
     };
@@ -169,13 +213,19 @@ fn builtin_vocabulary() {
     assert_eq!(names.len(), v.categories.len(), "duplicate names");
     for c in &v.categories {
         assert_eq!(c.room_affinity.len(), v.room_types.len());
-        assert!(c.weight > 0.0 && c.height[0] <= c.height[1] && c.height[0] >= 0.0, "{c:?}");
+        assert!(
+            c.weight > 0.0 && c.height[0] <= c.height[1] && c.height[0] >= 0.0,
+            "{c:?}"
+        );
         assert!(c.room_affinity.iter().any(|&a| a > 0.0), "{}", c.name);
     }
     // Zipf-like: weights never increase along the table.
     assert!(v.categories.windows(2).all(|w| w[0].weight >= w[1].weight));
     let stove = &v.categories[v.category("stove").unwrap()];
-    let (k, a) = (v.room_type("kitchen").unwrap(), v.room_type("bathroom").unwrap());
+    let (k, a) = (
+        v.room_type("kitchen").unwrap(),
+        v.room_type("bathroom").unwrap(),
+    );
     assert!(stove.room_affinity[k] > 50.0 * stove.room_affinity[a]);
     // Room names follow the Matterport3D region codes.
     assert_eq!(room_name_for_code('k'), Some("kitchen"));
@@ -201,7 +251,10 @@ fn reads_category_mapping() {
     let chair = &v.categories[v.category("chair").unwrap()];
     assert!(chair.weight > 1000.0);
     let toilet = &v.categories[v.category("toilet").unwrap()];
-    let (a, k) = (v.room_type("bathroom").unwrap(), v.room_type("kitchen").unwrap());
+    let (a, k) = (
+        v.room_type("bathroom").unwrap(),
+        v.room_type("kitchen").unwrap(),
+    );
     assert!(toilet.room_affinity[a] > toilet.room_affinity[k]);
     // A world built on it is valid too.
     let h = generate_house(&GeneratorConfig::new(), &v, 1, 0);
@@ -212,22 +265,38 @@ fn reads_category_mapping() {
 fn rejects_malformed_mapping() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("category_mapping.tsv");
-    std::fs::write(&bad, "index\traw_category\tcount\tmpcat40\n1\twall\t7667\twall\n2\tdoor\tmany\tdoor\n").unwrap();
+    std::fs::write(
+        &bad,
+        "index\traw_category\tcount\tmpcat40\n1\twall\t7667\twall\n2\tdoor\tmany\tdoor\n",
+    )
+    .unwrap();
     let e = format!("{:#}", Vocabulary::from_category_mapping(&bad).unwrap_err());
-    assert!(e.contains("line 3") && e.contains("count") && e.contains("category_mapping.tsv"), "{e}");
+    assert!(
+        e.contains("line 3") && e.contains("count") && e.contains("category_mapping.tsv"),
+        "{e}"
+    );
 
     let short = dir.path().join("short.tsv");
     std::fs::write(&short, "index\traw_category\tcount\tmpcat40\n1\twall\n").unwrap();
-    let e = format!("{:#}", Vocabulary::from_category_mapping(&short).unwrap_err());
+    let e = format!(
+        "{:#}",
+        Vocabulary::from_category_mapping(&short).unwrap_err()
+    );
     assert!(e.contains("line 2") && e.contains("count"), "{e}");
 
     let header = dir.path().join("header.tsv");
     std::fs::write(&header, "index\tname\tcount\n1\twall\t3\n").unwrap();
-    let e = format!("{:#}", Vocabulary::from_category_mapping(&header).unwrap_err());
+    let e = format!(
+        "{:#}",
+        Vocabulary::from_category_mapping(&header).unwrap_err()
+    );
     assert!(e.contains("line 1") && e.contains("raw_category"), "{e}");
 
     let missing = dir.path().join("missing.tsv");
-    let e = format!("{:#}", Vocabulary::from_category_mapping(&missing).unwrap_err());
+    let e = format!(
+        "{:#}",
+        Vocabulary::from_category_mapping(&missing).unwrap_err()
+    );
     assert!(e.contains("missing.tsv"), "{e}");
 }
 

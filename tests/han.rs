@@ -3,8 +3,8 @@
 
 use std::collections::HashSet;
 
-use hari::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use hari::agents::rules::Budgets;
+use hari::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use hari::config::Preset;
 use hari::eval::run_agent;
 use hari::framework::*;
@@ -23,13 +23,40 @@ fn line_house() -> HouseSpec {
         pos: (0..6).map(|i| [0.0, 2.0 * i as f32, 1.5]).collect(),
         node_room: vec![0, 0, 0, 1, 1, 1],
         edges: (0..5).map(|i| [i, i + 1]).collect(),
-        rooms: vec![Room { name: "kitchen".into() }, Room { name: "bedroom".into() }],
+        rooms: vec![
+            Room {
+                name: "kitchen".into(),
+            },
+            Room {
+                name: "bedroom".into(),
+            },
+        ],
         objects: vec![
-            Object { name: "stove".into(), pos: [1.0, 0.0, 1.0], room: Some(0) },
-            Object { name: "lamp".into(), pos: [0.0, 1.0, 3.0], room: Some(0) },
-            Object { name: "rug".into(), pos: [0.0, -1.0, 0.0], room: Some(0) },
-            Object { name: "bed".into(), pos: [0.5, 8.0, 0.5], room: Some(1) },
-            Object { name: "zzz-rare".into(), pos: [0.0, 0.5, 1.5], room: Some(0) },
+            Object {
+                name: "stove".into(),
+                pos: [1.0, 0.0, 1.0],
+                room: Some(0),
+            },
+            Object {
+                name: "lamp".into(),
+                pos: [0.0, 1.0, 3.0],
+                room: Some(0),
+            },
+            Object {
+                name: "rug".into(),
+                pos: [0.0, -1.0, 0.0],
+                room: Some(0),
+            },
+            Object {
+                name: "bed".into(),
+                pos: [0.5, 8.0, 0.5],
+                room: Some(1),
+            },
+            Object {
+                name: "zzz-rare".into(),
+                pos: [0.0, 0.5, 1.5],
+                room: Some(0),
+            },
         ],
         node_names: vec![],
     }
@@ -42,7 +69,11 @@ fn angle_and_distance_bins() {
     assert_eq!(horz_bin(0.0, -1.0), 6);
     assert_eq!(horz_bin(-1.0, 0.0), 9);
     assert_eq!(horz_bin(-0.01, 1.0), 0, "359° rounds to 0");
-    assert_eq!(horz_bin(1.0, 1.0), 2, "45° rounds to 60° (nearest, ties away)");
+    assert_eq!(
+        horz_bin(1.0, 1.0),
+        2,
+        "45° rounds to 60° (nearest, ties away)"
+    );
     assert_eq!(horz_bin(0.5, 1.0), 1, "26.6° rounds to 30°");
     assert_eq!(vert_bin(1.0, 0.0, 0.0), 1);
     assert_eq!(vert_bin(1.0, 0.0, 0.2), 1, "11.3° rounds to 0°");
@@ -62,7 +93,16 @@ fn dense_and_sparse_descriptions() {
     let room_token = [10, 11];
     let object_token = [20, 21, 22, 23, 24];
     let frequent = [true, true, true, true, false];
-    let d = HouseDescriptions::build(&h, &room_token, &object_token, &frequent, DescTokens { action_go: 1, action_stop: 2 });
+    let d = HouseDescriptions::build(
+        &h,
+        &room_token,
+        &object_token,
+        &frequent,
+        DescTokens {
+            action_go: 1,
+            action_stop: 2,
+        },
+    );
     let sd = d.state_dense.row(0);
     assert_eq!(sd[0], room_feature(10), "room first");
     // Objects within 5 m of node 0 by distance: zzz (0.5), stove (1.12), rug (1.80), lamp (1.80) — ties by id.
@@ -70,7 +110,10 @@ fn dense_and_sparse_descriptions() {
     assert_eq!(names, vec![24, 20, 21, 22]);
     let stove = sd[2];
     // 0.5 m below the camera at 1 m: −26.6°, nearest bin −30°.
-    assert_eq!((stove.horz, stove.vert, stove.dist, stove.kind), (3, 0, 1, FeatureType::Object));
+    assert_eq!(
+        (stove.horz, stove.vert, stove.dist, stove.kind),
+        (3, 0, 1, FeatureType::Object)
+    );
     let lamp = sd[3];
     assert_eq!(lamp.vert, 2, "lamp 1.5 m up at 1 m: +30°");
     let rug = sd[4];
@@ -80,13 +123,20 @@ fn dense_and_sparse_descriptions() {
     assert_eq!(ss, vec![20, 21, 22]);
     // Dense d^g uses 3 m: the bed (8 m) is in neither; at node 4 (y = 8) the bed is 0.7 m away.
     assert!(d.goal_dense.row(4).iter().any(|f| f.name == 23));
-    assert!(!d.state_dense.row(1).iter().any(|f| f.name == 23), "bed is 6 m from node 1");
+    assert!(
+        !d.state_dense.row(1).iter().any(|f| f.name == 23),
+        "bed is 6 m from node 1"
+    );
     // Sparse d^g keeps the room.
     assert_eq!(d.goal_sparse.row(4)[0], room_feature(11));
     // Actions: one per neighbour, then ActionStop.
     let a = d.actions.row(1);
     assert_eq!(a.len(), 3);
-    assert_eq!((a[0].horz, a[0].dist, a[0].kind, a[0].name), (6, 2, FeatureType::Action, 1), "node 0 is behind");
+    assert_eq!(
+        (a[0].horz, a[0].dist, a[0].kind, a[0].name),
+        (6, 2, FeatureType::Action, 1),
+        "node 0 is behind"
+    );
     assert_eq!((a[1].horz, a[1].name), (0, 1));
     assert_eq!(a[2].name, 2, "ActionStop last");
 }
@@ -94,15 +144,37 @@ fn dense_and_sparse_descriptions() {
 #[test]
 fn at_most_twenty_objects_and_radius_is_exclusive() {
     let mut spec = line_house();
-    spec.objects = (0..30).map(|i| Object { name: format!("o{i}"), pos: [0.1 * i as f32, 0.0, 1.5], room: Some(0) }).collect();
-    spec.objects.push(Object { name: "edge".into(), pos: [0.0, -5.0, 1.5], room: Some(0) });
+    spec.objects = (0..30)
+        .map(|i| Object {
+            name: format!("o{i}"),
+            pos: [0.1 * i as f32, 0.0, 1.5],
+            room: Some(0),
+        })
+        .collect();
+    spec.objects.push(Object {
+        name: "edge".into(),
+        pos: [0.0, -5.0, 1.5],
+        room: Some(0),
+    });
     let h = House::new(spec).unwrap();
     let ot: Vec<u32> = (0..31).map(|i| 100 + i).collect();
-    let d = HouseDescriptions::build(&h, &[10, 11], &ot, &[true; 31], DescTokens { action_go: 1, action_stop: 2 });
+    let d = HouseDescriptions::build(
+        &h,
+        &[10, 11],
+        &ot,
+        &[true; 31],
+        DescTokens {
+            action_go: 1,
+            action_stop: 2,
+        },
+    );
     let row = d.state_dense.row(0);
     assert_eq!(row.len(), 21, "room + 20 objects");
     assert_eq!(row[1].name, 100, "nearest first");
-    assert!(!row.iter().any(|f| f.name == 130), "exactly 5 m is not closer than 5 m");
+    assert!(
+        !row.iter().any(|f| f.name == 130),
+        "exactly 5 m is not closer than 5 m"
+    );
 }
 
 #[test]
@@ -110,18 +182,59 @@ fn world_tokens_and_sparse_goal_target() {
     let w = World::build(vec![line_house()]).unwrap();
     assert_eq!(w.tokens.name(Tokens::ACTION_GO), "ActionGo");
     assert!(w.tokens.id("kitchen").is_some() && w.tokens.id("stove").is_some());
-    assert_eq!(w.frequent.len(), 5, "fewer than 100 categories: all are frequent");
+    assert_eq!(
+        w.frequent.len(),
+        5,
+        "fewer than 100 categories: all are frequent"
+    );
     let mut f = Vec::new();
     // Target: the bed (object 3) seen from node 4.
-    w.features(HanDesc { house: 0, node: 4, kind: DescKind::GoalSparse, extra: 3 }, &mut f);
+    w.features(
+        HanDesc {
+            house: 0,
+            node: 4,
+            kind: DescKind::GoalSparse,
+            extra: 3,
+        },
+        &mut f,
+    );
     assert_eq!(f[0].kind, FeatureType::Room);
-    assert_eq!(f.iter().filter(|x| x.name == w.tokens.id("bed").unwrap()).count(), 1, "target once, not duplicated");
+    assert_eq!(
+        f.iter()
+            .filter(|x| x.name == w.tokens.id("bed").unwrap())
+            .count(),
+        1,
+        "target once, not duplicated"
+    );
     f.clear();
-    w.features(HanDesc { house: 0, node: 0, kind: DescKind::GoalSparse, extra: 3 }, &mut f);
-    assert!(f.iter().any(|x| x.name == w.tokens.id("bed").unwrap() && x.dist == 4), "the target is added even when far");
+    w.features(
+        HanDesc {
+            house: 0,
+            node: 0,
+            kind: DescKind::GoalSparse,
+            extra: 3,
+        },
+        &mut f,
+    );
+    assert!(
+        f.iter()
+            .any(|x| x.name == w.tokens.id("bed").unwrap() && x.dist == 4),
+        "the target is added even when far"
+    );
     f.clear();
-    w.features(HanDesc { house: 0, node: 0, kind: DescKind::StateSparse, extra: 0 }, &mut f);
-    assert!(f.iter().all(|x| x.kind != FeatureType::Room), "sparse d^s has no room name");
+    w.features(
+        HanDesc {
+            house: 0,
+            node: 0,
+            kind: DescKind::StateSparse,
+            extra: 0,
+        },
+        &mut f,
+    );
+    assert!(
+        f.iter().all(|x| x.kind != FeatureType::Room),
+        "sparse d^s has no room name"
+    );
 }
 
 #[test]
@@ -145,7 +258,10 @@ fn subgoal_is_halfway_capped_at_l_max_and_adjacent_gives_an_action() {
     let mut f = Vec::new();
     w.features(d, &mut f);
     assert_eq!(f.len(), 1);
-    assert_eq!((f[0].kind, f[0].name, f[0].horz, f[0].dist), (FeatureType::Action, Tokens::ACTION_GO, 6, 2));
+    assert_eq!(
+        (f[0].kind, f[0].name, f[0].horz, f[0].dist),
+        (FeatureType::Action, Tokens::ACTION_GO, 6, 2)
+    );
     let (g, d) = a.propose_subgoal(&w, s(0), s(10), &mut r);
     assert_eq!((g, d.kind), (s(3), DescKind::GoalDense));
     // At the goal: |p| = 1, k = 0.
@@ -169,7 +285,11 @@ fn splits_are_disjoint_and_follow_their_rules() {
     for d in &ds {
         assert!(!d.tasks.is_empty(), "{} is empty", d.header.split.name());
         let (lo, hi) = d.header.split.path_range(&preset.data);
-        assert!(d.tasks.iter().all(|t| t.path_len >= lo && t.path_len <= hi), "{} path lengths", d.header.split.name());
+        assert!(
+            d.tasks.iter().all(|t| t.path_len >= lo && t.path_len <= hi),
+            "{} path lengths",
+            d.header.split.name()
+        );
         for t in &d.tasks {
             let h = w.world.house(w.world.house_index(&t.house).unwrap());
             assert_eq!(h.dist(t.start, t.goal), t.path_len);
@@ -177,43 +297,102 @@ fn splits_are_disjoint_and_follow_their_rules() {
             assert_eq!(h.spec.objects[t.target as usize].name, t.target_object);
         }
     }
-    let houses = |s: Split| get(s).tasks.iter().map(|t| t.house.clone()).collect::<HashSet<_>>();
+    let houses = |s: Split| {
+        get(s)
+            .tasks
+            .iter()
+            .map(|t| t.house.clone())
+            .collect::<HashSet<_>>()
+    };
     let pre: HashSet<String> = w.partition.pretrain.iter().cloned().collect();
-    let seen: HashSet<String> = w.partition.pretrain.iter().chain(&w.partition.train_only).cloned().collect();
+    let seen: HashSet<String> = w
+        .partition
+        .pretrain
+        .iter()
+        .chain(&w.partition.train_only)
+        .cloned()
+        .collect();
     assert!(houses(Split::Pretrain).is_subset(&pre));
     assert!(houses(Split::Train).is_subset(&seen));
-    for s in [Split::ValUnseenStr, Split::ValUnseenObj, Split::TestUnseenStr, Split::TestUnseenObj] {
+    for s in [
+        Split::ValUnseenStr,
+        Split::ValUnseenObj,
+        Split::TestUnseenStr,
+        Split::TestUnseenObj,
+    ] {
         assert!(houses(s).is_subset(&seen));
     }
-    for (s, env) in [(Split::ValUnseenEnv, &w.partition.val_env), (Split::TestUnseenEnv, &w.partition.test_env)] {
+    for (s, env) in [
+        (Split::ValUnseenEnv, &w.partition.val_env),
+        (Split::TestUnseenEnv, &w.partition.test_env),
+    ] {
         let env: HashSet<String> = env.iter().cloned().collect();
         assert!(houses(s).is_subset(&env));
         assert!(env.is_disjoint(&seen));
     }
     // UnseenObj: the target type is never a target in pre-training or training.
-    let trained_types: HashSet<String> =
-        [Split::Pretrain, Split::Train].iter().flat_map(|&s| get(s).tasks.iter().map(|t| t.target_object.clone())).collect();
+    let trained_types: HashSet<String> = [Split::Pretrain, Split::Train]
+        .iter()
+        .flat_map(|&s| get(s).tasks.iter().map(|t| t.target_object.clone()))
+        .collect();
     for s in [Split::ValUnseenObj, Split::TestUnseenObj] {
-        assert!(get(s).tasks.iter().all(|t| !trained_types.contains(&t.target_object)), "{}", s.name());
+        assert!(
+            get(s)
+                .tasks
+                .iter()
+                .all(|t| !trained_types.contains(&t.target_object)),
+            "{}",
+            s.name()
+        );
     }
-    let val_obj: HashSet<&String> = get(Split::ValUnseenObj).tasks.iter().map(|t| &t.target_object).collect();
-    assert!(get(Split::TestUnseenObj).tasks.iter().all(|t| !val_obj.contains(&t.target_object)), "val and test types differ");
+    let val_obj: HashSet<&String> = get(Split::ValUnseenObj)
+        .tasks
+        .iter()
+        .map(|t| &t.target_object)
+        .collect();
+    assert!(
+        get(Split::TestUnseenObj)
+            .tasks
+            .iter()
+            .all(|t| !val_obj.contains(&t.target_object)),
+        "val and test types differ"
+    );
     // UnseenStr: seen (house, type), start room never a start for it before.
     let start_room = |t: &hari::han::tasks::HanTask| {
         let h = w.world.house(w.world.house_index(&t.house).unwrap());
         (t.house.clone(), t.target_object.clone(), h.room_of(t.start))
     };
-    let trained: HashSet<_> = [Split::Pretrain, Split::Train].iter().flat_map(|&s| get(s).tasks.iter().map(start_room)).collect();
-    let trained_pairs: HashSet<_> = trained.iter().map(|(h, o, _)| (h.clone(), o.clone())).collect();
+    let trained: HashSet<_> = [Split::Pretrain, Split::Train]
+        .iter()
+        .flat_map(|&s| get(s).tasks.iter().map(start_room))
+        .collect();
+    let trained_pairs: HashSet<_> = trained
+        .iter()
+        .map(|(h, o, _)| (h.clone(), o.clone()))
+        .collect();
     for s in [Split::ValUnseenStr, Split::TestUnseenStr] {
         for t in &get(s).tasks {
             let k = start_room(t);
-            assert!(!trained.contains(&k), "{}: start room seen in training", s.name());
-            assert!(trained_pairs.contains(&(k.0, k.1)), "{}: (house, type) must be seen", s.name());
+            assert!(
+                !trained.contains(&k),
+                "{}: start room seen in training",
+                s.name()
+            );
+            assert!(
+                trained_pairs.contains(&(k.0, k.1)),
+                "{}: (house, type) must be seen",
+                s.name()
+            );
         }
     }
     // Pre-training and its validation share no (start, goal) pair.
-    let pairs = |s: Split| get(s).tasks.iter().map(|t| (t.house.clone(), t.start, t.goal, t.target)).collect::<HashSet<_>>();
+    let pairs = |s: Split| {
+        get(s)
+            .tasks
+            .iter()
+            .map(|t| (t.house.clone(), t.start, t.goal, t.target))
+            .collect::<HashSet<_>>()
+    };
     assert!(pairs(Split::Pretrain).is_disjoint(&pairs(Split::PretrainVal)));
 }
 
@@ -247,10 +426,30 @@ fn oracle_reaches_every_goal() {
     for d in &ds {
         let tasks = d.framework_tasks(&w.world).unwrap();
         let mut rng = Rng::seed_from_u64(1);
-        let res = run_agent(&w.world, &a, &preset.env, &tasks, &mut Oracle, &mut RuleAgent { kind: RuleKind::NoAssistance }, &mut rng, 64, false);
-        assert!(res.iter().all(|r| r.success), "{}: oracle must succeed everywhere", d.header.split.name());
+        let res = run_agent(
+            &w.world,
+            &a,
+            &preset.env,
+            &tasks,
+            &mut Oracle,
+            &mut RuleAgent {
+                kind: RuleKind::NoAssistance,
+            },
+            &mut rng,
+            64,
+            false,
+        );
+        assert!(
+            res.iter().all(|r| r.success),
+            "{}: oracle must succeed everywhere",
+            d.header.split.name()
+        );
         for (t, r) in d.tasks.iter().zip(&res) {
-            assert_eq!(r.counts[Intention::Do.index()], u32::from(t.path_len), "oracle takes the shortest path");
+            assert_eq!(
+                r.counts[Intention::Do.index()],
+                u32::from(t.path_len),
+                "oracle takes the shortest path"
+            );
         }
     }
 }
@@ -263,25 +462,62 @@ fn rule_agents_follow_their_rules() {
     let tasks = d.framework_tasks(&w.world).unwrap();
     let run = |psi: &mut dyn IntentionPolicy, exec: &mut dyn ExecutionPolicy<World>| {
         let mut rng = Rng::seed_from_u64(3);
-        run_agent(&w.world, &a, &preset.env, &tasks, exec, psi, &mut rng, 32, true)
+        run_agent(
+            &w.world,
+            &a,
+            &preset.env,
+            &tasks,
+            exec,
+            psi,
+            &mut rng,
+            32,
+            true,
+        )
     };
-    let res = run(&mut RuleAgent { kind: RuleKind::DenseGoalAndState }, &mut Oracle);
+    let res = run(
+        &mut RuleAgent {
+            kind: RuleKind::DenseGoalAndState,
+        },
+        &mut Oracle,
+    );
     for r in &res {
         assert_eq!(r.steps[0].outcome.asked, Intention::Goal);
         assert_eq!(r.counts[Intention::Goal.index()], 1);
-        assert!(r.steps.windows(2).all(|w| w[1].outcome.asked != Intention::Do || w[0].outcome.asked == Intention::Cur), "Cur before every Do");
+        assert!(
+            r.steps.windows(2).all(
+                |w| w[1].outcome.asked != Intention::Do || w[0].outcome.asked == Intention::Cur
+            ),
+            "Cur before every Do"
+        );
         assert!(r.success);
     }
-    let res = run(&mut RuleAgent { kind: RuleKind::NoAssistance }, &mut NoisyOracle::new(0.5).unwrap());
+    let res = run(
+        &mut RuleAgent {
+            kind: RuleKind::NoAssistance,
+        },
+        &mut NoisyOracle::new(0.5).unwrap(),
+    );
     assert!(res.iter().all(|r| r.counts[..3].iter().all(|&c| c == 0)));
     assert!(res.iter().any(|r| !r.success), "a noisy π̂ fails sometimes");
     // Random baseline: Goal first, budgets respected, never more Done than Sub while Sub budget lasts.
-    let b = Budgets { cur: 2.0, goal: 1.0, sub: 1.5, r#do: 11.3 };
-    let res = run(&mut RandomBudgets::new(b).unwrap(), &mut NoisyOracle::new(0.7).unwrap());
+    let b = Budgets {
+        cur: 2.0,
+        goal: 1.0,
+        sub: 1.5,
+        r#do: 11.3,
+    };
+    let res = run(
+        &mut RandomBudgets::new(b).unwrap(),
+        &mut NoisyOracle::new(0.7).unwrap(),
+    );
     let mut subs = 0.0;
     for r in &res {
         assert_eq!(r.steps[0].outcome.asked, Intention::Goal);
-        assert!(r.counts[Intention::Cur.index()] <= 2 && r.counts[Intention::Goal.index()] <= 1 && r.counts[Intention::Sub.index()] <= 2);
+        assert!(
+            r.counts[Intention::Cur.index()] <= 2
+                && r.counts[Intention::Goal.index()] <= 1
+                && r.counts[Intention::Sub.index()] <= 2
+        );
         subs += r.counts[Intention::Sub.index()] as f64;
     }
     let mean_sub = subs / res.len() as f64;

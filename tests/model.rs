@@ -91,7 +91,13 @@ fn example_batch() -> (
     let states = vec![
         vec![room(3), obj(5, 2, 1), obj(6, 7, 3)],
         vec![],
-        vec![room(4), obj(7, 11, 4), obj(8, 0, 0), obj(9, 5, 2), obj(10, 6, 1)],
+        vec![
+            room(4),
+            obj(7, 11, 4),
+            obj(8, 0, 0),
+            obj(9, 5, 2),
+            obj(10, 6, 1),
+        ],
     ];
     let goals = vec![
         vec![room(3), obj(5, 2, 1)],
@@ -161,7 +167,10 @@ fn assert_all_grads<M: Module>(module: &M, grads: &Gradients) {
 fn backend_kind_parses() {
     let _g = lock();
     assert_eq!("flex".parse::<BackendKind>().unwrap(), BackendKind::Flex);
-    assert_eq!("NdArray".parse::<BackendKind>().unwrap(), BackendKind::Ndarray);
+    assert_eq!(
+        "NdArray".parse::<BackendKind>().unwrap(),
+        BackendKind::Ndarray
+    );
     assert!("cuda".parse::<BackendKind>().is_err());
     assert_eq!(BackendKind::Flex.to_string(), "flex");
     assert!(BackendKind::Flex.autodiff_device().is_autodiff());
@@ -184,9 +193,15 @@ fn desc_batch_pads_and_offsets() {
     );
     let v = VOCAB as i64;
     // obj(5, horz 2, vert 1, dist 1, Object)
-    assert_eq!(&batch.ids[5..10], &[5, v + 2, v + 12 + 1, v + 15 + 1, v + 20]);
+    assert_eq!(
+        &batch.ids[5..10],
+        &[5, v + 2, v + 12 + 1, v + 15 + 1, v + 20]
+    );
     // go(11, 4): Action = type 2
-    assert_eq!(&batch.ids[10..15], &[GO as i64, v + 11, v + 13, v + 19, v + 22]);
+    assert_eq!(
+        &batch.ids[10..15],
+        &[GO as i64, v + 11, v + 13, v + 19, v + 22]
+    );
     let t = batch.to_tensors(&nd());
     assert_eq!(t.ids.dims(), [3, 15]);
     assert_eq!(t.pad_mask.dims(), [3, 3]);
@@ -243,9 +258,15 @@ fn exec_shapes_and_padding_invariance() {
         let c1 = DescTensors::from_descs(&[&cands[i]], VOCAB, &device);
         let (b1, l1) = model.step(model.initial_belief(1), &s1, &g1, c1);
         let bi = &vec2(&belief)[i * 16..(i + 1) * 16];
-        assert!(close(&vec2(&b1), bi, 1e-4), "belief of item {i} depends on padding");
+        assert!(
+            close(&vec2(&b1), bi, 1e-4),
+            "belief of item {i} depends on padding"
+        );
         let li = &l[i * 5..i * 5 + cands[i].len()];
-        assert!(close(&vec2(&l1), li, 1e-4), "logits of item {i} depend on padding");
+        assert!(
+            close(&vec2(&l1), li, 1e-4),
+            "logits of item {i} depend on padding"
+        );
 
         // Encoded::item trims, Encoded::cat re-pads: same step result.
         let si = enc_s.item(i);
@@ -325,9 +346,16 @@ fn actor_and_critic_gradients_reach_every_parameter() {
         sc = Some(nc);
         assert_eq!(logits.dims(), [batch, 5]);
         assert_eq!(values.dims(), [batch]);
-        let actions = sample_masked(&logits, &legal, &mut rand_pcg::Pcg64::seed_from_u64(t as u64));
+        let actions = sample_masked(
+            &logits,
+            &legal,
+            &mut rand_pcg::Pcg64::seed_from_u64(t as u64),
+        );
         let act_t = Tensor::<1, burn::tensor::Int>::from_data(
-            TensorData::new(actions.iter().map(|&a| a as i64).collect::<Vec<_>>(), [batch]),
+            TensorData::new(
+                actions.iter().map(|&a| a as i64).collect::<Vec<_>>(),
+                [batch],
+            ),
             &device,
         );
         let lp = masked_log_prob(logits.clone(), mask.clone(), act_t);
@@ -375,7 +403,10 @@ fn tiny_exec_overfits_synthetic_steps() {
     let mut targets = vec![];
     for i in 0..8u8 {
         let h = (i * 5 + 1) % 12;
-        states.push(vec![room(3 + (i % 2) as u32), obj(5 + (i % 3) as u32, (i * 7) % 12, i % 5)]);
+        states.push(vec![
+            room(3 + (i % 2) as u32),
+            obj(5 + (i % 3) as u32, (i * 7) % 12, i % 5),
+        ]);
         goals.push(vec![room(4), obj(13, h, 1), obj(6, (h + 3) % 12, 2)]);
         let n = 3 + (i % 3) as usize;
         let mut c: Vec<FeatureSet> = (0..n)
@@ -396,7 +427,12 @@ fn tiny_exec_overfits_synthetic_steps() {
     for _ in 0..150 {
         let enc_s = model.encode(s.to_tensors(&device));
         let enc_g = model.encode(g.to_tensors(&device));
-        let (_, logits) = model.step(model.initial_belief(8), &enc_s, &enc_g, c.to_tensors(&device));
+        let (_, logits) = model.step(
+            model.initial_belief(8),
+            &enc_s,
+            &enc_g,
+            c.to_tensors(&device),
+        );
         let loss = action_cross_entropy_from(logits, &targets, None);
         last = loss.clone().into_scalar();
         first.get_or_insert(last);
@@ -412,7 +448,12 @@ fn tiny_exec_overfits_synthetic_steps() {
     let plain = device.clone().without_autodiff();
     let enc_s = valid.encode(s.to_tensors(&plain));
     let enc_g = valid.encode(g.to_tensors(&plain));
-    let (_, logits) = valid.step(valid.initial_belief(8), &enc_s, &enc_g, c.to_tensors(&plain));
+    let (_, logits) = valid.step(
+        valid.initial_belief(8),
+        &enc_s,
+        &enc_g,
+        c.to_tensors(&plain),
+    );
     assert_eq!(argmax_rows(&logits), targets);
 }
 
@@ -424,10 +465,26 @@ fn masked_intentions_are_never_sampled() {
     let logits = Tensor::<2>::from_data(
         TensorData::new(
             vec![
-                50.0f32, 0.0, 0.5, 50.0, 50.0, //
-                f32::NAN, f32::INFINITY, 1.0, -1.0, 3.0, //
-                0.0, 0.0, 0.0, 0.0, 0.0, //
-                -1e30, 100.0, -1e30, 100.0, 100.0,
+                50.0f32,
+                0.0,
+                0.5,
+                50.0,
+                50.0, //
+                f32::NAN,
+                f32::INFINITY,
+                1.0,
+                -1.0,
+                3.0, //
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0, //
+                -1e30,
+                100.0,
+                -1e30,
+                100.0,
+                100.0,
             ],
             [4, 5],
         ),
@@ -442,8 +499,14 @@ fn masked_intentions_are_never_sampled() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
     let mut counts = [[0usize; 5]; 4];
     for _ in 0..3000 {
-        for (row, a) in sample_masked(&logits, &legal, &mut rng).into_iter().enumerate() {
-            assert!(legal[row * 5 + a], "sampled illegal intention {a} in row {row}");
+        for (row, a) in sample_masked(&logits, &legal, &mut rng)
+            .into_iter()
+            .enumerate()
+        {
+            assert!(
+                legal[row * 5 + a],
+                "sampled illegal intention {a} in row {row}"
+            );
             counts[row][a] += 1;
         }
     }
@@ -466,7 +529,8 @@ fn actor_probabilities_sum_to_one_over_legal() {
     let batch = 3;
     let belief = Tensor::<2>::ones([batch, 16], &device);
     let exec_logits = Tensor::<2>::zeros([batch, 4], &device);
-    let input = IntentionInput::from_exec(belief, exec_logits, &[START, DO, CUR], cfg.top_k, &device);
+    let input =
+        IntentionInput::from_exec(belief, exec_logits, &[START, DO, CUR], cfg.top_k, &device);
     let (logits, _) = actor.step(input, None);
     let legal = vec![
         true, true, true, true, true, //
@@ -477,7 +541,10 @@ fn actor_probabilities_sum_to_one_over_legal() {
     let p = masked_softmax(logits.clone(), mask.clone());
     let pv = vec2(&p);
     for r in 0..batch {
-        let legal_sum: f32 = (0..5).filter(|&i| legal[r * 5 + i]).map(|i| pv[r * 5 + i]).sum();
+        let legal_sum: f32 = (0..5)
+            .filter(|&i| legal[r * 5 + i])
+            .map(|i| pv[r * 5 + i])
+            .sum();
         assert!((legal_sum - 1.0).abs() < 1e-5, "row {r}: {legal_sum}");
         for i in 0..5 {
             if !legal[r * 5 + i] {
@@ -489,7 +556,10 @@ fn actor_probabilities_sum_to_one_over_legal() {
     let ent = masked_entropy(logits.clone(), mask.clone());
     let ev = ent.to_data().try_to_vec_as::<f32>().unwrap();
     assert!(ev.iter().all(|x| x.is_finite()));
-    assert!(ev[2].abs() < 1e-6, "single legal intention has zero entropy");
+    assert!(
+        ev[2].abs() < 1e-6,
+        "single legal intention has zero entropy"
+    );
     let lp = masked_log_softmax(logits.clone(), mask);
     assert!(vec2(&lp).iter().all(|x| x.is_finite()));
     let grads = (ent.sum() + lp.sum()).backward();
@@ -502,10 +572,7 @@ fn prob_summary_sorts_pads_and_adds_entropy() {
     let _g = lock();
     let device = nd();
     let logits = Tensor::<2>::from_data(
-        TensorData::new(
-            vec![0.0f32, 2.0f32.ln(), NEG_LOGIT, 0.0, 0.0, 0.0],
-            [2, 3],
-        ),
+        TensorData::new(vec![0.0f32, 2.0f32.ln(), NEG_LOGIT, 0.0, 0.0, 0.0], [2, 3]),
         &device,
     );
     let v = vec2(&prob_summary(logits, 4));
@@ -563,7 +630,12 @@ fn same_seed_same_model_and_outputs() {
             let (b, l) = exec.step(exec.initial_belief(3), &enc_s, &enc_g, c);
             let input = IntentionInput::from_exec(b.clone(), l.clone(), &[START; 3], 3, &device);
             let (a, _) = actor.step(input, None);
-            (vec2(&exec.init_belief.val().reshape([1, 16])), vec2(&b), vec2(&l), vec2(&a))
+            (
+                vec2(&exec.init_belief.val().reshape([1, 16])),
+                vec2(&b),
+                vec2(&l),
+                vec2(&a),
+            )
         };
         let x = run(11);
         let y = run(11);

@@ -13,21 +13,33 @@ fn data_dir() -> Option<PathBuf> {
         std::env::var_os("HARI_MP3D_DIR").map(PathBuf::from),
         Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mp3d")),
     ];
-    let found = candidates.into_iter().flatten().find(|p| p.join("connectivity").is_dir() && p.join("objects").is_dir());
+    let found = candidates
+        .into_iter()
+        .flatten()
+        .find(|p| p.join("connectivity").is_dir() && p.join("objects").is_dir());
     if found.is_none() && std::env::var("CI").as_deref() == Ok("true") {
-        panic!("CI=true but the Matterport3D public data is missing: set HARI_MP3D_DIR or provide ../shared/data/mp3d");
+        panic!(
+            "CI=true but the Matterport3D public data is missing: set HARI_MP3D_DIR or provide ../shared/data/mp3d"
+        );
     }
     found
 }
 
 fn pose(x: f64, y: f64, z: f64) -> Vec<f64> {
-    vec![1.0, 0.0, 0.0, x, 0.0, 1.0, 0.0, y, 0.0, 0.0, 1.0, z, 0.0, 0.0, 0.0, 1.0]
+    vec![
+        1.0, 0.0, 0.0, x, 0.0, 1.0, 0.0, y, 0.0, 0.0, 1.0, z, 0.0, 0.0, 0.0, 1.0,
+    ]
 }
 
 /// A 4-viewpoint connectivity file: a–b–c in a line, d excluded (linked to c).
 fn connectivity_json() -> serde_json::Value {
     let ids = ["vpa", "vpb", "vpc", "vpd"];
-    let adj = [[false, true, false, false], [true, false, true, false], [false, true, false, true], [false, false, true, false]];
+    let adj = [
+        [false, true, false, false],
+        [true, false, true, false],
+        [false, true, false, true],
+        [false, false, true, false],
+    ];
     let included = [true, true, true, false];
     let entries: Vec<serde_json::Value> = (0..4)
         .map(|i| {
@@ -67,7 +79,11 @@ fn write(dir: &Path, rel: &str, text: &str) {
 
 fn official_fixture() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "connectivity/fix1_connectivity.json", &connectivity_json().to_string());
+    write(
+        dir.path(),
+        "connectivity/fix1_connectivity.json",
+        &connectivity_json().to_string(),
+    );
     write(dir.path(), "house_segmentations/fix1.house", HOUSE);
     dir
 }
@@ -82,7 +98,10 @@ fn official_house_file_becomes_a_house() {
     assert_eq!(report.repairs.excluded_viewpoints, 1);
     assert_eq!(report.repairs.edges_to_excluded, 1);
     let names: Vec<&str> = h.rooms.iter().map(|r| r.name.as_str()).collect();
-    assert!(names.contains(&"kitchen") && names.contains(&"bedroom"), "rooms from region codes: {names:?}");
+    assert!(
+        names.contains(&"kitchen") && names.contains(&"bedroom"),
+        "rooms from region codes: {names:?}"
+    );
     let room_of = |v: usize| h.rooms[h.node_room[v] as usize].name.as_str();
     assert_eq!(room_of(0), "kitchen");
     assert_eq!(room_of(2), "bedroom");
@@ -97,9 +116,16 @@ fn official_house_file_becomes_a_house() {
 fn official_reader_errors_name_file_and_line() {
     let dir = official_fixture();
     // Unknown region code.
-    write(dir.path(), "house_segmentations/fix1.house", &HOUSE.replace("R 1 0 0 0 b", "R 1 0 0 0 Q"));
+    write(
+        dir.path(),
+        "house_segmentations/fix1.house",
+        &HOUSE.replace("R 1 0 0 0 b", "R 1 0 0 0 Q"),
+    );
     let e = load_official(dir.path(), None).unwrap_err().to_string();
-    assert!(e.contains("fix1.house:5") && e.contains("unknown label code `Q`"), "{e}");
+    assert!(
+        e.contains("fix1.house:5") && e.contains("unknown label code `Q`"),
+        "{e}"
+    );
     // Truncated file.
     let cut: String = HOUSE.lines().take(9).map(|l| format!("{l}\n")).collect();
     write(dir.path(), "house_segmentations/fix1.house", &cut);
@@ -126,7 +152,10 @@ fn malformed_connectivity_is_a_clear_error_or_a_counted_repair() {
     // Truncated JSON.
     write(dir.path(), path, &base.to_string()[..40]);
     let e = load_official(dir.path(), None).unwrap_err().to_string();
-    assert!(e.contains("fix1_connectivity.json") && e.contains("malformed JSON"), "{e}");
+    assert!(
+        e.contains("fix1_connectivity.json") && e.contains("malformed JSON"),
+        "{e}"
+    );
     // A pose that is not 16 numbers.
     let mut v = base.clone();
     v[1]["pose"] = serde_json::json!([1.0, 2.0, 3.0]);
@@ -147,7 +176,11 @@ fn malformed_connectivity_is_a_clear_error_or_a_counted_repair() {
 /// A public-data fixture: the connectivity file plus a REVERIE-style object file.
 fn public_fixture(objects: &serde_json::Value) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "connectivity/fix1_connectivity.json", &connectivity_json().to_string());
+    write(
+        dir.path(),
+        "connectivity/fix1_connectivity.json",
+        &connectivity_json().to_string(),
+    );
     write(dir.path(), "objects/fix1.json", &objects.to_string());
     dir
 }
@@ -177,7 +210,11 @@ fn public_reconstruction_triangulates_and_infers_rooms() {
     assert_eq!(report.multi_sighting_objects, 1);
     assert_eq!(report.single_sighting_objects, 6);
     let toilet = h.objects.iter().find(|o| o.name == "toilet").unwrap();
-    assert!((toilet.pos[0] - 1.0).abs() < 0.3, "triangulated between the two viewpoints: {:?}", toilet.pos);
+    assert!(
+        (toilet.pos[0] - 1.0).abs() < 0.3,
+        "triangulated between the two viewpoints: {:?}",
+        toilet.pos
+    );
     let room_of = |v: usize| h.rooms[h.node_room[v] as usize].name.as_str();
     assert_eq!(room_of(0), "bathroom", "a toilet makes a bathroom");
     assert_eq!(room_of(2), "bedroom", "a bed makes a bedroom");
@@ -187,11 +224,14 @@ fn public_reconstruction_triangulates_and_infers_rooms() {
 #[test]
 fn public_reader_rejects_unknown_viewpoints() {
     let mut objects = toilet_objects();
-    objects["nowhere"] = serde_json::json!({"1": {"name": "chair", "visible_pos": [0], "bbox2d": [[0, 0, 10, 10]]}});
+    objects["nowhere"] =
+        serde_json::json!({"1": {"name": "chair", "visible_pos": [0], "bbox2d": [[0, 0, 10, 10]]}});
     let dir = public_fixture(&objects);
     let e = load_public(dir.path(), None).unwrap_err().to_string();
     assert!(e.contains("fix1.json") && e.contains("nowhere"), "{e}");
-    let dir = public_fixture(&serde_json::json!({"vpa": {"1": {"name": "chair", "visible_pos": [0, 1], "bbox2d": [[0, 0, 10, 10]]}}}));
+    let dir = public_fixture(
+        &serde_json::json!({"vpa": {"1": {"name": "chair", "visible_pos": [0, 1], "bbox2d": [[0, 0, 10, 10]]}}}),
+    );
     let e = load_public(dir.path(), None).unwrap_err().to_string();
     assert!(e.contains("fix1.json") && e.contains("bbox2d"), "{e}");
 }
@@ -211,14 +251,29 @@ fn every_real_public_house_loads() {
     assert!(world.houses.iter().any(|h| h.len() >= 300));
     // Inferred labels cover the usual rooms.
     for room in ["bathroom", "bedroom", "kitchen"] {
-        assert!(report.label_counts.get(room).copied().unwrap_or(0) > 100, "{room}: {:?}", report.label_counts);
+        assert!(
+            report.label_counts.get(room).copied().unwrap_or(0) > 100,
+            "{room}: {:?}",
+            report.label_counts
+        );
     }
     let p = paper_partition();
-    assert_eq!((p.pretrain.len(), p.train_only.len(), p.val_env.len(), p.test_env.len()), (36, 18, 7, 11));
+    assert_eq!(
+        (
+            p.pretrain.len(),
+            p.train_only.len(),
+            p.val_env.len(),
+            p.test_env.len()
+        ),
+        (36, 18, 7, 11)
+    );
     let all = p.all();
     let set: std::collections::HashSet<_> = all.iter().collect();
     assert_eq!(set.len(), 72, "the four house sets are disjoint");
     for scan in all {
-        assert!(world.house_index(scan).is_some(), "{scan} of the paper partition is in the public data");
+        assert!(
+            world.house_index(scan).is_some(),
+            "{scan} of the paper partition is in the public data"
+        );
     }
 }

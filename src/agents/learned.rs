@@ -11,12 +11,14 @@ use std::rc::Rc;
 
 use burn::tensor::{Device, Tensor, TensorData, s};
 
-use crate::framework::{ExecInput, ExecView, ExecutionPolicy, Intention, IntentionObs, IntentionPolicy, Rng};
+use crate::framework::{
+    ExecInput, ExecView, ExecutionPolicy, Intention, IntentionObs, IntentionPolicy, Rng,
+};
 use crate::han::description::{FeatureSet, HanDesc};
 use crate::han::world::World;
 use crate::model::{
-    DescTensors, Encoded, ExecutionPolicy as ExecModel, IntentionActor, IntentionInput, RecurrentState, greedy_masked,
-    sample_masked,
+    DescTensors, Encoded, ExecutionPolicy as ExecModel, IntentionActor, IntentionInput,
+    RecurrentState, greedy_masked, sample_masked,
 };
 
 /// Row width of the features π̂ hands to ψθ: b^s_t, the sorted top-k of p_t, and H(p_t).
@@ -41,7 +43,11 @@ pub fn summarise(probs: &[f32], top_k: usize, out: &mut [f32]) {
     for (k, o) in out[..top_k].iter_mut().enumerate() {
         *o = sorted.get(k).copied().unwrap_or(0.0);
     }
-    out[top_k] = probs.iter().filter(|&&p| p > 0.0).map(|&p| -p * p.ln()).sum();
+    out[top_k] = probs
+        .iter()
+        .filter(|&&p| p > 0.0)
+        .map(|&p| -p * p.ln())
+        .sum();
 }
 
 /// Softmax of the first `n` logits into `out`.
@@ -56,11 +62,22 @@ pub fn softmax_into(logits: &[f32], out: &mut Vec<f32>) {
 /// The view of §4.3 from π̂'s probabilities over `[moves…, stop]`.
 pub fn view_from_probs(probs: &[f32], moves: &[u16]) -> ExecView<u16> {
     let n_moves = moves.len();
-    let best_move = (0..n_moves).max_by(|&a, &b| probs[a].total_cmp(&probs[b]).then(b.cmp(&a))).map(|i| moves[i]);
+    let best_move = (0..n_moves)
+        .max_by(|&a, &b| probs[a].total_cmp(&probs[b]).then(b.cmp(&a)))
+        .map(|i| moves[i]);
     let top = probs.iter().copied().fold(0.0f32, f32::max);
     let wants_stop = probs[n_moves] >= top;
-    let entropy = probs.iter().filter(|&&p| p > 0.0).map(|&p| -p * p.ln()).sum();
-    ExecView { best_move, wants_stop, top_prob: top, entropy }
+    let entropy = probs
+        .iter()
+        .filter(|&&p| p > 0.0)
+        .map(|&p| -p * p.ln())
+        .sum();
+    ExecView {
+        best_move,
+        wants_stop,
+        top_prob: top,
+        entropy,
+    }
 }
 
 /// A frozen, trained π̂ acting in the HAN world.
@@ -72,10 +89,9 @@ pub struct LearnedExec {
     /// Encodings of viewpoint descriptions (they never change).
     cache: HashMap<HanDesc, Encoded>,
     beliefs: Vec<Option<Tensor<2>>>,
-    goals: Vec<Option<(HanDesc, Encoded)>>,
     /// Outputs of the last step, for ψθ.
     pub features: Rc<RefCell<ExecFeatures>>,
-    scratch: Vec<Vec<FeatureSet>>,
+    scratch: Vec<FeatureSet>,
     probs: Vec<f32>,
 }
 
@@ -89,27 +105,33 @@ impl LearnedExec {
             top_k,
             cache: HashMap::new(),
             beliefs: Vec::new(),
-            goals: Vec::new(),
-            features: Rc::new(RefCell::new(ExecFeatures { width, rows: Vec::new() })),
+            features: Rc::new(RefCell::new(ExecFeatures {
+                width,
+                rows: Vec::new(),
+            })),
             scratch: Vec::new(),
             probs: Vec::new(),
         }
     }
 
-    /// Encodes `descs` (feature sets expanded from the world) in one batch, one item each.
-    fn encode_many(&mut self, world: &World, descs: &[HanDesc]) -> Vec<Encoded> {
-        if descs.is_empty() {
-            return Vec::new();
+    /// The encoding of `d`, computed once. Each description is encoded alone (batch of one, no
+    /// padding) so that its encoding does not depend on which others happened to share a batch:
+    /// results are then bit-identical whatever the cache's history (e.g. after a resume).
+    fn encoding(&mut self, world: &World, d: HanDesc) -> Encoded {
+        if let Some(e) = self.cache.get(&d) {
+            return e.clone();
         }
-        self.scratch.resize_with(descs.len(), Vec::new);
-        for (buf, &d) in self.scratch.iter_mut().zip(descs) {
-            buf.clear();
-            world.features(d, buf);
-            buf.truncate(self.model.max_desc_len);
-        }
-        let refs: Vec<&[FeatureSet]> = self.scratch[..descs.len()].iter().map(Vec::as_slice).collect();
-        let enc = self.model.encode(DescTensors::from_descs(&refs, self.model.vocab_size, &self.device));
-        (0..descs.len()).map(|i| enc.item(i)).collect()
+        let buf = &mut self.scratch;
+        buf.clear();
+        world.features(d, buf);
+        buf.truncate(self.model.max_desc_len);
+        let e = self.model.encode(DescTensors::from_descs(
+            &[buf.as_slice()],
+            self.model.vocab_size,
+            &self.device,
+        ));
+        self.cache.insert(d, e.clone());
+        e
     }
 }
 
@@ -117,46 +139,63 @@ impl ExecutionPolicy<World> for LearnedExec {
     fn reset(&mut self, n: usize) {
         self.beliefs.clear();
         self.beliefs.resize(n, None);
-        self.goals.clear();
-        self.goals.resize_with(n, || None);
         let mut f = self.features.borrow_mut();
         let w = f.width;
         f.rows.clear();
         f.rows.resize(n * w, 0.0);
     }
 
-    fn step(&mut self, world: &World, inputs: &[ExecInput<World>], _rng: &mut Rng, out: &mut [ExecView<u16>]) {
+    fn step(
+        &mut self,
+        world: &World,
+        inputs: &[ExecInput<World>],
+        _rng: &mut Rng,
+        out: &mut [ExecView<u16>],
+    ) {
         if inputs.is_empty() {
             return;
         }
-        // Viewpoint descriptions: cached encodings.
-        let mut missing: Vec<HanDesc> = inputs.iter().map(|i| i.state_desc).filter(|d| !self.cache.contains_key(d)).collect();
-        missing.sort_by_key(|d| (d.house, d.node, d.kind as u8, d.extra));
-        missing.dedup();
-        for (d, e) in missing.clone().into_iter().zip(self.encode_many(world, &missing)) {
-            self.cache.insert(d, e);
+        // Descriptions of viewpoints and goals never change: their encodings are cached.
+        let mut states = Vec::with_capacity(inputs.len());
+        let mut goals = Vec::with_capacity(inputs.len());
+        for inp in inputs {
+            states.push(self.encoding(world, inp.state_desc));
+            goals.push(self.encoding(world, inp.goal_desc));
         }
-        // Goal descriptions: re-encoded only when they change.
-        let stale: Vec<usize> = inputs
-            .iter()
-            .enumerate()
-            .filter(|(_, inp)| self.goals[inp.episode].as_ref().is_none_or(|(d, _)| *d != inp.goal_desc))
-            .map(|(k, _)| k)
-            .collect();
-        let stale_descs: Vec<HanDesc> = stale.iter().map(|&k| inputs[k].goal_desc).collect();
-        for (&k, e) in stale.iter().zip(self.encode_many(world, &stale_descs)) {
-            self.goals[inputs[k].episode] = Some((inputs[k].goal_desc, e));
-        }
-        let enc_s = Encoded::cat(inputs.iter().map(|i| self.cache[&i.state_desc].clone()).collect());
-        let enc_g = Encoded::cat(inputs.iter().map(|i| self.goals[i.episode].as_ref().unwrap().1.clone()).collect());
+        let enc_s = Encoded::cat(states);
+        let enc_g = Encoded::cat(goals);
         let init = self.model.initial_belief(1);
-        let prev = Tensor::cat(inputs.iter().map(|i| self.beliefs[i.episode].clone().unwrap_or_else(|| init.clone())).collect(), 0);
+        let prev = Tensor::cat(
+            inputs
+                .iter()
+                .map(|i| {
+                    self.beliefs[i.episode]
+                        .clone()
+                        .unwrap_or_else(|| init.clone())
+                })
+                .collect(),
+            0,
+        );
         let cands: Vec<&[FeatureSet]> = inputs.iter().map(|i| world.candidates(i.state)).collect();
-        let (belief, logits) = self.model.step(prev, &enc_s, &enc_g, DescTensors::from_descs(&cands, self.model.vocab_size, &self.device));
+        let (belief, logits) = self.model.step(
+            prev,
+            &enc_s,
+            &enc_g,
+            DescTensors::from_descs(&cands, self.model.vocab_size, &self.device),
+        );
         let [m, n_cand] = logits.dims();
         let d = self.model.hidden;
-        let logit_rows = logits.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 logits");
-        let belief_rows = belief.clone().into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 belief");
+        let logit_rows = logits
+            .into_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .expect("f32 logits");
+        let belief_rows = belief
+            .clone()
+            .into_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .expect("f32 belief");
         let mut feats = self.features.borrow_mut();
         let w = feats.width;
         for (k, inp) in inputs.iter().enumerate() {
@@ -184,7 +223,13 @@ impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
         self.inner.reset(n)
     }
 
-    fn step(&mut self, world: &World, inputs: &[ExecInput<World>], rng: &mut Rng, out: &mut [ExecView<u16>]) {
+    fn step(
+        &mut self,
+        world: &World,
+        inputs: &[ExecInput<World>],
+        rng: &mut Rng,
+        out: &mut [ExecView<u16>],
+    ) {
         self.inner.step(world, inputs, rng, out);
         for (inp, v) in inputs.iter().zip(out.iter_mut()) {
             if inp.depth > 1 {
@@ -230,8 +275,22 @@ pub struct LearnedIntention {
 }
 
 impl LearnedIntention {
-    pub fn new(actor: IntentionActor, device: Device, features: Rc<RefCell<ExecFeatures>>, sample: bool) -> Self {
-        LearnedIntention { actor, device, features, sample, record: false, recorded: Vec::new(), state: None, n: 0 }
+    pub fn new(
+        actor: IntentionActor,
+        device: Device,
+        features: Rc<RefCell<ExecFeatures>>,
+        sample: bool,
+    ) -> Self {
+        LearnedIntention {
+            actor,
+            device,
+            features,
+            sample,
+            record: false,
+            recorded: Vec::new(),
+            state: None,
+            n: 0,
+        }
     }
 }
 
@@ -240,7 +299,10 @@ pub fn batch_input(s: &StepInputs, width: usize, device: &Device) -> IntentionIn
     let n = s.prev.len();
     IntentionInput {
         features: Tensor::from_data(TensorData::new(s.features.clone(), [n, width]), device),
-        prev_intention: Tensor::from_data(TensorData::new(s.prev.iter().map(|&p| p as i64).collect::<Vec<_>>(), [n]), device),
+        prev_intention: Tensor::from_data(
+            TensorData::new(s.prev.iter().map(|&p| p as i64).collect::<Vec<_>>(), [n]),
+            device,
+        ),
     }
 }
 
@@ -272,9 +334,15 @@ impl IntentionPolicy for LearnedIntention {
             step.alive[i] = true;
         }
         drop(feats);
-        let (logits, state) = self.actor.step(batch_input(&step, w, &self.device), self.state.take());
+        let (logits, state) = self
+            .actor
+            .step(batch_input(&step, w, &self.device), self.state.take());
         self.state = Some(state);
-        let picks = if self.sample { sample_masked(&logits, &step.legal, rng) } else { greedy_masked(&logits, &step.legal) };
+        let picks = if self.sample {
+            sample_masked(&logits, &step.legal, rng)
+        } else {
+            greedy_masked(&logits, &step.legal)
+        };
         for (k, o) in obs.iter().enumerate() {
             let a = Intention::ALL[picks[o.episode]];
             out[k] = a;

@@ -13,13 +13,28 @@ pub struct Oracle;
 impl ExecutionPolicy<World> for Oracle {
     fn reset(&mut self, _n: usize) {}
 
-    fn step(&mut self, world: &World, inputs: &[ExecInput<World>], _rng: &mut Rng, out: &mut [ExecView<u16>]) {
+    fn step(
+        &mut self,
+        world: &World,
+        inputs: &[ExecInput<World>],
+        _rng: &mut Rng,
+        out: &mut [ExecView<u16>],
+    ) {
         for (inp, o) in inputs.iter().zip(out.iter_mut()) {
             let h = world.house(inp.state.house);
             let (s, g) = (inp.state.node, inp.goal.node);
             let at_goal = s == g;
-            let best_move = if at_goal { h.neighbours(s).first().copied() } else { Some(h.next_hop(s, g)) };
-            *o = ExecView { best_move: best_move.filter(|&m| m != s), wants_stop: at_goal, top_prob: 1.0, entropy: 0.0 };
+            let best_move = if at_goal {
+                h.neighbours(s).first().copied()
+            } else {
+                Some(h.next_hop(s, g))
+            };
+            *o = ExecView {
+                best_move: best_move.filter(|&m| m != s),
+                wants_stop: at_goal,
+                top_prob: 1.0,
+                entropy: 0.0,
+            };
         }
     }
 }
@@ -35,7 +50,9 @@ pub struct NoisyOracle {
 impl NoisyOracle {
     pub fn new(p: f32) -> Result<Self, String> {
         if !(0.0..=1.0).contains(&p) {
-            return Err(format!("noisy oracle p = {p}: expected a probability in [0, 1]"));
+            return Err(format!(
+                "noisy oracle p = {p}: expected a probability in [0, 1]"
+            ));
         }
         Ok(NoisyOracle { p })
     }
@@ -44,29 +61,54 @@ impl NoisyOracle {
 impl ExecutionPolicy<World> for NoisyOracle {
     fn reset(&mut self, _n: usize) {}
 
-    fn step(&mut self, world: &World, inputs: &[ExecInput<World>], rng: &mut Rng, out: &mut [ExecView<u16>]) {
+    fn step(
+        &mut self,
+        world: &World,
+        inputs: &[ExecInput<World>],
+        rng: &mut Rng,
+        out: &mut [ExecView<u16>],
+    ) {
         for (inp, o) in inputs.iter().zip(out.iter_mut()) {
             let h = world.house(inp.state.house);
             let (s, g) = (inp.state.node, inp.goal.node);
             let nbrs = h.neighbours(s);
             if nbrs.is_empty() {
-                *o = ExecView { best_move: None, wants_stop: true, top_prob: 1.0, entropy: 0.0 };
+                *o = ExecView {
+                    best_move: None,
+                    wants_stop: true,
+                    top_prob: 1.0,
+                    entropy: 0.0,
+                };
                 continue;
             }
             let k = nbrs.len() as f32;
             let q = (1.0 - self.p) / k;
             if s == g {
-                *o = ExecView { best_move: Some(nbrs[rng.random_range(0..nbrs.len())]), wants_stop: true, top_prob: 1.0, entropy: 0.0 };
+                *o = ExecView {
+                    best_move: Some(nbrs[rng.random_range(0..nbrs.len())]),
+                    wants_stop: true,
+                    top_prob: 1.0,
+                    entropy: 0.0,
+                };
                 continue;
             }
             let best = h.next_hop(s, g);
-            let mv = if rng.random::<f32>() < self.p { best } else { nbrs[rng.random_range(0..nbrs.len())] };
+            let mv = if rng.random::<f32>() < self.p {
+                best
+            } else {
+                nbrs[rng.random_range(0..nbrs.len())]
+            };
             let top = self.p + q;
             let mut entropy = -top * top.max(1e-12).ln();
             if q > 0.0 {
                 entropy -= (k - 1.0) * q * q.ln();
             }
-            *o = ExecView { best_move: Some(mv), wants_stop: false, top_prob: top, entropy };
+            *o = ExecView {
+                best_move: Some(mv),
+                wants_stop: false,
+                top_prob: top,
+                entropy,
+            };
         }
     }
 }

@@ -21,7 +21,12 @@ pub enum RuleKind {
 }
 
 impl RuleKind {
-    pub const ALL: [RuleKind; 4] = [RuleKind::NoAssistance, RuleKind::DenseGoal, RuleKind::DenseState, RuleKind::DenseGoalAndState];
+    pub const ALL: [RuleKind; 4] = [
+        RuleKind::NoAssistance,
+        RuleKind::DenseGoal,
+        RuleKind::DenseState,
+        RuleKind::DenseGoalAndState,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -42,7 +47,11 @@ pub struct RuleAgent {
 /// `Do`, or `Done` when π̂ stops (or has no move).
 #[inline]
 fn move_or_stop(o: &IntentionObs) -> Intention {
-    if o.wants_stop || !o.mask.contains(Intention::Do) { Intention::Done } else { Intention::Do }
+    if o.wants_stop || !o.mask.contains(Intention::Do) {
+        Intention::Done
+    } else {
+        Intention::Do
+    }
 }
 
 impl IntentionPolicy for RuleAgent {
@@ -51,7 +60,10 @@ impl IntentionPolicy for RuleAgent {
     fn act(&mut self, obs: &[IntentionObs], _rng: &mut Rng, out: &mut [Intention]) {
         for (o, a) in obs.iter().zip(out.iter_mut()) {
             let goal_first = matches!(self.kind, RuleKind::DenseGoal | RuleKind::DenseGoalAndState);
-            let cur_each = matches!(self.kind, RuleKind::DenseState | RuleKind::DenseGoalAndState);
+            let cur_each = matches!(
+                self.kind,
+                RuleKind::DenseState | RuleKind::DenseGoalAndState
+            );
             *a = if goal_first && o.t == 0 {
                 Intention::Goal
             } else if cur_each && o.prev != Some(Intention::Cur) {
@@ -74,7 +86,12 @@ pub struct Budgets {
 
 impl Budgets {
     /// Table 1's learned-RL row: Cur 2.0, Goal 1.0, Sub 1.7, Do 11.3.
-    pub const PAPER: Budgets = Budgets { cur: 2.0, goal: 1.0, sub: 1.7, r#do: 11.3 };
+    pub const PAPER: Budgets = Budgets {
+        cur: 2.0,
+        goal: 1.0,
+        sub: 1.7,
+        r#do: 11.3,
+    };
 }
 
 /// The random baseline: at most ⌊X_a⌋ + Bernoulli(X_a − ⌊X_a⌋) intentions of each type a, `Goal`
@@ -90,12 +107,20 @@ pub struct RandomBudgets {
 
 impl RandomBudgets {
     pub fn new(budgets: Budgets) -> Result<Self, String> {
-        for (n, v) in [("cur", budgets.cur), ("goal", budgets.goal), ("sub", budgets.sub), ("do", budgets.r#do)] {
+        for (n, v) in [
+            ("cur", budgets.cur),
+            ("goal", budgets.goal),
+            ("sub", budgets.sub),
+            ("do", budgets.r#do),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("random budget {n} = {v}: expected a count ≥ 0"));
             }
         }
-        Ok(RandomBudgets { budgets, left: Vec::new() })
+        Ok(RandomBudgets {
+            budgets,
+            left: Vec::new(),
+        })
     }
 }
 
@@ -107,7 +132,16 @@ fn draw(x: f32, rng: &mut Rng) -> u32 {
 impl IntentionPolicy for RandomBudgets {
     fn reset(&mut self, n: usize, rng: &mut Rng) {
         let b = self.budgets;
-        self.left = (0..n).map(|_| [draw(b.cur, rng), draw(b.goal, rng), draw(b.sub, rng), draw(b.r#do, rng)]).collect();
+        self.left = (0..n)
+            .map(|_| {
+                [
+                    draw(b.cur, rng),
+                    draw(b.goal, rng),
+                    draw(b.sub, rng),
+                    draw(b.r#do, rng),
+                ]
+            })
+            .collect();
     }
 
     fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
@@ -123,7 +157,15 @@ impl IntentionPolicy for RandomBudgets {
             } else {
                 let mut avail = [Intention::Cur; 4];
                 let mut n = 0;
-                for (k, it) in [Intention::Cur, Intention::Goal, Intention::Sub, Intention::Do].into_iter().enumerate() {
+                for (k, it) in [
+                    Intention::Cur,
+                    Intention::Goal,
+                    Intention::Sub,
+                    Intention::Do,
+                ]
+                .into_iter()
+                .enumerate()
+                {
                     if left[k] > 0 && o.mask.contains(it) {
                         avail[n] = it;
                         n += 1;

@@ -42,7 +42,11 @@ impl ThresholdAgent {
             Signal::TopProb => "top_prob",
             Signal::Entropy => "entropy",
         };
-        let r = if request == Intention::Sub { "sub" } else { "cur" };
+        let r = if request == Intention::Sub {
+            "sub"
+        } else {
+            "cur"
+        };
         format!("uncertainty_{s}_{r}")
     }
 
@@ -61,7 +65,10 @@ impl IntentionPolicy for ThresholdAgent {
         for (o, a) in obs.iter().zip(out.iter_mut()) {
             *a = if o.t == 0 && o.mask.contains(Intention::Goal) {
                 Intention::Goal
-            } else if self.uncertain(o) && o.mask.contains(self.request) && o.prev != Some(self.request) {
+            } else if self.uncertain(o)
+                && o.mask.contains(self.request)
+                && o.prev != Some(self.request)
+            {
                 self.request
             } else if o.wants_stop || !o.mask.contains(Intention::Do) {
                 Intention::Done

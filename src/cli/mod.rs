@@ -17,7 +17,11 @@ use crate::han::stats::world_stats;
 use crate::han::tasks::{Dataset, Split, write_atomic};
 
 #[derive(Parser, Debug)]
-#[command(name = "hari", version, about = "HARI: learning when and what to ask a human (Nguyen, Bisk, Daumé III, ICML 2022)")]
+#[command(
+    name = "hari",
+    version,
+    about = "HARI: learning when and what to ask a human (Nguyen, Bisk, Daumé III, ICML 2022)"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -132,7 +136,11 @@ pub struct ExperimentArgs {
     pub out: PathBuf,
 }
 
-fn pipeline(world: &WorldArgs, run: &RunArgs, preset: Preset) -> anyhow::Result<crate::experiment::Pipeline> {
+fn pipeline(
+    world: &WorldArgs,
+    run: &RunArgs,
+    preset: Preset,
+) -> anyhow::Result<crate::experiment::Pipeline> {
     let backend: crate::model::BackendKind = run.backend.parse()?;
     let source = WorldSource::parse(&world.world, world.mp3d_dir.clone())?;
     crate::experiment::Pipeline::new(preset, &source, run.runs.clone(), backend, run.quiet)
@@ -262,7 +270,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let device = p.backend.device();
             let mut rows = Vec::new();
             for s in Split::VAL {
-                let r = p.evaluate(&exec, &v, s, &mut crate::experiment::Learned { actor: &actor, device: device.clone() }, false)?;
+                let r = p.evaluate(
+                    &exec,
+                    &v,
+                    s,
+                    &mut crate::experiment::Learned {
+                        actor: &actor,
+                        device: device.clone(),
+                    },
+                    false,
+                )?;
                 rows.push(EvalRow::from_results("learned_rl", s, &r));
             }
             println!("{}", crate::experiment::variant_name(&v));
@@ -288,10 +305,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::World { command: WorldCommand::Stats { world, csv } } => {
+        Command::World {
+            command: WorldCommand::Stats { world, csv },
+        } => {
             let (_, w) = world.load()?;
             let stats = world_stats(&w.world.houses);
-            println!("world {} ({} houses)", w.source.name(), w.world.houses.len());
+            println!(
+                "world {} ({} houses)",
+                w.source.name(),
+                w.world.houses.len()
+            );
             print!("{}", stats.table());
             if let Some(path) = csv {
                 write_atomic(&path, |f| {
@@ -304,22 +327,35 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::World { command: WorldCommand::Export { world, out } } => {
+        Command::World {
+            command: WorldCommand::Export { world, out },
+        } => {
             let (_, w) = world.load()?;
             export(&w, &out)
         }
         Command::Describe(a) => describe(a),
         Command::Data(a) => {
             let (preset, w) = a.world.load()?;
-            let dir = a.out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-{}/data", preset.name, w.source.name())));
+            let dir = a.out.unwrap_or_else(|| {
+                PathBuf::from(format!("runs/{}-{}/data", preset.name, w.source.name()))
+            });
             for d in datasets(&preset, &w)? {
                 let path = dir.join(format!("{}.jsonl", d.header.split.name()));
                 d.save(&path)?;
-                println!("{:<16} {:>6} tasks  {}", d.header.split.name(), d.tasks.len(), path.display());
+                println!(
+                    "{:<16} {:>6} tasks  {}",
+                    d.header.split.name(),
+                    d.tasks.len(),
+                    path.display()
+                );
             }
             let vocab = serde_json::json!({"tokens": w.world.tokens.names, "frequent_objects": w.world.frequent, "world": w.stamp});
-            write_atomic(&dir.join("vocab.json"), |f| serde_json::to_writer_pretty(f, &vocab).map_err(std::io::Error::other))?;
-            write_atomic(&dir.join("preset.toml"), |f| f.write_all(preset.to_toml().as_bytes()))?;
+            write_atomic(&dir.join("vocab.json"), |f| {
+                serde_json::to_writer_pretty(f, &vocab).map_err(std::io::Error::other)
+            })?;
+            write_atomic(&dir.join("preset.toml"), |f| {
+                f.write_all(preset.to_toml().as_bytes())
+            })?;
             Ok(())
         }
     }
@@ -342,7 +378,9 @@ fn export(w: &LoadedWorld, out: &Path) -> anyhow::Result<()> {
         })
         .collect();
     let doc = serde_json::json!({"houses": houses, "frequent_objects": w.world.frequent});
-    write_atomic(out, |f| serde_json::to_writer(f, &doc).map_err(std::io::Error::other))?;
+    write_atomic(out, |f| {
+        serde_json::to_writer(f, &doc).map_err(std::io::Error::other)
+    })?;
     println!("wrote {} houses to {}", w.world.houses.len(), out.display());
     Ok(())
 }
@@ -354,12 +392,21 @@ fn describe(a: DescribeArgs) -> anyhow::Result<()> {
         Some(h) => h,
         None => match a.house.parse::<u16>() {
             Ok(i) if (i as usize) < world.houses.len() => i,
-            _ => bail!("--house {}: no such house id, and not an index below {}", a.house, world.houses.len()),
+            _ => bail!(
+                "--house {}: no such house id, and not an index below {}",
+                a.house,
+                world.houses.len()
+            ),
         },
     };
     let n = world.house(house).len();
     if a.node as usize >= n {
-        bail!("--node {}: house {} has viewpoints 0..{}", a.node, world.house(house).id(), n);
+        bail!(
+            "--node {}: house {} has viewpoints 0..{}",
+            a.node,
+            world.house(house).id(),
+            n
+        );
     }
     let kind = match (a.view.as_str(), a.density.as_str()) {
         ("state", "dense") => DescKind::StateDense,
@@ -370,7 +417,15 @@ fn describe(a: DescribeArgs) -> anyhow::Result<()> {
         (v, _) => bail!("--view {v}: expected state or goal"),
     };
     let mut feats = Vec::new();
-    world.features(HanDesc { house, node: a.node, kind, extra: u32::MAX }, &mut feats);
+    world.features(
+        HanDesc {
+            house,
+            node: a.node,
+            kind,
+            extra: u32::MAX,
+        },
+        &mut feats,
+    );
     let json: Vec<serde_json::Value> = feats
         .iter()
         .map(|f| {
@@ -382,14 +437,22 @@ fn describe(a: DescribeArgs) -> anyhow::Result<()> {
 }
 
 /// The rule-based agents of Table 1 by name.
-const AGENTS: [&str; 5] = ["no_assistance", "dense_goal", "dense_state", "dense_goal_and_state", "random_matched"];
+const AGENTS: [&str; 5] = [
+    "no_assistance",
+    "dense_goal",
+    "dense_state",
+    "dense_goal_and_state",
+    "random_matched",
+];
 
 fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<crate::han::world::World>>> {
     if s == "oracle" {
         return Ok(Box::new(Oracle));
     }
     if let Some(p) = s.strip_prefix("noisy:") {
-        let p: f32 = p.parse().with_context(|| format!("--exec {s}: p must be a number in [0, 1]"))?;
+        let p: f32 = p
+            .parse()
+            .with_context(|| format!("--exec {s}: p must be a number in [0, 1]"))?;
         return Ok(Box::new(NoisyOracle::new(p).map_err(anyhow::Error::msg)?));
     }
     bail!("--exec {s}: expected oracle or noisy:p")
@@ -400,9 +463,14 @@ fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPo
         return Ok(Box::new(RuleAgent { kind: k }));
     }
     if name == "random_matched" {
-        return Ok(Box::new(RandomBudgets::new(preset.random_budgets).map_err(anyhow::Error::msg)?));
+        return Ok(Box::new(
+            RandomBudgets::new(preset.random_budgets).map_err(anyhow::Error::msg)?,
+        ));
     }
-    bail!("unknown agent '{name}': expected one of {} or all", AGENTS.join(", "))
+    bail!(
+        "unknown agent '{name}': expected one of {} or all",
+        AGENTS.join(", ")
+    )
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
@@ -412,7 +480,11 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         "all" => Split::VAL.iter().chain(&Split::TEST).copied().collect(),
         s => vec![Split::parse(s).map_err(anyhow::Error::msg)?],
     };
-    let agents: Vec<String> = if a.agent == "all" { AGENTS.iter().map(|s| s.to_string()).collect() } else { vec![a.agent.clone()] };
+    let agents: Vec<String> = if a.agent == "all" {
+        AGENTS.iter().map(|s| s.to_string()).collect()
+    } else {
+        vec![a.agent.clone()]
+    };
     let mut preset = Preset::load(&a.world.preset)?;
     if let Some(l) = a.stack_size {
         preset.env.stack_size = l;
@@ -445,7 +517,10 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 Ok(d)
             })
             .collect::<anyhow::Result<_>>()?,
-        None => datasets(&preset, &w)?.into_iter().filter(|d| splits.contains(&d.header.split)).collect(),
+        None => datasets(&preset, &w)?
+            .into_iter()
+            .filter(|d| splits.contains(&d.header.split))
+            .collect(),
     };
     let assistant = HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?;
     let mut trace = match &a.trace {
@@ -460,7 +535,17 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             let mut policy = make_agent(name, &preset)?;
             // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
             let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);
-            let results = run_agent(&w.world, &assistant, &preset.env, &tasks, &mut exec, &mut policy, &mut rng, preset.eval_batch, trace.is_some());
+            let results = run_agent(
+                &w.world,
+                &assistant,
+                &preset.env,
+                &tasks,
+                &mut exec,
+                &mut policy,
+                &mut rng,
+                preset.eval_batch,
+                trace.is_some(),
+            );
             if let Some((_, buf)) = trace.as_mut() {
                 write_trace(buf, name, d, &results, &preset.env, preset.l_max)?;
             }
@@ -469,7 +554,14 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     }
     println!(
         "preset {} · world {} · seed {} · exec {} · L = {} · H = {} · assistant {} · costs {:?}",
-        preset.name, w.source.name(), preset.seed, a.exec, preset.env.stack_size, preset.env.horizon, a.assistant, preset.env.costs
+        preset.name,
+        w.source.name(),
+        preset.seed,
+        a.exec,
+        preset.env.stack_size,
+        preset.env.horizon,
+        a.assistant,
+        preset.env.costs
     );
     print!("{}", table(&rows));
     println!();

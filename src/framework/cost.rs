@@ -22,12 +22,22 @@ pub struct Costs {
 impl Costs {
     /// The same cost for all four (the paper's Figure 3 varies them together).
     pub fn uniform(c: f32) -> Self {
-        Costs { cur: c, goal: c, sub: c, do_: c }
+        Costs {
+            cur: c,
+            goal: c,
+            sub: c,
+            do_: c,
+        }
     }
 
     /// Checks that every cost is finite and non-negative (§4.4 "non-negative real numbers").
     pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [("cur", self.cur), ("goal", self.goal), ("sub", self.sub), ("do", self.do_)] {
+        for (name, v) in [
+            ("cur", self.cur),
+            ("goal", self.goal),
+            ("sub", self.sub),
+            ("do", self.do_),
+        ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(format!("costs.{name} = {v}: expected a finite cost ≥ 0"));
             }

@@ -25,14 +25,24 @@ impl<S: Copy, D: Copy> GoalStack<S, D> {
     pub fn new(capacity: usize, goal: S, desc: D) -> Self {
         assert!(capacity >= 1, "goal stack capacity L must be at least 1");
         let mut entries = Vec::with_capacity(capacity);
-        entries.push(GoalEntry { goal, desc, do_budget: None, do_taken: 0 });
+        entries.push(GoalEntry {
+            goal,
+            desc,
+            do_budget: None,
+            do_taken: 0,
+        });
         GoalStack { entries, capacity }
     }
 
     /// Reuses the storage for a new episode's G₁.
     pub fn reset(&mut self, goal: S, desc: D) {
         self.entries.clear();
-        self.entries.push(GoalEntry { goal, desc, do_budget: None, do_taken: 0 });
+        self.entries.push(GoalEntry {
+            goal,
+            desc,
+            do_budget: None,
+            do_taken: 0,
+        });
     }
 
     /// L, the most entries the stack can hold.
@@ -86,7 +96,12 @@ impl<S: Copy, D: Copy> GoalStack<S, D> {
         if self.is_full() {
             return false;
         }
-        self.entries.push(GoalEntry { goal, desc, do_budget: Some(do_budget), do_taken: 0 });
+        self.entries.push(GoalEntry {
+            goal,
+            desc,
+            do_budget: Some(do_budget),
+            do_taken: 0,
+        });
         true
     }
 

@@ -29,7 +29,13 @@ pub enum Intention {
 }
 
 impl Intention {
-    pub const ALL: [Intention; 5] = [Intention::Cur, Intention::Goal, Intention::Sub, Intention::Do, Intention::Done];
+    pub const ALL: [Intention; 5] = [
+        Intention::Cur,
+        Intention::Goal,
+        Intention::Sub,
+        Intention::Do,
+        Intention::Done,
+    ];
     /// The three requests answered by the assistant.
     pub const REQUESTS: [Intention; 3] = [Intention::Cur, Intention::Goal, Intention::Sub];
 
@@ -85,7 +91,9 @@ impl Mask {
     }
 
     pub fn iter(self) -> impl Iterator<Item = Intention> {
-        Intention::ALL.into_iter().filter(move |a| self.contains(*a))
+        Intention::ALL
+            .into_iter()
+            .filter(move |a| self.contains(*a))
     }
 }
 
@@ -122,7 +130,10 @@ impl IntentionEnvConfig {
             return Err("horizon = 0: expected H ≥ 1".into());
         }
         if !(self.subgoal_budget_factor.is_finite() && self.subgoal_budget_factor > 0.0) {
-            return Err(format!("subgoal_budget_factor = {}: expected a number > 0", self.subgoal_budget_factor));
+            return Err(format!(
+                "subgoal_budget_factor = {}: expected a number > 0",
+                self.subgoal_budget_factor
+            ));
         }
         self.costs.validate()
     }
@@ -264,8 +275,14 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         a_do: Option<E::Action>,
         rng: &mut Rng,
     ) -> StepOutcome {
-        assert!(self.end.is_none(), "step called on an episode that has ended");
-        assert!(self.mask(a_do.is_some()).contains(asked), "intention {asked:?} is not legal here");
+        assert!(
+            self.end.is_none(),
+            "step called on an episode that has ended"
+        );
+        assert!(
+            self.mask(a_do.is_some()).contains(asked),
+            "intention {asked:?} is not legal here"
+        );
         let phi_before = self.potential(env);
         let intention = if cfg.uncooperative && asked.is_request() {
             self.random_request(rng)
@@ -294,7 +311,8 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             Intention::Sub => {
                 let g = self.stack.top().expect("running episode").goal;
                 let (sub, desc) = assistant.propose_subgoal(env, self.state, g, rng);
-                let budget = (cfg.subgoal_budget_factor * env.task_error(self.state, sub).max(1.0)).ceil() as u32;
+                let budget = (cfg.subgoal_budget_factor * env.task_error(self.state, sub).max(1.0))
+                    .ceil() as u32;
                 self.stack.push(sub, desc, budget);
                 self.goal_changed = true;
             }
@@ -327,7 +345,14 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             self.end = Some(EpisodeEnd::Horizon);
         }
         let phi_after = self.potential(env);
-        StepOutcome { asked, intention, cost, shaped_cost: shaped_cost(cost, phi_before, phi_after), auto_pop, end: self.end }
+        StepOutcome {
+            asked,
+            intention,
+            cost,
+            shaped_cost: shaped_cost(cost, phi_before, phi_after),
+            auto_pop,
+            end: self.end,
+        }
     }
 
     /// The uncooperative assistant's choice: a uniformly random legal request.

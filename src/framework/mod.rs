@@ -14,6 +14,8 @@ pub mod rollout;
 
 pub use cost::Costs;
 pub use goal_stack::{GoalEntry, GoalStack};
-pub use intention_env::{EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome};
+pub use intention_env::{
+    EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome,
+};
 pub use pomdp::{Assistant, ExecInput, ExecView, ExecutionEnv, ExecutionPolicy, Rng, Task};
 pub use rollout::{EpisodeResult, IntentionObs, IntentionPolicy, Rollout, StepRecord};

@@ -48,7 +48,13 @@ pub trait Assistant<E: ExecutionEnv> {
     fn describe_goal(&self, env: &E, g: E::State, current: E::Desc, rng: &mut Rng) -> E::Desc;
     /// ω_A(· | s, g) followed by ρ_A(· | g', ∅): a subgoal g' and its description (answer to `Sub`).
     /// `s` is passed to the description too, since an answer may be phrased relative to the agent.
-    fn propose_subgoal(&self, env: &E, s: E::State, g: E::State, rng: &mut Rng) -> (E::State, E::Desc);
+    fn propose_subgoal(
+        &self,
+        env: &E,
+        s: E::State,
+        g: E::State,
+        rng: &mut Rng,
+    ) -> (E::State, E::Desc);
 }
 
 /// What the intention policy sees of π̂ at one step: the most probable move a^do (what `Do`
@@ -92,7 +98,13 @@ pub trait ExecutionPolicy<E: ExecutionEnv> {
     /// Forgets all beliefs and prepares for `n` episodes.
     fn reset(&mut self, n: usize);
     /// Belief update and action distribution for each input; `out[i]` answers `inputs[i]`.
-    fn step(&mut self, env: &E, inputs: &[ExecInput<E>], rng: &mut Rng, out: &mut [ExecView<E::Action>]);
+    fn step(
+        &mut self,
+        env: &E,
+        inputs: &[ExecInput<E>],
+        rng: &mut Rng,
+        out: &mut [ExecView<E::Action>],
+    );
 }
 
 impl<E: ExecutionEnv, P: ExecutionPolicy<E> + ?Sized> ExecutionPolicy<E> for Box<P> {
@@ -100,7 +112,13 @@ impl<E: ExecutionEnv, P: ExecutionPolicy<E> + ?Sized> ExecutionPolicy<E> for Box
         (**self).reset(n)
     }
 
-    fn step(&mut self, env: &E, inputs: &[ExecInput<E>], rng: &mut Rng, out: &mut [ExecView<E::Action>]) {
+    fn step(
+        &mut self,
+        env: &E,
+        inputs: &[ExecInput<E>],
+        rng: &mut Rng,
+        out: &mut [ExecView<E::Action>],
+    ) {
         (**self).step(env, inputs, rng, out)
     }
 }
@@ -110,7 +128,13 @@ impl<E: ExecutionEnv, P: ExecutionPolicy<E> + ?Sized> ExecutionPolicy<E> for &mu
         (**self).reset(n)
     }
 
-    fn step(&mut self, env: &E, inputs: &[ExecInput<E>], rng: &mut Rng, out: &mut [ExecView<E::Action>]) {
+    fn step(
+        &mut self,
+        env: &E,
+        inputs: &[ExecInput<E>],
+        rng: &mut Rng,
+        out: &mut [ExecView<E::Action>],
+    ) {
         (**self).step(env, inputs, rng, out)
     }
 }

@@ -1,7 +1,9 @@
 //! Running a batch of intention episodes together: each time step runs π̂ once over all live
 //! episodes, then ψθ once, then steps every live episode; finished episodes drop out.
 
-use super::intention_env::{EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome};
+use super::intention_env::{
+    EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome,
+};
 use super::pomdp::{Assistant, ExecInput, ExecView, ExecutionEnv, ExecutionPolicy, Rng, Task};
 
 /// What the intention policy ψθ observes for one live episode at one step: π̂'s outputs, the
@@ -76,7 +78,14 @@ pub struct Rollout<E: ExecutionEnv> {
 
 impl<E: ExecutionEnv> Default for Rollout<E> {
     fn default() -> Self {
-        Rollout { episodes: Vec::new(), live: Vec::new(), inputs: Vec::new(), views: Vec::new(), obs: Vec::new(), chosen: Vec::new() }
+        Rollout {
+            episodes: Vec::new(),
+            live: Vec::new(),
+            inputs: Vec::new(),
+            views: Vec::new(),
+            obs: Vec::new(),
+            chosen: Vec::new(),
+        }
     }
 }
 
@@ -105,7 +114,8 @@ impl<E: ExecutionEnv> Rollout<E> {
             if i < self.episodes.len() {
                 self.episodes[i].reset(env, task, rng);
             } else {
-                self.episodes.push(IntentionEpisode::new(env, cfg, task, rng));
+                self.episodes
+                    .push(IntentionEpisode::new(env, cfg, task, rng));
             }
         }
         // A stack built for another L must be rebuilt.
@@ -127,7 +137,15 @@ impl<E: ExecutionEnv> Rollout<E> {
                 self.inputs.push(self.episodes[i].exec_input(i));
             }
             let m = self.live.len();
-            self.views.resize(m, ExecView { best_move: None, wants_stop: false, top_prob: 0.0, entropy: 0.0 });
+            self.views.resize(
+                m,
+                ExecView {
+                    best_move: None,
+                    wants_stop: false,
+                    top_prob: 0.0,
+                    entropy: 0.0,
+                },
+            );
             exec.step(env, &self.inputs, rng, &mut self.views[..m]);
             self.obs.clear();
             for (k, &i) in self.live.iter().enumerate() {
@@ -151,8 +169,24 @@ impl<E: ExecutionEnv> Rollout<E> {
             for k in 0..m {
                 let i = self.live[k];
                 let ep = &mut self.episodes[i];
-                let before = record_steps.then(|| (ep.state, ep.stack.entries().iter().map(|g| g.goal).collect::<Vec<_>>()));
-                let out = ep.step(env, assistant, cfg, self.chosen[k], self.views[k].best_move, rng);
+                let before = record_steps.then(|| {
+                    (
+                        ep.state,
+                        ep.stack
+                            .entries()
+                            .iter()
+                            .map(|g| g.goal)
+                            .collect::<Vec<_>>(),
+                    )
+                });
+                let out = ep.step(
+                    env,
+                    assistant,
+                    cfg,
+                    self.chosen[k],
+                    self.views[k].best_move,
+                    rng,
+                );
                 totals[i].0 += out.cost;
                 totals[i].1 += out.shaped_cost;
                 if let Some((state, stack)) = before {
@@ -182,7 +216,10 @@ impl<E: ExecutionEnv> Rollout<E> {
             let episodes = &self.episodes;
             self.live.retain(|&i| !episodes[i].is_over());
         }
-        results.into_iter().map(|r| r.expect("every episode ends by the horizon")).collect()
+        results
+            .into_iter()
+            .map(|r| r.expect("every episode ends by the horizon"))
+            .collect()
     }
 }
 

@@ -33,28 +33,63 @@ impl HanAssistant {
         }
         let nodes = d as u32 + 1; // |p| counts nodes
         let k = (nodes / 2).min(self.l_max);
-        HanState { house: s.house, node: h.path_node(s.node, g.node, k as usize) }
+        HanState {
+            house: s.house,
+            node: h.path_node(s.node, g.node, k as usize),
+        }
     }
 }
 
 impl Assistant<World> for HanAssistant {
     #[inline]
-    fn describe_state(&self, _w: &World, s: HanState, _current: HanDesc, _rng: &mut Rng) -> HanDesc {
-        HanDesc { house: s.house, node: s.node, kind: DescKind::StateDense, extra: 0 }
+    fn describe_state(
+        &self,
+        _w: &World,
+        s: HanState,
+        _current: HanDesc,
+        _rng: &mut Rng,
+    ) -> HanDesc {
+        HanDesc {
+            house: s.house,
+            node: s.node,
+            kind: DescKind::StateDense,
+            extra: 0,
+        }
     }
 
     #[inline]
     fn describe_goal(&self, _w: &World, g: HanState, _current: HanDesc, _rng: &mut Rng) -> HanDesc {
-        HanDesc { house: g.house, node: g.node, kind: DescKind::GoalDense, extra: 0 }
+        HanDesc {
+            house: g.house,
+            node: g.node,
+            kind: DescKind::GoalDense,
+            extra: 0,
+        }
     }
 
     #[inline]
-    fn propose_subgoal(&self, w: &World, s: HanState, g: HanState, _rng: &mut Rng) -> (HanState, HanDesc) {
+    fn propose_subgoal(
+        &self,
+        w: &World,
+        s: HanState,
+        g: HanState,
+        _rng: &mut Rng,
+    ) -> (HanState, HanDesc) {
         let sub = self.subgoal(w, s, g);
         let desc = if w.dist(s, sub) == 1 {
-            HanDesc { house: s.house, node: s.node, kind: DescKind::NextAction, extra: sub.node as u32 }
+            HanDesc {
+                house: s.house,
+                node: s.node,
+                kind: DescKind::NextAction,
+                extra: sub.node as u32,
+            }
         } else {
-            HanDesc { house: sub.house, node: sub.node, kind: DescKind::GoalDense, extra: 0 }
+            HanDesc {
+                house: sub.house,
+                node: sub.node,
+                kind: DescKind::GoalDense,
+                extra: 0,
+            }
         };
         (sub, desc)
     }

@@ -78,7 +78,13 @@ pub fn relative(name: u32, kind: FeatureType, from: [f32; 3], to: [f32; 3]) -> F
 
 /// A room's feature set: its name, with zero angles and distance.
 pub fn room_feature(name: u32) -> FeatureSet {
-    FeatureSet { name, horz: 0, vert: 0, dist: 0, kind: FeatureType::Room }
+    FeatureSet {
+        name,
+        horz: 0,
+        vert: 0,
+        dist: 0,
+        kind: FeatureType::Room,
+    }
 }
 
 /// Variable-length lists stored back to back (compressed sparse rows).
@@ -90,7 +96,10 @@ pub struct Csr<T> {
 
 impl<T: Copy> Csr<T> {
     pub fn new() -> Self {
-        Csr { start: vec![0], items: Vec::new() }
+        Csr {
+            start: vec![0],
+            items: Vec::new(),
+        }
     }
 
     pub fn push_row(&mut self, row: impl IntoIterator<Item = T>) {
@@ -187,13 +196,25 @@ impl HouseDescriptions {
             // Nearest first, ties by object id.
             near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             let room = room_feature(room_token[house.room_of(v) as usize]);
-            let feat = |&(_, i): &(f32, usize)| relative(object_token[i], FeatureType::Object, p, objects[i].pos);
+            let feat = |&(_, i): &(f32, usize)| {
+                relative(object_token[i], FeatureType::Object, p, objects[i].pos)
+            };
             let state: Vec<(f32, usize)> = near.iter().copied().take(MAX_OBJECTS).collect();
-            let goal: Vec<(f32, usize)> = near.iter().copied().filter(|x| x.0 < GOAL_RADIUS).take(MAX_OBJECTS).collect();
-            d.state_dense.push_row(std::iter::once(room).chain(state.iter().map(feat)));
-            d.state_sparse.push_row(state.iter().filter(|x| frequent[x.1]).map(feat));
-            d.goal_dense.push_row(std::iter::once(room).chain(goal.iter().map(feat)));
-            d.goal_sparse.push_row(std::iter::once(room).chain(goal.iter().filter(|x| frequent[x.1]).map(feat)));
+            let goal: Vec<(f32, usize)> = near
+                .iter()
+                .copied()
+                .filter(|x| x.0 < GOAL_RADIUS)
+                .take(MAX_OBJECTS)
+                .collect();
+            d.state_dense
+                .push_row(std::iter::once(room).chain(state.iter().map(feat)));
+            d.state_sparse
+                .push_row(state.iter().filter(|x| frequent[x.1]).map(feat));
+            d.goal_dense
+                .push_row(std::iter::once(room).chain(goal.iter().map(feat)));
+            d.goal_sparse.push_row(
+                std::iter::once(room).chain(goal.iter().filter(|x| frequent[x.1]).map(feat)),
+            );
             let actions = house
                 .neighbours(v)
                 .iter()

@@ -74,13 +74,25 @@ impl Default for GeneratorConfig {
 }
 
 /// `n` houses `proc-<seed>-0` … `proc-<seed>-<n-1>`.
-pub fn generate_houses(cfg: &GeneratorConfig, vocab: &Vocabulary, n: usize, seed: u64) -> Vec<HouseSpec> {
+pub fn generate_houses(
+    cfg: &GeneratorConfig,
+    vocab: &Vocabulary,
+    n: usize,
+    seed: u64,
+) -> Vec<HouseSpec> {
     let sampler = Sampler::new(vocab);
-    (0..n).map(|i| generate_with(cfg, vocab, &sampler, seed, i)).collect()
+    (0..n)
+        .map(|i| generate_with(cfg, vocab, &sampler, seed, i))
+        .collect()
 }
 
 /// House `index` of the world seeded by `seed` (id `proc-<seed>-<index>`).
-pub fn generate_house(cfg: &GeneratorConfig, vocab: &Vocabulary, seed: u64, index: usize) -> HouseSpec {
+pub fn generate_house(
+    cfg: &GeneratorConfig,
+    vocab: &Vocabulary,
+    seed: u64,
+    index: usize,
+) -> HouseSpec {
     generate_with(cfg, vocab, &Sampler::new(vocab), seed, index)
 }
 
@@ -97,7 +109,13 @@ fn rng_for(seed: u64, index: usize) -> Pcg64 {
     Pcg64::new(((a as u128) << 64) | b as u128, index as u128)
 }
 
-fn generate_with(cfg: &GeneratorConfig, vocab: &Vocabulary, sampler: &Sampler, seed: u64, index: usize) -> HouseSpec {
+fn generate_with(
+    cfg: &GeneratorConfig,
+    vocab: &Vocabulary,
+    sampler: &Sampler,
+    seed: u64,
+    index: usize,
+) -> HouseSpec {
     let mut rng = rng_for(seed, index);
     let id = format!("proc-{seed}-{index}");
     let mut scale = 1.0f32;
@@ -140,7 +158,8 @@ impl Sampler {
                     .categories
                     .iter()
                     .map(|c| {
-                        acc += c.weight.max(0.0) * c.room_affinity.get(r).copied().unwrap_or(1.0).max(0.0);
+                        acc += c.weight.max(0.0)
+                            * c.room_affinity.get(r).copied().unwrap_or(1.0).max(0.0);
                         acc
                     })
                     .collect()
@@ -170,7 +189,12 @@ struct Rect {
 
 impl Rect {
     fn new(x0: f32, y0: f32, x1: f32, y1: f32) -> Self {
-        Rect { x0: x0.min(x1), y0: y0.min(y1), x1: x0.max(x1), y1: y0.max(y1) }
+        Rect {
+            x0: x0.min(x1),
+            y0: y0.min(y1),
+            x1: x0.max(x1),
+            y1: y0.max(y1),
+        }
     }
     fn w(&self) -> f32 {
         self.x1 - self.x0
@@ -343,14 +367,25 @@ impl<'a> Builder<'a> {
     }
 
     fn name(&self, ty: usize) -> &str {
-        self.vocab.room_types.get(ty).map(|t| t.name.as_str()).unwrap_or("")
+        self.vocab
+            .room_types
+            .get(ty)
+            .map(|t| t.name.as_str())
+            .unwrap_or("")
     }
 
     fn slot(&self, ty: usize, rng: &mut Pcg64) -> Slot {
         let name = self.name(ty);
         let (lo, hi) = width_range(name);
-        let public = matches!(name, "living room" | "dining room" | "kitchen" | "familyroom" | "tv" | "lounge");
-        Slot { ty, width: uni(rng, lo, hi), public }
+        let public = matches!(
+            name,
+            "living room" | "dining room" | "kitchen" | "familyroom" | "tv" | "lounge"
+        );
+        Slot {
+            ty,
+            width: uni(rng, lo, hi),
+            public,
+        }
     }
 
     fn build(&mut self, rng: &mut Pcg64) {
@@ -361,16 +396,30 @@ impl<'a> Builder<'a> {
         let main = if floors == 3 { 1 } else { 0 };
         let mut plan: Vec<Vec<usize>> = vec![Vec::new(); floors];
         let upper: Vec<usize> = (main + 1..floors).collect();
-        let pick_upper = |rng: &mut Pcg64| if upper.is_empty() { main } else { upper[rng.random_range(0..upper.len())] };
+        let pick_upper = |rng: &mut Pcg64| {
+            if upper.is_empty() {
+                main
+            } else {
+                upper[rng.random_range(0..upper.len())]
+            }
+        };
         let lo_b = cfg.min_bedrooms.max(1);
         let nb = rng.random_range(lo_b..=cfg.max_bedrooms.max(lo_b));
         for _ in 0..nb {
-            let f = if !upper.is_empty() && rng.random_bool(0.15) { main } else { pick_upper(rng) };
+            let f = if !upper.is_empty() && rng.random_bool(0.15) {
+                main
+            } else {
+                pick_upper(rng)
+            };
             plan[f].push(t.bedroom);
         }
         let n_bath = ((nb as f32 * 0.5 + rng.random::<f32>()).round() as usize).max(1);
         for k in 0..n_bath {
-            let f = if k == 0 && floors > 1 && rng.random_bool(0.6) { main } else { pick_upper(rng) };
+            let f = if k == 0 && floors > 1 && rng.random_bool(0.6) {
+                main
+            } else {
+                pick_upper(rng)
+            };
             plan[f].push(t.bathroom);
         }
         if floors == 3 && rng.random_bool(0.4) {
@@ -382,7 +431,9 @@ impl<'a> Builder<'a> {
         }
         for &(name, p, pref) in EXTRAS {
             if rng.random_bool((p * cfg.extra_rooms).clamp(0.0, 1.0) as f64) {
-                let Some(ty) = self.vocab.room_type(name) else { continue };
+                let Some(ty) = self.vocab.room_type(name) else {
+                    continue;
+                };
                 let f = match pref {
                     1 => pick_upper(rng),
                     2 if floors == 3 => 0,
@@ -418,7 +469,16 @@ impl<'a> Builder<'a> {
         let mut stair_feet: Vec<u32> = Vec::with_capacity(floors);
         for f in 0..floors {
             let ground = f == main;
-            let foot = self.build_floor(rng, &plan[f], floor_z[f], ground && entry, ground && porch, ground && yard, ground && garage, f > main);
+            let foot = self.build_floor(
+                rng,
+                &plan[f],
+                floor_z[f],
+                ground && entry,
+                ground && porch,
+                ground && yard,
+                ground && garage,
+                f > main,
+            );
             stair_feet.push(foot);
         }
         // U-shaped flights at the west end (x < 0), stacked.
@@ -429,8 +489,18 @@ impl<'a> Builder<'a> {
             let h = z1 - z0;
             let rect = Rect::new(-4.0, cw_mid - 1.3, 0.0, cw_mid + 1.3);
             let r = self.rooms.len() as u32;
-            self.rooms.push(RoomGeo { ty: t.stairs, rect, floor_z: z0 + 0.5 * h - 0.5 * cfg.camera_height, nodes: Vec::new() });
-            let pts = [(-0.9, cw_mid - 0.6, 0.0), (-3.1, cw_mid - 0.6, 0.4), (-3.1, cw_mid + 0.6, 0.6), (-0.9, cw_mid + 0.6, 1.0)];
+            self.rooms.push(RoomGeo {
+                ty: t.stairs,
+                rect,
+                floor_z: z0 + 0.5 * h - 0.5 * cfg.camera_height,
+                nodes: Vec::new(),
+            });
+            let pts = [
+                (-0.9, cw_mid - 0.6, 0.0),
+                (-3.1, cw_mid - 0.6, 0.4),
+                (-3.1, cw_mid + 0.6, 0.6),
+                (-0.9, cw_mid + 0.6, 1.0),
+            ];
             let mut ids = Vec::new();
             for (x, y, frac) in pts {
                 ids.push(self.add_node(r, [x, y, z0 + frac * h + cfg.camera_height]));
@@ -473,7 +543,13 @@ impl<'a> Builder<'a> {
         let mut sides: [Vec<Slot>; 2] = [Vec::new(), Vec::new()];
         let mut used = [0.0f32; 2];
         for s in slots {
-            let side = if s.public { 0 } else if used[0] <= used[1] { 0 } else { 1 };
+            let side = if s.public {
+                0
+            } else if used[0] <= used[1] {
+                0
+            } else {
+                1
+            };
             used[side] += s.width;
             sides[side].push(s);
         }
@@ -500,9 +576,19 @@ impl<'a> Builder<'a> {
         for w in spine.windows(2) {
             self.connect_open(w[0], w[1]);
         }
-        let foot = self.rooms[spine[0]].nodes.iter().copied().min_by(|&a, &b| self.pos[a as usize][0].total_cmp(&self.pos[b as usize][0])).expect("hallway has viewpoints");
+        let foot = self.rooms[spine[0]]
+            .nodes
+            .iter()
+            .copied()
+            .min_by(|&a, &b| self.pos[a as usize][0].total_cmp(&self.pos[b as usize][0]))
+            .expect("hallway has viewpoints");
         let spine_at = |b: &Builder, x: f32| -> usize {
-            *spine.iter().min_by(|&&a, &&c| dist_to_rect(&b.rooms[a].rect, x).total_cmp(&dist_to_rect(&b.rooms[c].rect, x))).expect("spine")
+            *spine
+                .iter()
+                .min_by(|&&a, &&c| {
+                    dist_to_rect(&b.rooms[a].rect, x).total_cmp(&dist_to_rect(&b.rooms[c].rect, x))
+                })
+                .expect("spine")
         };
 
         let mut balcony_done = !upper || !rng.random_bool(0.35);
@@ -524,14 +610,21 @@ impl<'a> Builder<'a> {
                     let bath = rng.random_bool(0.35) && s.width >= 2.4;
                     let closet = rng.random_bool(0.5);
                     if bath || closet {
-                        let bd = if bath { uni(rng, 1.8, 2.2) } else { uni(rng, 1.2, 1.6) };
+                        let bd = if bath {
+                            uni(rng, 1.8, 2.2)
+                        } else {
+                            uni(rng, 1.2, 1.6)
+                        };
                         front_d = d_front - bd;
                         if bath && closet && s.width >= 4.0 {
                             let mid = x0 + uni(rng, 2.2, s.width - 1.4);
                             back.push((t.bathroom, Rect::new(x0, ry(front_d), mid, ry(d_front))));
                             back.push((t.closet, Rect::new(mid, ry(front_d), x1, ry(d_front))));
                         } else {
-                            back.push((if bath { t.bathroom } else { t.closet }, Rect::new(x0, ry(front_d), x1, ry(d_front))));
+                            back.push((
+                                if bath { t.bathroom } else { t.closet },
+                                Rect::new(x0, ry(front_d), x1, ry(d_front)),
+                            ));
                         }
                     }
                 }
@@ -557,12 +650,22 @@ impl<'a> Builder<'a> {
                     let dx = 0.5 * (rect.x0 + rect.x1);
                     self.connect_door(b, r, [dx, ry(front_d)]);
                 }
-                if !balcony_done && side == 0 && s.width >= 3.0 && (s.ty == t.bedroom || s.public) && front_d == d {
+                if !balcony_done
+                    && side == 0
+                    && s.width >= 3.0
+                    && (s.ty == t.bedroom || s.public)
+                    && front_d == d
+                {
                     balcony_done = true;
                     let bw = uni(rng, 2.5, s.width.min(4.5));
                     let bx = x0 + uni(rng, 0.0, s.width - bw);
                     let depth = uni(rng, 1.4, 2.2);
-                    let b = self.add_room(rng, t.balcony, Rect::new(bx, ry(d), bx + bw, ry(d + depth)), z);
+                    let b = self.add_room(
+                        rng,
+                        t.balcony,
+                        Rect::new(bx, ry(d), bx + bw, ry(d + depth)),
+                        z,
+                    );
                     self.connect_door(b, r, [bx + 0.5 * bw, ry(d)]);
                 }
                 prev = Some((r, s.public));
@@ -580,7 +683,12 @@ impl<'a> Builder<'a> {
         }
         if yard {
             let yl = uni(rng, 4.0, 8.0);
-            let y = self.add_room(rng, t.outdoor, Rect::new(east, -3.0, east + yl, cw + 3.0), z);
+            let y = self.add_room(
+                rng,
+                t.outdoor,
+                Rect::new(east, -3.0, east + yl, cw + 3.0),
+                z,
+            );
             if porch {
                 self.connect_open(y, outer);
             } else {
@@ -602,7 +710,12 @@ impl<'a> Builder<'a> {
     fn add_room(&mut self, rng: &mut Pcg64, ty: usize, rect: Rect, floor_z: f32) -> usize {
         let cfg = self.cfg;
         let r = self.rooms.len();
-        self.rooms.push(RoomGeo { ty, rect, floor_z, nodes: Vec::new() });
+        self.rooms.push(RoomGeo {
+            ty,
+            rect,
+            floor_z,
+            nodes: Vec::new(),
+        });
         let s = cfg.spacing * self.scale;
         let nx = ((rect.w() / s).round() as usize).max(1);
         let ny = ((rect.h() / s).round() as usize).max(1);
@@ -628,7 +741,10 @@ impl<'a> Builder<'a> {
                 best[k] = (d(nodes[0], nodes[k], &self.pos), 0);
             }
             for _ in 1..n {
-                let k = (0..n).filter(|&k| !in_tree[k]).min_by(|&a, &b| best[a].0.total_cmp(&best[b].0)).expect("node left");
+                let k = (0..n)
+                    .filter(|&k| !in_tree[k])
+                    .min_by(|&a, &b| best[a].0.total_cmp(&best[b].0))
+                    .expect("node left");
                 in_tree[k] = true;
                 tree.push((best[k].1.min(k), best[k].1.max(k)));
                 for m in 0..n {
@@ -644,7 +760,10 @@ impl<'a> Builder<'a> {
         for a in 0..n {
             for b in a + 1..n {
                 let on_tree = tree.contains(&(a, b));
-                if on_tree || (d(nodes[a], nodes[b], &self.pos) <= cfg.edge_radius && rng.random::<f32>() < cfg.edge_keep) {
+                if on_tree
+                    || (d(nodes[a], nodes[b], &self.pos) <= cfg.edge_radius
+                        && rng.random::<f32>() < cfg.edge_keep)
+                {
                     self.edges.push([nodes[a], nodes[b]]);
                 }
             }
@@ -655,9 +774,18 @@ impl<'a> Builder<'a> {
     /// A doorway at `door` (x, y): joins the viewpoints of `a` and `b` nearest to it.
     fn connect_door(&mut self, a: usize, b: usize, door: [f32; 2]) {
         let near = |room: &RoomGeo, pos: &[[f32; 3]]| {
-            *room.nodes.iter().min_by(|&&p, &&q| hdist2(pos[p as usize], door).total_cmp(&hdist2(pos[q as usize], door))).expect("room has viewpoints")
+            *room
+                .nodes
+                .iter()
+                .min_by(|&&p, &&q| {
+                    hdist2(pos[p as usize], door).total_cmp(&hdist2(pos[q as usize], door))
+                })
+                .expect("room has viewpoints")
         };
-        let (u, v) = (near(&self.rooms[a], &self.pos), near(&self.rooms[b], &self.pos));
+        let (u, v) = (
+            near(&self.rooms[a], &self.pos),
+            near(&self.rooms[b], &self.pos),
+        );
         self.edges.push([u, v]);
     }
 
@@ -686,8 +814,15 @@ impl<'a> Builder<'a> {
         let cfg = self.cfg;
         for (r, room) in self.rooms.iter().enumerate() {
             let rect = room.rect;
-            let name = self.vocab.room_types.get(room.ty).map(|t| t.name.as_str()).unwrap_or("");
-            let target = (rect.area() * cfg.object_density * uni(rng, 0.7, 1.3)).round().max(1.0) as usize;
+            let name = self
+                .vocab
+                .room_types
+                .get(room.ty)
+                .map(|t| t.name.as_str())
+                .unwrap_or("");
+            let target = (rect.area() * cfg.object_density * uni(rng, 0.7, 1.3))
+                .round()
+                .max(1.0) as usize;
             let mut picks: Vec<usize> = Vec::with_capacity(target + 4);
             for a in anchors(name) {
                 if let Some(c) = self.vocab.category(a)
@@ -716,9 +851,16 @@ impl<'a> Builder<'a> {
                         _ => (rect.x1 - off, uni(rng, rect.y0 + m, rect.y1 - m)),
                     }
                 } else {
-                    (uni(rng, rect.x0 + m, rect.x1 - m), uni(rng, rect.y0 + m, rect.y1 - m))
+                    (
+                        uni(rng, rect.x0 + m, rect.x1 - m),
+                        uni(rng, rect.y0 + m, rect.y1 - m),
+                    )
                 };
-                self.objects.push(Object { name: cat.name.clone(), pos: [x, y, room.floor_z + hz], room: Some(r as u32) });
+                self.objects.push(Object {
+                    name: cat.name.clone(),
+                    pos: [x, y, room.floor_z + hz],
+                    room: Some(r as u32),
+                });
             }
         }
     }
@@ -727,9 +869,24 @@ impl<'a> Builder<'a> {
         let rooms = self
             .rooms
             .iter()
-            .map(|r| Room { name: self.vocab.room_types.get(r.ty).map(|t| t.name.clone()).unwrap_or_default() })
+            .map(|r| Room {
+                name: self
+                    .vocab
+                    .room_types
+                    .get(r.ty)
+                    .map(|t| t.name.clone())
+                    .unwrap_or_default(),
+            })
             .collect();
-        HouseSpec { id, pos: self.pos, node_room: self.node_room, edges: self.edges, rooms, objects: self.objects, node_names: Vec::new() }
+        HouseSpec {
+            id,
+            pos: self.pos,
+            node_room: self.node_room,
+            edges: self.edges,
+            rooms,
+            objects: self.objects,
+            node_names: Vec::new(),
+        }
     }
 }
 

@@ -59,15 +59,38 @@ pub enum HouseError {
     #[error("house {house}: {n} viewpoints, at most 65535 are supported")]
     TooLarge { house: String, n: usize },
     #[error("house {house}: node_room has {got} entries, expected one per viewpoint ({expected})")]
-    RoomCount { house: String, got: usize, expected: usize },
+    RoomCount {
+        house: String,
+        got: usize,
+        expected: usize,
+    },
     #[error("house {house}: viewpoint {node} is in room {room}, but there are only {rooms} rooms")]
-    BadRoom { house: String, node: usize, room: u32, rooms: usize },
+    BadRoom {
+        house: String,
+        node: usize,
+        room: u32,
+        rooms: usize,
+    },
     #[error("house {house}: edge {index} [{a}, {b}] names a viewpoint outside 0..{n}")]
-    BadEdge { house: String, index: usize, a: u32, b: u32, n: usize },
+    BadEdge {
+        house: String,
+        index: usize,
+        a: u32,
+        b: u32,
+        n: usize,
+    },
     #[error("house {house}: edge {index} is a self loop at viewpoint {a}")]
     SelfLoop { house: String, index: usize, a: u32 },
-    #[error("house {house}: object {index} ({name}) is in room {room}, but there are only {rooms} rooms")]
-    BadObjectRoom { house: String, index: usize, name: String, room: u32, rooms: usize },
+    #[error(
+        "house {house}: object {index} ({name}) is in room {room}, but there are only {rooms} rooms"
+    )]
+    BadObjectRoom {
+        house: String,
+        index: usize,
+        name: String,
+        room: u32,
+        rooms: usize,
+    },
     #[error("house {house}: a shortest path is longer than 254 hops")]
     TooDeep { house: String },
     #[error("house {house}: {field} holds a non-finite coordinate")]
@@ -86,27 +109,64 @@ impl House {
             return Err(HouseError::TooLarge { house, n });
         }
         if spec.pos.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(HouseError::NonFinite { house, field: "pos" });
+            return Err(HouseError::NonFinite {
+                house,
+                field: "pos",
+            });
         }
-        if spec.objects.iter().flat_map(|o| o.pos).any(|v| !v.is_finite()) {
-            return Err(HouseError::NonFinite { house, field: "objects.pos" });
+        if spec
+            .objects
+            .iter()
+            .flat_map(|o| o.pos)
+            .any(|v| !v.is_finite())
+        {
+            return Err(HouseError::NonFinite {
+                house,
+                field: "objects.pos",
+            });
         }
         if spec.node_room.len() != n {
-            return Err(HouseError::RoomCount { house, got: spec.node_room.len(), expected: n });
+            return Err(HouseError::RoomCount {
+                house,
+                got: spec.node_room.len(),
+                expected: n,
+            });
         }
         let rooms = spec.rooms.len();
-        if let Some((node, &room)) = spec.node_room.iter().enumerate().find(|(_, r)| **r as usize >= rooms) {
-            return Err(HouseError::BadRoom { house, node, room, rooms });
+        if let Some((node, &room)) = spec
+            .node_room
+            .iter()
+            .enumerate()
+            .find(|(_, r)| **r as usize >= rooms)
+        {
+            return Err(HouseError::BadRoom {
+                house,
+                node,
+                room,
+                rooms,
+            });
         }
         for (index, o) in spec.objects.iter().enumerate() {
             if let Some(room) = o.room.filter(|r| *r as usize >= rooms) {
-                return Err(HouseError::BadObjectRoom { house, index, name: o.name.clone(), room, rooms });
+                return Err(HouseError::BadObjectRoom {
+                    house,
+                    index,
+                    name: o.name.clone(),
+                    room,
+                    rooms,
+                });
             }
         }
         let mut neigh: Vec<Vec<u16>> = vec![Vec::new(); n];
         for (index, &[a, b]) in spec.edges.iter().enumerate() {
             if a as usize >= n || b as usize >= n {
-                return Err(HouseError::BadEdge { house, index, a, b, n });
+                return Err(HouseError::BadEdge {
+                    house,
+                    index,
+                    a,
+                    b,
+                    n,
+                });
             }
             if a == b {
                 return Err(HouseError::SelfLoop { house, index, a });
@@ -119,7 +179,12 @@ impl House {
             l.dedup();
         }
         spec.edges = (0..n)
-            .flat_map(|a| neigh[a].iter().filter(move |&&b| (b as usize) > a).map(move |&b| [a as u32, b as u32]))
+            .flat_map(|a| {
+                neigh[a]
+                    .iter()
+                    .filter(move |&&b| (b as usize) > a)
+                    .map(move |&b| [a as u32, b as u32])
+            })
             .collect();
         let mut adj_start = Vec::with_capacity(n + 1);
         let mut adj = Vec::new();
@@ -167,7 +232,13 @@ impl House {
                 };
             }
         }
-        Ok(House { spec, adj_start, adj, dist, next })
+        Ok(House {
+            spec,
+            adj_start,
+            adj,
+            dist,
+            next,
+        })
     }
 
     pub fn id(&self) -> &str {

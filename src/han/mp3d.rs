@@ -33,7 +33,8 @@ pub use connectivity::{Graph, parse_connectivity};
 pub use error::Mp3dError;
 pub use house_file::{Category, HouseFile, HouseObject, Panorama, Region, parse_house_file};
 pub use partition::{
-    MATTERPORT_TEST_SCENES, MATTERPORT_TRAIN_SCENES, MATTERPORT_VAL_SCENES, Partition, paper_partition,
+    MATTERPORT_TEST_SCENES, MATTERPORT_TRAIN_SCENES, MATTERPORT_VAL_SCENES, Partition,
+    paper_partition,
 };
 
 use crate::han::house::{House, HouseSpec, Object, Room};
@@ -76,7 +77,10 @@ pub const REGION_LABELS: [(&str, &str); 31] = [
 
 /// Room name of a region label code, `None` for an unknown code.
 pub fn region_label_name(code: &str) -> Option<&'static str> {
-    REGION_LABELS.iter().find(|(c, _)| *c == code).map(|(_, n)| *n)
+    REGION_LABELS
+        .iter()
+        .find(|(c, _)| *c == code)
+        .map(|(_, n)| *n)
 }
 
 /// Documented repairs, counted over all loaded houses.
@@ -127,7 +131,11 @@ pub struct PublicOptions {
 
 impl Default for PublicOptions {
     fn default() -> Self {
-        PublicOptions { heading_sign: 1.0, single_sighting_distance: 2.0, smoothing_rounds: 3 }
+        PublicOptions {
+            heading_sign: 1.0,
+            single_sighting_distance: 2.0,
+            smoothing_rounds: 3,
+        }
     }
 }
 
@@ -161,17 +169,29 @@ pub struct PublicReport {
 impl PublicReport {
     /// Mean over triangulated objects of the weighted mean distance from the point to its rays (m).
     pub fn mean_ray_residual(&self) -> f64 {
-        if self.multi_sighting_objects == 0 { 0.0 } else { self.residual_sum / self.multi_sighting_objects as f64 }
+        if self.multi_sighting_objects == 0 {
+            0.0
+        } else {
+            self.residual_sum / self.multi_sighting_objects as f64
+        }
     }
 }
 
 /// Scan ids with a `connectivity/<scan>_connectivity.json` file in `dir`, sorted.
 pub fn list_scans(dir: &Path) -> Result<Vec<String>, Mp3dError> {
     let cdir = dir.join("connectivity");
-    let rd = std::fs::read_dir(&cdir).map_err(|source| Mp3dError::Io { file: cdir.clone(), source })?;
+    let rd = std::fs::read_dir(&cdir).map_err(|source| Mp3dError::Io {
+        file: cdir.clone(),
+        source,
+    })?;
     let mut scans: Vec<String> = rd
         .filter_map(|e| e.ok())
-        .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix("_connectivity.json")).map(str::to_string))
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()
+                .and_then(|n| n.strip_suffix("_connectivity.json"))
+                .map(str::to_string)
+        })
         .collect();
     scans.sort();
     if scans.is_empty() {
@@ -181,11 +201,15 @@ pub fn list_scans(dir: &Path) -> Result<Vec<String>, Mp3dError> {
 }
 
 fn read(file: &Path) -> Result<String, Mp3dError> {
-    std::fs::read_to_string(file).map_err(|source| Mp3dError::Io { file: file.to_path_buf(), source })
+    std::fs::read_to_string(file).map_err(|source| Mp3dError::Io {
+        file: file.to_path_buf(),
+        source,
+    })
 }
 
 fn connectivity_file(dir: &Path, scan: &str) -> PathBuf {
-    dir.join("connectivity").join(format!("{scan}_connectivity.json"))
+    dir.join("connectivity")
+        .join(format!("{scan}_connectivity.json"))
 }
 
 fn scan_list(dir: &Path, scans: Option<&[&str]>) -> Result<Vec<String>, Mp3dError> {
@@ -198,7 +222,13 @@ fn scan_list(dir: &Path, scans: Option<&[&str]>) -> Result<Vec<String>, Mp3dErro
 fn validate(spec: HouseSpec, file: &Path) -> Result<HouseSpec, Mp3dError> {
     let scan = spec.id.clone();
     // House::new also deduplicates edges; keep its normalised spec.
-    House::new(spec).map(|h| h.spec).map_err(|source| Mp3dError::House { file: file.to_path_buf(), scan, source })
+    House::new(spec)
+        .map(|h| h.spec)
+        .map_err(|source| Mp3dError::House {
+            file: file.to_path_buf(),
+            scan,
+            source,
+        })
 }
 
 /// Image ids of the excluded viewpoints of a connectivity file (public reader: sightings there
@@ -210,7 +240,12 @@ fn excluded_ids(text: &str) -> Vec<String> {
         included: bool,
     }
     serde_json::from_str::<Vec<V>>(text)
-        .map(|v| v.into_iter().filter(|v| !v.included).map(|v| v.image_id).collect())
+        .map(|v| {
+            v.into_iter()
+                .filter(|v| !v.included)
+                .map(|v| v.image_id)
+                .collect()
+        })
         .unwrap_or_default()
 }
 
@@ -230,7 +265,9 @@ pub fn load_official_with_report(
     for scan in scan_list(dir, scans)? {
         let cfile = connectivity_file(dir, &scan);
         let graph = parse_connectivity(&read(&cfile)?, &cfile, &scan, &mut report.repairs)?;
-        let hfile = dir.join("house_segmentations").join(format!("{scan}.house"));
+        let hfile = dir
+            .join("house_segmentations")
+            .join(format!("{scan}.house"));
         let house = parse_house_file(&read(&hfile)?, &hfile)?;
         let spec = official_house(graph, &house, &cfile, &hfile, &mut report.repairs)?;
         report.houses += 1;
@@ -250,8 +287,18 @@ pub fn official_house(
     house_file: &Path,
     repairs: &mut Repairs,
 ) -> Result<HouseSpec, Mp3dError> {
-    let pano: HashMap<&str, Option<u32>> = house.panoramas.iter().map(|p| (p.name.as_str(), p.region)).collect();
-    let mut rooms: Vec<Room> = house.regions.iter().map(|r| Room { name: r.name.to_string() }).collect();
+    let pano: HashMap<&str, Option<u32>> = house
+        .panoramas
+        .iter()
+        .map(|p| (p.name.as_str(), p.region))
+        .collect();
+    let mut rooms: Vec<Room> = house
+        .regions
+        .iter()
+        .map(|r| Room {
+            name: r.name.to_string(),
+        })
+        .collect();
     let mut node_room: Vec<Option<u32>> = Vec::with_capacity(graph.ids.len());
     for id in &graph.ids {
         match pano.get(id.as_str()) {
@@ -266,17 +313,30 @@ pub fn official_house(
             }
         }
     }
-    let missing: Vec<usize> = (0..node_room.len()).filter(|&v| node_room[v].is_none()).collect();
+    let missing: Vec<usize> = (0..node_room.len())
+        .filter(|&v| node_room[v].is_none())
+        .collect();
     repairs.viewpoints_without_region += missing.len();
-    let placed: Vec<usize> = (0..node_room.len()).filter(|&v| node_room[v].is_some()).collect();
+    let placed: Vec<usize> = (0..node_room.len())
+        .filter(|&v| node_room[v].is_some())
+        .collect();
     let mut fallback = None;
     for v in missing {
-        let d2 = |u: usize| (0..3).map(|k| (graph.pos[u][k] - graph.pos[v][k]).powi(2)).sum::<f32>();
-        let nearest = placed.iter().copied().min_by(|&a, &b| d2(a).total_cmp(&d2(b)));
+        let d2 = |u: usize| {
+            (0..3)
+                .map(|k| (graph.pos[u][k] - graph.pos[v][k]).powi(2))
+                .sum::<f32>()
+        };
+        let nearest = placed
+            .iter()
+            .copied()
+            .min_by(|&a, &b| d2(a).total_cmp(&d2(b)));
         node_room[v] = Some(match nearest {
             Some(u) => node_room[u].expect("placed viewpoints have a room"),
             None => *fallback.get_or_insert_with(|| {
-                rooms.push(Room { name: "no label".into() });
+                rooms.push(Room {
+                    name: "no label".into(),
+                });
                 rooms.len() as u32 - 1
             }),
         });
@@ -287,12 +347,19 @@ pub fn official_house(
             repairs.objects_without_category += 1;
             continue;
         };
-        objects.push(Object { name: house.categories[c as usize].name.clone(), pos: o.pos, room: o.region });
+        objects.push(Object {
+            name: house.categories[c as usize].name.clone(),
+            pos: o.pos,
+            room: o.region,
+        });
     }
     Ok(HouseSpec {
         id: graph.scan,
         pos: graph.pos,
-        node_room: node_room.into_iter().map(|r| r.expect("every viewpoint has a room")).collect(),
+        node_room: node_room
+            .into_iter()
+            .map(|r| r.expect("every viewpoint has a room"))
+            .collect(),
         edges: graph.edges,
         rooms,
         objects,
@@ -302,7 +369,10 @@ pub fn official_house(
 
 /// Loads houses from the public files only (see the module docs); `scans = None` loads every scan
 /// with a connectivity file, sorted.
-pub fn load_public(dir: &Path, scans: Option<&[&str]>) -> anyhow::Result<(Vec<HouseSpec>, PublicReport)> {
+pub fn load_public(
+    dir: &Path,
+    scans: Option<&[&str]>,
+) -> anyhow::Result<(Vec<HouseSpec>, PublicReport)> {
     Ok(load_public_with(dir, scans, &PublicOptions::default())?)
 }
 
@@ -314,7 +384,11 @@ pub fn load_public_with(
 ) -> Result<(Vec<HouseSpec>, PublicReport), Mp3dError> {
     let scans = scan_list(dir, scans)?;
     // Two workers (the target machine has 2 cores); results are merged in scan order.
-    let workers = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 4).min(scans.len());
+    let workers = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 4)
+        .min(scans.len());
     let mut results: Vec<Option<Result<(HouseSpec, PublicReport), Mp3dError>>> = Vec::new();
     results.resize_with(scans.len(), || None);
     if workers <= 1 {
@@ -323,7 +397,9 @@ pub fn load_public_with(
         }
     } else {
         let next = std::sync::atomic::AtomicUsize::new(0);
-        let slots: Vec<std::sync::Mutex<Option<_>>> = (0..scans.len()).map(|_| std::sync::Mutex::new(None)).collect();
+        let slots: Vec<std::sync::Mutex<Option<_>>> = (0..scans.len())
+            .map(|_| std::sync::Mutex::new(None))
+            .collect();
         std::thread::scope(|sc| {
             for _ in 0..workers {
                 sc.spawn(|| {
@@ -386,14 +462,30 @@ fn merge(t: &mut PublicReport, r: PublicReport) {
 }
 
 /// Loads one public house: its connectivity graph and object sightings.
-pub fn load_public_scan(dir: &Path, scan: &str, opts: &PublicOptions) -> Result<(HouseSpec, PublicReport), Mp3dError> {
+pub fn load_public_scan(
+    dir: &Path,
+    scan: &str,
+    opts: &PublicOptions,
+) -> Result<(HouseSpec, PublicReport), Mp3dError> {
     let mut report = PublicReport::default();
     let cfile = connectivity_file(dir, scan);
     let ctext = read(&cfile)?;
     let graph = parse_connectivity(&ctext, &cfile, scan, &mut report.repairs)?;
-    let excluded = if report.repairs.excluded_viewpoints > 0 { excluded_ids(&ctext) } else { Vec::new() };
+    let excluded = if report.repairs.excluded_viewpoints > 0 {
+        excluded_ids(&ctext)
+    } else {
+        Vec::new()
+    };
     let ofile = dir.join("objects").join(format!("{scan}.json"));
-    let objects = public::reconstruct(&read(&ofile)?, &ofile, &cfile, &graph, &excluded, opts, &mut report)?;
+    let objects = public::reconstruct(
+        &read(&ofile)?,
+        &ofile,
+        &cfile,
+        &graph,
+        &excluded,
+        opts,
+        &mut report,
+    )?;
     report.houses = 1;
     report.viewpoints = graph.ids.len();
     report.objects = objects.len();

@@ -63,7 +63,12 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
             let world = World::build(specs).context("procedural world")?;
             let partition = HousePartition::in_order(&world, &preset.data)?;
             let stamp = serde_json::json!({"source": "procedural", "seed": preset.seed, "generator": preset.generator});
-            Ok(LoadedWorld { world, partition, source: source.clone(), stamp })
+            Ok(LoadedWorld {
+                world,
+                partition,
+                source: source.clone(),
+                stamp,
+            })
         }
         WorldSource::Mp3d(dir) | WorldSource::Mp3dPublic(dir) => {
             let cfg = &preset.data;
@@ -72,14 +77,21 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
             // so `tiny` and `small` run on real houses too.
             let groups: [(&[&str], usize, &str); 4] = [
                 (&paper.pretrain, cfg.houses_pretrain, "houses_pretrain"),
-                (&paper.train_only, cfg.houses_train_only, "houses_train_only"),
+                (
+                    &paper.train_only,
+                    cfg.houses_train_only,
+                    "houses_train_only",
+                ),
                 (&paper.val_env, cfg.houses_val_env, "houses_val_env"),
                 (&paper.test_env, cfg.houses_test_env, "houses_test_env"),
             ];
             let mut picked: Vec<Vec<&str>> = Vec::new();
             for (list, want, field) in groups {
                 if want > list.len() {
-                    bail!("data.{field} = {want}, but the Matterport3D partition has only {} such houses", list.len());
+                    bail!(
+                        "data.{field} = {want}, but the Matterport3D partition has only {} such houses",
+                        list.len()
+                    );
                 }
                 picked.push(list[..want].to_vec());
             }
@@ -87,14 +99,21 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
             let (specs, report) = match source {
                 WorldSource::Mp3d(_) => {
                     let (specs, r) = load_official_with_report(dir, Some(&scans))?;
-                    (specs, serde_json::json!({"viewpoints": r.viewpoints, "rooms": r.rooms, "objects": r.objects, "repairs": format!("{:?}", r.repairs)}))
+                    (
+                        specs,
+                        serde_json::json!({"viewpoints": r.viewpoints, "rooms": r.rooms, "objects": r.objects, "repairs": format!("{:?}", r.repairs)}),
+                    )
                 }
                 _ => {
                     let (specs, r) = load_public(dir, Some(&scans))?;
-                    (specs, serde_json::json!({"viewpoints": r.viewpoints, "rooms": r.rooms, "objects": r.objects, "labels": r.label_counts, "repairs": format!("{:?}", r.repairs)}))
+                    (
+                        specs,
+                        serde_json::json!({"viewpoints": r.viewpoints, "rooms": r.rooms, "objects": r.objects, "labels": r.label_counts, "repairs": format!("{:?}", r.repairs)}),
+                    )
                 }
             };
-            let world = World::build(specs).with_context(|| format!("Matterport3D world from {}", dir.display()))?;
+            let world = World::build(specs)
+                .with_context(|| format!("Matterport3D world from {}", dir.display()))?;
             let own = |v: &Vec<&str>| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
             let partition = HousePartition {
                 pretrain: own(&picked[0]),
@@ -103,12 +122,24 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
                 test_env: own(&picked[3]),
             };
             let stamp = serde_json::json!({"source": source.name(), "dir": dir.display().to_string(), "houses": scans, "report": report});
-            Ok(LoadedWorld { world, partition, source: source.clone(), stamp })
+            Ok(LoadedWorld {
+                world,
+                partition,
+                source: source.clone(),
+                stamp,
+            })
         }
     }
 }
 
 /// The nine datasets of `preset` on `world`.
 pub fn datasets(preset: &Preset, w: &LoadedWorld) -> anyhow::Result<Vec<Dataset>> {
-    build_datasets(&w.world, &w.partition, &preset.data, preset.seed, w.source.name(), w.stamp.clone())
+    build_datasets(
+        &w.world,
+        &w.partition,
+        &preset.data,
+        preset.seed,
+        w.source.name(),
+        w.stamp.clone(),
+    )
 }

@@ -23,8 +23,16 @@ impl Summary {
         let mut v = values.to_vec();
         v.sort_by(f64::total_cmp);
         let n = v.len();
-        let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
-        Summary { min: v[0], median, max: v[n - 1] }
+        let median = if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Summary {
+            min: v[0],
+            median,
+            max: v[n - 1],
+        }
     }
 
     /// Summary of a histogram: `hist[k]` values equal to `k`.
@@ -46,7 +54,11 @@ impl Summary {
             }
             max
         };
-        let median = if n % 2 == 1 { kth(n / 2) } else { 0.5 * (kth(n / 2 - 1) + kth(n / 2)) };
+        let median = if n % 2 == 1 {
+            kth(n / 2)
+        } else {
+            0.5 * (kth(n / 2 - 1) + kth(n / 2))
+        };
         Summary { min, median, max }
     }
 }
@@ -107,7 +119,10 @@ pub fn world_stats(houses: &[House]) -> WorldStats {
             for &b in h.neighbours(a as u16) {
                 if (b as usize) > a {
                     let (p, q) = (h.pos(a as u16), h.pos(b));
-                    edge_len.push(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt() as f64);
+                    edge_len.push(
+                        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
+                            .sqrt() as f64,
+                    );
                 }
             }
             if comp_root[a] == usize::MAX {
@@ -130,7 +145,9 @@ pub fn world_stats(houses: &[House]) -> WorldStats {
             let room = h.room_of(a as u16);
             let (mut near, mut near_room) = (0usize, 0usize);
             for o in &h.spec.objects {
-                let d2 = (o.pos[0] - p[0]).powi(2) + (o.pos[1] - p[1]).powi(2) + (o.pos[2] - p[2]).powi(2);
+                let d2 = (o.pos[0] - p[0]).powi(2)
+                    + (o.pos[1] - p[1]).powi(2)
+                    + (o.pos[2] - p[2]).powi(2);
                 if d2 <= r2 {
                     near += 1;
                     if o.room == Some(room) {
@@ -170,8 +187,14 @@ impl WorldStats {
             ("components", self.components),
             ("rooms per house", self.rooms),
             ("objects per house", self.objects),
-            ("objects within 3 m of a viewpoint", self.objects_per_viewpoint),
-            ("same-room objects within 3 m", self.objects_per_viewpoint_same_room),
+            (
+                "objects within 3 m of a viewpoint",
+                self.objects_per_viewpoint,
+            ),
+            (
+                "same-room objects within 3 m",
+                self.objects_per_viewpoint_same_room,
+            ),
             ("edge length (m)", self.edge_len),
         ]
         .into_iter()
@@ -182,10 +205,21 @@ impl WorldStats {
     /// A plain-text table with aligned columns.
     pub fn table(&self) -> String {
         let rows = self.rows();
-        let w = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(0).max("statistic".len());
-        let mut s = format!("{} houses\n{:<w$}  {:>9}  {:>9}  {:>9}\n", self.houses, "statistic", "min", "median", "max");
+        let w = rows
+            .iter()
+            .map(|(n, _)| n.len())
+            .max()
+            .unwrap_or(0)
+            .max("statistic".len());
+        let mut s = format!(
+            "{} houses\n{:<w$}  {:>9}  {:>9}  {:>9}\n",
+            self.houses, "statistic", "min", "median", "max"
+        );
         for (name, v) in rows {
-            s += &format!("{name:<w$}  {:>9.2}  {:>9.2}  {:>9.2}\n", v.min, v.median, v.max);
+            s += &format!(
+                "{name:<w$}  {:>9.2}  {:>9.2}  {:>9.2}\n",
+                v.min, v.median, v.max
+            );
         }
         s
     }

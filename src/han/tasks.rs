@@ -48,8 +48,16 @@ impl Split {
         Split::TestUnseenObj,
         Split::TestUnseenEnv,
     ];
-    pub const VAL: [Split; 3] = [Split::ValUnseenStr, Split::ValUnseenObj, Split::ValUnseenEnv];
-    pub const TEST: [Split; 3] = [Split::TestUnseenStr, Split::TestUnseenObj, Split::TestUnseenEnv];
+    pub const VAL: [Split; 3] = [
+        Split::ValUnseenStr,
+        Split::ValUnseenObj,
+        Split::ValUnseenEnv,
+    ];
+    pub const TEST: [Split; 3] = [
+        Split::TestUnseenStr,
+        Split::TestUnseenObj,
+        Split::TestUnseenEnv,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -66,10 +74,13 @@ impl Split {
     }
 
     pub fn parse(s: &str) -> Result<Split, String> {
-        Split::ALL.into_iter().find(|x| x.name() == s).ok_or_else(|| {
-            let names: Vec<&str> = Split::ALL.iter().map(|x| x.name()).collect();
-            format!("unknown split '{s}': expected one of {}", names.join(", "))
-        })
+        Split::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Split::ALL.iter().map(|x| x.name()).collect();
+                format!("unknown split '{s}': expected one of {}", names.join(", "))
+            })
     }
 
     /// Path lengths (in hops) of this split's tasks: 1–10 for pre-training, else 5–10.
@@ -160,12 +171,20 @@ impl DatasetConfig {
             return Err("houses_pretrain, houses_val_env and houses_test_env must be ≥ 1".into());
         }
         if self.min_path == 0 || self.pretrain_min_path == 0 {
-            return Err("min_path and pretrain_min_path must be ≥ 1 (a task must need a move)".into());
+            return Err(
+                "min_path and pretrain_min_path must be ≥ 1 (a task must need a move)".into(),
+            );
         }
         if self.min_path > self.max_path || self.pretrain_min_path > self.max_path {
-            return Err(format!("path range: min_path {} / pretrain_min_path {} exceed max_path {}", self.min_path, self.pretrain_min_path, self.max_path));
+            return Err(format!(
+                "path range: min_path {} / pretrain_min_path {} exceed max_path {}",
+                self.min_path, self.pretrain_min_path, self.max_path
+            ));
         }
-        for (name, v) in [("unseen_obj_share", self.unseen_obj_share), ("unseen_str_share", self.unseen_str_share)] {
+        for (name, v) in [
+            ("unseen_obj_share", self.unseen_obj_share),
+            ("unseen_str_share", self.unseen_str_share),
+        ] {
             if !(0.0..1.0).contains(&v) {
                 return Err(format!("{name} = {v}: expected a share in [0, 1)"));
             }
@@ -193,13 +212,22 @@ impl HousePartition {
     pub fn in_order(world: &World, cfg: &DatasetConfig) -> anyhow::Result<Self> {
         let ids: Vec<String> = world.houses.iter().map(|h| h.id().to_string()).collect();
         if ids.len() < cfg.houses() {
-            bail!("the world has {} houses but the dataset config asks for {}", ids.len(), cfg.houses());
+            bail!(
+                "the world has {} houses but the dataset config asks for {}",
+                ids.len(),
+                cfg.houses()
+            );
         }
         let (a, rest) = ids.split_at(cfg.houses_pretrain);
         let (b, rest) = rest.split_at(cfg.houses_train_only);
         let (c, rest) = rest.split_at(cfg.houses_val_env);
         let d = &rest[..cfg.houses_test_env];
-        Ok(HousePartition { pretrain: a.to_vec(), train_only: b.to_vec(), val_env: c.to_vec(), test_env: d.to_vec() })
+        Ok(HousePartition {
+            pretrain: a.to_vec(),
+            train_only: b.to_vec(),
+            val_env: c.to_vec(),
+            test_env: d.to_vec(),
+        })
     }
 }
 
@@ -226,9 +254,20 @@ impl HanTask {
     /// (s₁, g₁, d^g₁) with the sparse goal description of §5 (room name + target object).
     pub fn to_task(&self, house: u16) -> Task<World> {
         Task {
-            start: HanState { house, node: self.start },
-            goal: HanState { house, node: self.goal },
-            goal_desc: HanDesc { house, node: self.goal, kind: DescKind::GoalSparse, extra: self.target },
+            start: HanState {
+                house,
+                node: self.start,
+            },
+            goal: HanState {
+                house,
+                node: self.goal,
+            },
+            goal_desc: HanDesc {
+                house,
+                node: self.goal,
+                kind: DescKind::GoalSparse,
+                extra: self.target,
+            },
         }
     }
 }
@@ -272,13 +311,20 @@ fn goal_candidates(world: &World, house: u16) -> Vec<Goal> {
             .filter(|&v| h.room_of(v) == room)
             .map(|v| {
                 let p = h.pos(v);
-                let d = ((p[0] - o.pos[0]).powi(2) + (p[1] - o.pos[1]).powi(2) + (p[2] - o.pos[2]).powi(2)).sqrt();
+                let d = ((p[0] - o.pos[0]).powi(2)
+                    + (p[1] - o.pos[1]).powi(2)
+                    + (p[2] - o.pos[2]).powi(2))
+                .sqrt();
                 (d, v)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         if let Some((d, v)) = best {
             if d < GOAL_RADIUS {
-                out.push(Goal { node: v, target: i as u32, category: world.object_tokens[house as usize][i] });
+                out.push(Goal {
+                    node: v,
+                    target: i as u32,
+                    category: world.object_tokens[house as usize][i],
+                });
             }
         }
     }
@@ -305,18 +351,32 @@ pub fn build_datasets(
     cfg.validate().map_err(anyhow::Error::msg)?;
     let mut rng = Rng::seed_from_u64(seed ^ 0x5eed_da7a);
     let index = |ids: &[String]| -> anyhow::Result<Vec<u16>> {
-        ids.iter().map(|id| world.house_index(id).with_context(|| format!("partition names house '{id}', which is not in the world"))).collect()
+        ids.iter()
+            .map(|id| {
+                world.house_index(id).with_context(|| {
+                    format!("partition names house '{id}', which is not in the world")
+                })
+            })
+            .collect()
     };
     let pre = index(&partition.pretrain)?;
     let train_only = index(&partition.train_only)?;
     let val_env = index(&partition.val_env)?;
     let test_env = index(&partition.test_env)?;
     let seen: Vec<u16> = pre.iter().chain(&train_only).copied().collect();
-    let goals: HashMap<u16, Vec<Goal>> =
-        pre.iter().chain(&train_only).chain(&val_env).chain(&test_env).map(|&h| (h, goal_candidates(world, h))).collect();
+    let goals: HashMap<u16, Vec<Goal>> = pre
+        .iter()
+        .chain(&train_only)
+        .chain(&val_env)
+        .chain(&test_env)
+        .map(|&h| (h, goal_candidates(world, h)))
+        .collect();
 
     // Target types held out for UnseenObj: a share of the categories that are targets in seen houses.
-    let mut cats: Vec<u32> = seen.iter().flat_map(|h| goals[h].iter().map(|g| g.category)).collect();
+    let mut cats: Vec<u32> = seen
+        .iter()
+        .flat_map(|h| goals[h].iter().map(|g| g.category))
+        .collect();
     cats.sort_unstable();
     cats.dedup();
     cats.shuffle(&mut rng);
@@ -359,7 +419,11 @@ pub fn build_datasets(
                 if d == UNREACHABLE || d < plo || d > hi {
                     continue;
                 }
-                let c = Cand { house: h, goal: gi as u32, start: s };
+                let c = Cand {
+                    house: h,
+                    goal: gi as u32,
+                    start: s,
+                };
                 if let Some(split) = held {
                     if d >= lo {
                         pools.entry(split).or_default().push(c);
@@ -382,13 +446,20 @@ pub fn build_datasets(
         }
     }
     // UnseenStr needs the (house, target type) to be a training target somewhere.
-    let trained: HashSet<(u16, u32)> = triple_role.iter().filter(|(_, r)| **r == Split::Train).map(|(k, _)| (k.0, k.1)).collect();
+    let trained: HashSet<(u16, u32)> = triple_role
+        .iter()
+        .filter(|(_, r)| **r == Split::Train)
+        .map(|(k, _)| (k.0, k.1))
+        .collect();
     for split in [Split::ValUnseenStr, Split::TestUnseenStr] {
         if let Some(p) = pools.get_mut(&split) {
             p.retain(|c| trained.contains(&(c.house, goals[&c.house][c.goal as usize].category)));
         }
     }
-    for (split, houses) in [(Split::ValUnseenEnv, &val_env), (Split::TestUnseenEnv, &test_env)] {
+    for (split, houses) in [
+        (Split::ValUnseenEnv, &val_env),
+        (Split::TestUnseenEnv, &test_env),
+    ] {
         let pool = pools.entry(split).or_default();
         for &h in houses.iter() {
             let house = world.house(h);
@@ -396,7 +467,11 @@ pub fn build_datasets(
                 for s in 0..house.len() as u16 {
                     let d = house.dist(s, g.node);
                     if d != UNREACHABLE && d >= lo && d <= hi {
-                        pool.push(Cand { house: h, goal: gi as u32, start: s });
+                        pool.push(Cand {
+                            house: h,
+                            goal: gi as u32,
+                            start: s,
+                        });
                     }
                 }
             }
@@ -407,14 +482,19 @@ pub fn build_datasets(
     let mut pretrain_rest: Vec<Cand> = Vec::new();
     // (house, type) pairs that are targets of the sampled pre-training and training tasks.
     let mut sampled: HashSet<(u16, u32)> = HashSet::new();
-    debug_assert!(Split::ALL.iter().position(|&s| s == Split::Train) < Split::ALL.iter().position(|&s| s == Split::ValUnseenStr));
+    debug_assert!(
+        Split::ALL.iter().position(|&s| s == Split::Train)
+            < Split::ALL.iter().position(|&s| s == Split::ValUnseenStr)
+    );
     for split in Split::ALL {
         let mut pool = match split {
             Split::PretrainVal => std::mem::take(&mut pretrain_rest),
             _ => pools.remove(&split).unwrap_or_default(),
         };
         if matches!(split, Split::ValUnseenStr | Split::TestUnseenStr) {
-            pool.retain(|c| sampled.contains(&(c.house, goals[&c.house][c.goal as usize].category)));
+            pool.retain(|c| {
+                sampled.contains(&(c.house, goals[&c.house][c.goal as usize].category))
+            });
         }
         pool.shuffle(&mut rng);
         let n = split.size(cfg).min(pool.len());
@@ -423,7 +503,10 @@ pub fn build_datasets(
         }
         pool.truncate(n);
         if matches!(split, Split::Pretrain | Split::Train) {
-            sampled.extend(pool.iter().map(|c| (c.house, goals[&c.house][c.goal as usize].category)));
+            sampled.extend(
+                pool.iter()
+                    .map(|c| (c.house, goals[&c.house][c.goal as usize].category)),
+            );
         }
         let tasks: Vec<HanTask> = pool
             .iter()
@@ -460,19 +543,28 @@ pub fn build_datasets(
 
 /// Writes `contents` to `path` through a temporary file and a rename, so nothing half-written is
 /// ever left at `path`.
-pub fn write_atomic(path: &Path, contents: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> anyhow::Result<()> {
+pub fn write_atomic(
+    path: &Path,
+    contents: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> anyhow::Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
     {
-        let f = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let f =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         let mut w = std::io::BufWriter::new(f);
         contents(&mut w).with_context(|| format!("writing {}", tmp.display()))?;
-        w.flush().with_context(|| format!("writing {}", tmp.display()))?;
+        w.flush()
+            .with_context(|| format!("writing {}", tmp.display()))?;
         w.get_ref().sync_all().ok();
     }
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())
 }
 
@@ -492,14 +584,28 @@ impl Dataset {
 
     /// Reads a dataset written by [`Dataset::save`]; errors name the file and line.
     pub fn load(path: &Path) -> anyhow::Result<Self> {
-        let f = std::fs::File::open(path).with_context(|| format!("{}: cannot open dataset file", path.display()))?;
+        let f = std::fs::File::open(path)
+            .with_context(|| format!("{}: cannot open dataset file", path.display()))?;
         let mut lines = std::io::BufReader::new(f).lines();
-        let first = lines.next().with_context(|| format!("{}: empty file, expected a dataset header line", path.display()))?;
+        let first = lines.next().with_context(|| {
+            format!(
+                "{}: empty file, expected a dataset header line",
+                path.display()
+            )
+        })?;
         let first = first.with_context(|| format!("{}:1: unreadable", path.display()))?;
-        let header: DatasetHeader = serde_json::from_str(&first)
-            .with_context(|| format!("{}:1: expected a dataset header {{\"hari_dataset\": 1, \"split\", \"seed\", ...}}", path.display()))?;
+        let header: DatasetHeader = serde_json::from_str(&first).with_context(|| {
+            format!(
+                "{}:1: expected a dataset header {{\"hari_dataset\": 1, \"split\", \"seed\", ...}}",
+                path.display()
+            )
+        })?;
         if header.hari_dataset != 1 {
-            bail!("{}:1: hari_dataset = {}: expected format version 1", path.display(), header.hari_dataset);
+            bail!(
+                "{}:1: hari_dataset = {}: expected format version 1",
+                path.display(),
+                header.hari_dataset
+            );
         }
         let mut tasks = Vec::with_capacity(header.count);
         for (i, line) in lines.enumerate() {
@@ -513,7 +619,12 @@ impl Dataset {
             tasks.push(t);
         }
         if tasks.len() != header.count {
-            bail!("{}: header says {} tasks but the file holds {} (truncated?)", path.display(), header.count, tasks.len());
+            bail!(
+                "{}: header says {} tasks but the file holds {} (truncated?)",
+                path.display(),
+                header.count,
+                tasks.len()
+            );
         }
         Ok(Dataset { header, tasks })
     }
@@ -522,16 +633,38 @@ impl Dataset {
     pub fn check(&self, world: &World, path: &Path) -> anyhow::Result<()> {
         for (i, t) in self.tasks.iter().enumerate() {
             let line = i + 2;
-            let h = world.house_index(&t.house).with_context(|| format!("{}:{line}: house '{}' is not in the world", path.display(), t.house))?;
+            let h = world.house_index(&t.house).with_context(|| {
+                format!(
+                    "{}:{line}: house '{}' is not in the world",
+                    path.display(),
+                    t.house
+                )
+            })?;
             let house = world.house(h);
             if t.start as usize >= house.len() || t.goal as usize >= house.len() {
-                bail!("{}:{line}: start {} / goal {} outside the house's {} viewpoints", path.display(), t.start, t.goal, house.len());
+                bail!(
+                    "{}:{line}: start {} / goal {} outside the house's {} viewpoints",
+                    path.display(),
+                    t.start,
+                    t.goal,
+                    house.len()
+                );
             }
             if t.target as usize >= house.spec.objects.len() {
-                bail!("{}:{line}: target {} outside the house's {} objects", path.display(), t.target, house.spec.objects.len());
+                bail!(
+                    "{}:{line}: target {} outside the house's {} objects",
+                    path.display(),
+                    t.target,
+                    house.spec.objects.len()
+                );
             }
             if house.dist(t.start, t.goal) != t.path_len {
-                bail!("{}:{line}: path_len {} but the shortest path is {}", path.display(), t.path_len, house.dist(t.start, t.goal));
+                bail!(
+                    "{}:{line}: path_len {} but the shortest path is {}",
+                    path.display(),
+                    t.path_len,
+                    house.dist(t.start, t.goal)
+                );
             }
         }
         Ok(())
@@ -542,7 +675,9 @@ impl Dataset {
         self.tasks
             .iter()
             .map(|t| {
-                let h = world.house_index(&t.house).with_context(|| format!("task {}: unknown house '{}'", t.id, t.house))?;
+                let h = world
+                    .house_index(&t.house)
+                    .with_context(|| format!("task {}: unknown house '{}'", t.id, t.house))?;
                 Ok(t.to_task(h))
             })
             .collect()

@@ -87,7 +87,10 @@ const ROOM_TYPES: &[(char, &str, f32)] = &[
 /// Name of the room type with Matterport3D region label `code` (`None` for `-`, no label, or an
 /// unknown code). Lets the Matterport3D loader and the generator share room names.
 pub fn room_name_for_code(code: char) -> Option<&'static str> {
-    ROOM_TYPES.iter().find(|(c, _, _)| *c == code).map(|(_, n, _)| *n)
+    ROOM_TYPES
+        .iter()
+        .find(|(c, _, _)| *c == code)
+        .map(|(_, n, _)| *n)
 }
 
 /// Height classes: range of an object's centre above the floor.
@@ -404,7 +407,10 @@ fn parse_affinity(spec: &str, room_types: &[RoomType]) -> Result<Vec<f32>> {
     for tok in spec.split_whitespace() {
         let mut chars = tok.chars();
         let code = chars.next().ok_or_else(|| anyhow!("empty token"))?;
-        let w: f32 = chars.as_str().parse().with_context(|| format!("bad weight in `{tok}`"))?;
+        let w: f32 = chars
+            .as_str()
+            .parse()
+            .with_context(|| format!("bad weight in `{tok}`"))?;
         if !(w.is_finite() && w >= 0.0) {
             bail!("weight in `{tok}` must be finite and non-negative");
         }
@@ -428,7 +434,11 @@ fn parse_affinity(spec: &str, room_types: &[RoomType]) -> Result<Vec<f32>> {
 fn builtin_room_types() -> Vec<RoomType> {
     ROOM_TYPES
         .iter()
-        .map(|&(code, name, freq)| RoomType { name: name.to_string(), code, freq })
+        .map(|&(code, name, freq)| RoomType {
+            name: name.to_string(),
+            code,
+            freq,
+        })
         .collect()
 }
 
@@ -447,7 +457,10 @@ impl Vocabulary {
                 height: h.range(),
             })
             .collect();
-        Vocabulary { room_types, categories }
+        Vocabulary {
+            room_types,
+            categories,
+        }
     }
 
     /// Reads Matterport3D's `metadata/category_mapping.tsv` (tab separated, with a header naming
@@ -460,7 +473,9 @@ impl Vocabulary {
         let file = path.display();
         let text = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
         let mut lines = text.lines().enumerate();
-        let (_, header) = lines.next().ok_or_else(|| anyhow!("{file}: line 1: empty file, expected a header"))?;
+        let (_, header) = lines
+            .next()
+            .ok_or_else(|| anyhow!("{file}: line 1: empty file, expected a header"))?;
         let header: Vec<&str> = header.trim_end_matches('\r').split('\t').collect();
         let col = |name: &str| {
             header
@@ -481,10 +496,12 @@ impl Vocabulary {
             }
             let fields: Vec<&str> = line.split('\t').collect();
             let field = |c: usize, name: &str| {
-                fields
-                    .get(c)
-                    .map(|s| s.trim())
-                    .ok_or_else(|| anyhow!("{file}: line {line_no}: missing field `{name}` (column {})", c + 1))
+                fields.get(c).map(|s| s.trim()).ok_or_else(|| {
+                    anyhow!(
+                        "{file}: line {line_no}: missing field `{name}` (column {})",
+                        c + 1
+                    )
+                })
             };
             let name = field(c_name, "raw_category")?;
             if name.is_empty() {
@@ -508,12 +525,20 @@ impl Vocabulary {
                 None => (H::T, uniform.clone()),
             };
             index.insert(name.clone(), categories.len());
-            categories.push(Category { name, weight: count as f32, room_affinity: aff, height: h.range() });
+            categories.push(Category {
+                name,
+                weight: count as f32,
+                room_affinity: aff,
+                height: h.range(),
+            });
         }
         if categories.is_empty() {
             bail!("{file}: no category with a positive count");
         }
-        Ok(Vocabulary { room_types, categories })
+        Ok(Vocabulary {
+            room_types,
+            categories,
+        })
     }
 
     /// Index of the room type named `name`.
@@ -529,7 +554,12 @@ impl Vocabulary {
     /// Category indices sorted by decreasing weight (ties by index).
     pub fn by_frequency(&self) -> Vec<usize> {
         let mut idx: Vec<usize> = (0..self.categories.len()).collect();
-        idx.sort_by(|&a, &b| self.categories[b].weight.total_cmp(&self.categories[a].weight).then(a.cmp(&b)));
+        idx.sort_by(|&a, &b| {
+            self.categories[b]
+                .weight
+                .total_cmp(&self.categories[a].weight)
+                .then(a.cmp(&b))
+        });
         idx
     }
 }

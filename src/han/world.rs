@@ -5,7 +5,9 @@ use std::collections::HashMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::description::{DescKind, DescTokens, FeatureSet, FeatureType, HanDesc, HouseDescriptions, relative};
+use super::description::{
+    DescKind, DescTokens, FeatureSet, FeatureType, HanDesc, HouseDescriptions, relative,
+};
 use super::house::{House, HouseSpec, UNREACHABLE};
 use crate::framework::{ExecutionEnv, Rng};
 
@@ -28,7 +30,11 @@ impl Tokens {
     pub const SPECIAL: [&'static str; 3] = ["<pad>", "ActionGo", "ActionStop"];
 
     pub fn from_names(names: Vec<String>) -> Self {
-        let index = names.iter().enumerate().map(|(i, n)| (n.clone(), i as u32)).collect();
+        let index = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), i as u32))
+            .collect();
         Tokens { names, index }
     }
 
@@ -37,7 +43,10 @@ impl Tokens {
     }
 
     pub fn name(&self, id: u32) -> &str {
-        self.names.get(id as usize).map(String::as_str).unwrap_or("<unknown>")
+        self.names
+            .get(id as usize)
+            .map(String::as_str)
+            .unwrap_or("<unknown>")
     }
 
     pub fn len(&self) -> usize {
@@ -73,8 +82,14 @@ pub struct World {
 impl World {
     /// Validates the houses, builds the vocabulary and precomputes all descriptions.
     pub fn build(specs: Vec<HouseSpec>) -> anyhow::Result<Self> {
-        anyhow::ensure!(specs.len() <= u16::MAX as usize, "at most 65535 houses are supported");
-        let houses = specs.into_iter().map(House::new).collect::<Result<Vec<_>, _>>()?;
+        anyhow::ensure!(
+            specs.len() <= u16::MAX as usize,
+            "at most 65535 houses are supported"
+        );
+        let houses = specs
+            .into_iter()
+            .map(House::new)
+            .collect::<Result<Vec<_>, _>>()?;
         let mut counts: HashMap<&str, usize> = HashMap::new();
         let mut room_names: Vec<&str> = Vec::new();
         for h in &houses {
@@ -88,7 +103,11 @@ impl World {
         let mut objects: Vec<(&str, usize)> = counts.into_iter().collect();
         // Most frequent first, ties by name, so the vocabulary is deterministic.
         objects.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
-        let frequent: Vec<String> = objects.iter().take(FREQUENT_OBJECTS).map(|(n, _)| n.to_string()).collect();
+        let frequent: Vec<String> = objects
+            .iter()
+            .take(FREQUENT_OBJECTS)
+            .map(|(n, _)| n.to_string())
+            .collect();
         let mut names: Vec<String> = Tokens::SPECIAL.iter().map(|s| s.to_string()).collect();
         for r in &room_names {
             if !names.iter().any(|n| n == r) {
@@ -102,20 +121,46 @@ impl World {
             }
         }
         let tokens = Tokens::from_names(names);
-        let frequent_set: std::collections::HashSet<&str> = frequent.iter().map(String::as_str).collect();
-        let desc_tokens = DescTokens { action_go: Tokens::ACTION_GO, action_stop: Tokens::ACTION_STOP };
+        let frequent_set: std::collections::HashSet<&str> =
+            frequent.iter().map(String::as_str).collect();
+        let desc_tokens = DescTokens {
+            action_go: Tokens::ACTION_GO,
+            action_stop: Tokens::ACTION_STOP,
+        };
         let mut descriptions = Vec::with_capacity(houses.len());
         let mut object_tokens = Vec::with_capacity(houses.len());
         let mut room_tokens = Vec::with_capacity(houses.len());
         for h in &houses {
-            let rt: Vec<u32> = h.spec.rooms.iter().map(|r| tokens.id(&r.name).expect("room in vocabulary")).collect();
-            let ot: Vec<u32> = h.spec.objects.iter().map(|o| tokens.id(&o.name).expect("object in vocabulary")).collect();
-            let freq: Vec<bool> = h.spec.objects.iter().map(|o| frequent_set.contains(o.name.as_str())).collect();
+            let rt: Vec<u32> = h
+                .spec
+                .rooms
+                .iter()
+                .map(|r| tokens.id(&r.name).expect("room in vocabulary"))
+                .collect();
+            let ot: Vec<u32> = h
+                .spec
+                .objects
+                .iter()
+                .map(|o| tokens.id(&o.name).expect("object in vocabulary"))
+                .collect();
+            let freq: Vec<bool> = h
+                .spec
+                .objects
+                .iter()
+                .map(|o| frequent_set.contains(o.name.as_str()))
+                .collect();
             descriptions.push(HouseDescriptions::build(h, &rt, &ot, &freq, desc_tokens));
             object_tokens.push(ot);
             room_tokens.push(rt);
         }
-        Ok(World { houses, tokens, frequent, descriptions, object_tokens, room_tokens })
+        Ok(World {
+            houses,
+            tokens,
+            frequent,
+            descriptions,
+            object_tokens,
+            room_tokens,
+        })
     }
 
     pub fn house(&self, h: u16) -> &House {
@@ -124,12 +169,17 @@ impl World {
 
     /// Index of the house with id `id`.
     pub fn house_index(&self, id: &str) -> Option<u16> {
-        self.houses.iter().position(|h| h.id() == id).map(|i| i as u16)
+        self.houses
+            .iter()
+            .position(|h| h.id() == id)
+            .map(|i| i as u16)
     }
 
     /// π̂'s action candidates at `s`: one Action feature set per neighbour, then ActionStop.
     pub fn candidates(&self, s: HanState) -> &[FeatureSet] {
-        self.descriptions[s.house as usize].actions.row(s.node as usize)
+        self.descriptions[s.house as usize]
+            .actions
+            .row(s.node as usize)
     }
 
     /// Expands a description handle into its feature sets (appended to `out`).
@@ -152,7 +202,12 @@ impl World {
             }
             DescKind::NextAction => {
                 let h = self.house(d.house);
-                out.push(relative(Tokens::ACTION_GO, FeatureType::Action, h.pos(d.node), h.pos(d.extra as u16)));
+                out.push(relative(
+                    Tokens::ACTION_GO,
+                    FeatureType::Action,
+                    h.pos(d.node),
+                    h.pos(d.extra as u16),
+                ));
             }
         }
     }
@@ -182,19 +237,36 @@ impl ExecutionEnv for World {
     /// ρ(s): the agent's own, sparse, description of where it is.
     #[inline]
     fn perceive(&self, s: HanState, _rng: &mut Rng) -> HanDesc {
-        HanDesc { house: s.house, node: s.node, kind: DescKind::StateSparse, extra: 0 }
+        HanDesc {
+            house: s.house,
+            node: s.node,
+            kind: DescKind::StateSparse,
+            extra: 0,
+        }
     }
 
     #[inline]
     fn transition(&self, s: HanState, a: u16, _rng: &mut Rng) -> HanState {
-        debug_assert!(self.houses[s.house as usize].neighbours(s.node).contains(&a), "move to a non-neighbour");
-        HanState { house: s.house, node: a }
+        debug_assert!(
+            self.houses[s.house as usize]
+                .neighbours(s.node)
+                .contains(&a),
+            "move to a non-neighbour"
+        );
+        HanState {
+            house: s.house,
+            node: a,
+        }
     }
 
     /// The unweighted shortest-path length from s to g (§6 "Settings").
     #[inline]
     fn task_error(&self, s: HanState, g: HanState) -> f32 {
         let d = self.dist(s, g);
-        if d == UNREACHABLE { f32::from(UNREACHABLE) } else { f32::from(d) }
+        if d == UNREACHABLE {
+            f32::from(UNREACHABLE)
+        } else {
+            f32::from(d)
+        }
     }
 }

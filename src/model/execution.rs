@@ -11,7 +11,9 @@
 
 use burn::config::Config;
 use burn::module::{Module, Param};
-use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
+use burn::nn::transformer::{
+    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
+};
 use burn::nn::{
     Dropout, DropoutConfig, Embedding, EmbeddingConfig, Initializer, LayerNorm, LayerNormConfig,
     Linear, LinearConfig,
@@ -329,10 +331,8 @@ impl ExecutionPolicy {
             ],
             1,
         );
-        let belief_pad = Tensor::<2, Bool>::from_data(
-            TensorData::new(vec![false; batch], [batch, 1]),
-            &device,
-        );
+        let belief_pad =
+            Tensor::<2, Bool>::from_data(TensorData::new(vec![false; batch], [batch, 1]), &device);
         let mask = Tensor::cat(
             vec![
                 belief_pad,
@@ -393,8 +393,8 @@ pub fn action_cross_entropy_from(
         ),
         &device,
     );
-    let w = weights
-        .map(|w| Tensor::<1>::from_data(TensorData::new(w.to_vec(), [w.len()]), &device));
+    let w =
+        weights.map(|w| Tensor::<1>::from_data(TensorData::new(w.to_vec(), [w.len()]), &device));
     action_cross_entropy(logits, t, w)
 }
 

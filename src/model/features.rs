@@ -81,9 +81,21 @@ impl DescBatch {
                     "name token {} out of vocabulary of size {vocab_size}",
                     f.name
                 );
-                assert!((f.horz as usize) < HORZ_BINS, "horz bin {} out of range", f.horz);
-                assert!((f.vert as usize) < VERT_BINS, "vert bin {} out of range", f.vert);
-                assert!((f.dist as usize) < DIST_BINS, "dist bin {} out of range", f.dist);
+                assert!(
+                    (f.horz as usize) < HORZ_BINS,
+                    "horz bin {} out of range",
+                    f.horz
+                );
+                assert!(
+                    (f.vert as usize) < VERT_BINS,
+                    "vert bin {} out of range",
+                    f.vert
+                );
+                assert!(
+                    (f.dist as usize) < DIST_BINS,
+                    "dist bin {} out of range",
+                    f.dist
+                );
                 max_name = max_name.max(f.name);
                 ids.extend_from_slice(&[
                     f.name as i64,

@@ -387,7 +387,10 @@ pub fn legal_mask(legal: &[bool], n: usize, device: &Device) -> Tensor<2, Bool> 
         n > 0 && legal.len().is_multiple_of(n),
         "mask length is not a multiple of n"
     );
-    Tensor::<2, Bool>::from_data(TensorData::new(legal.to_vec(), [legal.len() / n, n]), device)
+    Tensor::<2, Bool>::from_data(
+        TensorData::new(legal.to_vec(), [legal.len() / n, n]),
+        device,
+    )
 }
 
 /// `logits` with illegal entries set to [`NEG_LOGIT`] (finite: gradients stay finite and are 0
@@ -431,7 +434,10 @@ pub fn masked_log_prob(
 fn rows_f32(logits: &Tensor<2>) -> (Vec<f32>, usize) {
     let [_, n] = logits.dims();
     (
-        logits.to_data().try_to_vec_as::<f32>().expect("logits are f32"),
+        logits
+            .to_data()
+            .try_to_vec_as::<f32>()
+            .expect("logits are f32"),
         n,
     )
 }

@@ -23,13 +23,18 @@ use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::{Rng as _, SeedableRng};
 
 use super::run::{MetricsCsv, Progress, RunDir, load_module, load_optim, save_module, save_optim};
-use crate::agents::learned::{ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input};
+use crate::agents::learned::{
+    ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input,
+};
 use crate::eval::{EvalRow, run_agent};
 use crate::framework::{ExecutionPolicy, IntentionEnvConfig, Rng, Rollout, Task};
 use crate::han::assistant::HanAssistant;
 use crate::han::tasks::Split;
 use crate::han::world::World;
-use crate::model::{IntentionActor, IntentionCritic, IntentionPolicyConfig, legal_mask, masked_entropy, masked_log_prob};
+use crate::model::{
+    IntentionActor, IntentionCritic, IntentionPolicyConfig, legal_mask, masked_entropy,
+    masked_log_prob,
+};
 
 /// A2C hyper-parameters (Table 4 at `paper`).
 #[derive(Config, Debug, PartialEq)]
@@ -103,10 +108,20 @@ pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize) -> Vec<Vec<f32>> {
 }
 
 /// The A2C losses over a replay: (actor loss, critic loss, mean entropy), each `[1]`.
-pub fn losses(ac: &ActorCritic, replay: &Replay, width: usize, entropy_weight: f64, device: &Device) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+pub fn losses(
+    ac: &ActorCritic,
+    replay: &Replay,
+    width: usize,
+    entropy_weight: f64,
+    device: &Device,
+) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
     let mut actor_state = None;
     let mut critic_state = None;
-    let alive_total: usize = replay.steps.iter().map(|s| s.alive.iter().filter(|&&a| a).count()).sum();
+    let alive_total: usize = replay
+        .steps
+        .iter()
+        .map(|s| s.alive.iter().filter(|&&a| a).count())
+        .sum();
     let norm = 1.0 / alive_total.max(1) as f32;
     let mut actor_terms: Vec<Tensor<1>> = Vec::new();
     let mut critic_terms: Vec<Tensor<1>> = Vec::new();
@@ -118,19 +133,44 @@ pub fn losses(ac: &ActorCritic, replay: &Replay, width: usize, entropy_weight: f
         actor_state = Some(st);
         let (value, st) = ac.critic.step(input, critic_state.take());
         critic_state = Some(st);
-        let alive = Tensor::<1>::from_data(TensorData::new(step.alive.iter().map(|&a| if a { norm } else { 0.0 }).collect::<Vec<f32>>(), [n]), device);
-        let ctg = Tensor::<1>::from_data(TensorData::new(replay.cost_to_go[t].clone(), [n]), device);
+        let alive = Tensor::<1>::from_data(
+            TensorData::new(
+                step.alive
+                    .iter()
+                    .map(|&a| if a { norm } else { 0.0 })
+                    .collect::<Vec<f32>>(),
+                [n],
+            ),
+            device,
+        );
+        let ctg =
+            Tensor::<1>::from_data(TensorData::new(replay.cost_to_go[t].clone(), [n]), device);
         let legal = legal_mask(&step.legal, 5, device);
-        let actions = Tensor::<1, Int>::from_data(TensorData::new(step.action.iter().map(|&a| a as i64).collect::<Vec<_>>(), [n]), device);
+        let actions = Tensor::<1, Int>::from_data(
+            TensorData::new(
+                step.action.iter().map(|&a| a as i64).collect::<Vec<_>>(),
+                [n],
+            ),
+            device,
+        );
         let logp = masked_log_prob(logits.clone(), legal.clone(), actions);
         let ent = masked_entropy(logits, legal);
         let advantage = (ctg.clone() - value.clone().detach()) * alive.clone();
-        actor_terms.push((advantage * logp).sum() - (ent.clone() * alive.clone()).sum().mul_scalar(entropy_weight as f32));
+        actor_terms.push(
+            (advantage * logp).sum()
+                - (ent.clone() * alive.clone())
+                    .sum()
+                    .mul_scalar(entropy_weight as f32),
+        );
         let err = value - ctg;
         critic_terms.push((err.clone() * err * alive.clone()).sum().mul_scalar(0.5));
         entropy_terms.push((ent * alive).sum());
     }
-    let sum = |v: Vec<Tensor<1>>| v.into_iter().reduce(|a, b| a + b).expect("a rollout has a step");
+    let sum = |v: Vec<Tensor<1>>| {
+        v.into_iter()
+            .reduce(|a, b| a + b)
+            .expect("a rollout has a step")
+    };
     (sum(actor_terms), sum(critic_terms), sum(entropy_terms))
 }
 
@@ -149,11 +189,25 @@ pub struct TrainSpec<'a> {
     pub seed: u64,
     pub device: Device,
     pub quiet: bool,
+    /// Stop (as if interrupted) once this many iterations are done, after checkpointing.
+    pub stop_after: Option<usize>,
 }
 
 /// Columns of the training metrics CSV.
 pub const METRICS: [&str; 14] = [
-    "iteration", "phase", "actor_loss", "critic_loss", "entropy", "cost", "shaped_cost", "success", "cur", "goal", "sub", "do", "done",
+    "iteration",
+    "phase",
+    "actor_loss",
+    "critic_loss",
+    "entropy",
+    "cost",
+    "shaped_cost",
+    "success",
+    "cur",
+    "goal",
+    "sub",
+    "do",
+    "done",
     "val_success",
 ];
 
@@ -165,7 +219,11 @@ pub enum Exec {
 
 impl Exec {
     pub fn new(exec: LearnedExec, skyline: bool) -> Self {
-        if skyline { Exec::Skyline(SkylineExec { inner: exec }) } else { Exec::Learned(exec) }
+        if skyline {
+            Exec::Skyline(SkylineExec { inner: exec })
+        } else {
+            Exec::Learned(exec)
+        }
     }
 
     pub fn features(&self) -> Rc<RefCell<ExecFeatures>> {
@@ -201,12 +259,34 @@ pub fn a2c_step(
     let mut psi = LearnedIntention::new(ac.actor.valid(), spec.device.clone(), feats, true);
     psi.record = true;
     let mut rollout = Rollout::default();
-    let results = rollout.run(spec.world, &spec.assistant, &spec.env, tasks, &mut exec.as_policy(), &mut psi, rng, true);
-    let shaped: Vec<Vec<f32>> = results.iter().map(|r| r.steps.iter().map(|s| s.outcome.shaped_cost).collect()).collect();
+    let results = rollout.run(
+        spec.world,
+        &spec.assistant,
+        &spec.env,
+        tasks,
+        &mut exec.as_policy(),
+        &mut psi,
+        rng,
+        true,
+    );
+    let shaped: Vec<Vec<f32>> = results
+        .iter()
+        .map(|r| r.steps.iter().map(|s| s.outcome.shaped_cost).collect())
+        .collect();
     let steps = std::mem::take(&mut psi.recorded);
-    let replay = Replay { cost_to_go: cost_to_go(&shaped, steps.len()), steps };
-    let (actor_loss, critic_loss, entropy) = losses(&ac, &replay, width, spec.a2c.entropy_weight, ad);
-    let scalar = |t: &Tensor<1>| t.clone().into_data().convert::<f32>().try_to_vec::<f32>().unwrap()[0];
+    let replay = Replay {
+        cost_to_go: cost_to_go(&shaped, steps.len()),
+        steps,
+    };
+    let (actor_loss, critic_loss, entropy) =
+        losses(&ac, &replay, width, spec.a2c.entropy_weight, ad);
+    let scalar = |t: &Tensor<1>| {
+        t.clone()
+            .into_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .unwrap()[0]
+    };
     let n = results.len() as f32;
     let mut counts = [0.0f32; 5];
     for r in &results {
@@ -224,7 +304,11 @@ pub fn a2c_step(
         counts,
     };
     let ActorCritic { actor, critic } = ac;
-    let loss = if critic_only { critic_loss } else { actor_loss + critic_loss };
+    let loss = if critic_only {
+        critic_loss
+    } else {
+        actor_loss + critic_loss
+    };
     let mut grads = loss.backward();
     let critic_grads = GradientsParams::from_module(&mut grads, &critic);
     let critic = optim_critic.step(spec.a2c.learning_rate, critic, critic_grads);
@@ -238,10 +322,27 @@ pub fn a2c_step(
 }
 
 /// Greedy evaluation of ψθ on `tasks`.
-pub fn evaluate(actor: &IntentionActor, exec: &mut Exec, spec: &TrainSpec, tasks: &[Task<World>], split: Split, agent: &str) -> EvalRow {
+pub fn evaluate(
+    actor: &IntentionActor,
+    exec: &mut Exec,
+    spec: &TrainSpec,
+    tasks: &[Task<World>],
+    split: Split,
+    agent: &str,
+) -> EvalRow {
     let mut psi = LearnedIntention::new(actor.valid(), spec.device.clone(), exec.features(), false);
     let mut rng = Rng::seed_from_u64(spec.seed ^ 0xe7a1);
-    let results = run_agent(spec.world, &spec.assistant, &spec.env, tasks, exec.as_policy(), &mut psi, &mut rng, 256, false);
+    let results = run_agent(
+        spec.world,
+        &spec.assistant,
+        &spec.env,
+        tasks,
+        exec.as_policy(),
+        &mut psi,
+        &mut rng,
+        256,
+        false,
+    );
     EvalRow::from_results(agent, split, &results)
 }
 
@@ -250,7 +351,10 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
     let cfg = &spec.a2c;
     let ad = spec.device.clone().autodiff();
     crate::model::backend::seed(&ad, spec.seed);
-    let fresh = ActorCritic { actor: spec.model.init_actor(&ad), critic: spec.model.init_critic(&ad) };
+    let fresh = ActorCritic {
+        actor: spec.model.init_actor(&ad),
+        critic: spec.model.init_critic(&ad),
+    };
     let progress = dir.progress()?;
     if progress.done {
         return Ok(load_module(fresh.actor, &dir.file("actor.bpk"))?.valid());
@@ -271,17 +375,39 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
     anyhow::ensure!(!spec.train.is_empty(), "the training split is empty");
     let total = cfg.critic_pretrain_iterations + cfg.iterations;
     let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
-    let bar = if spec.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total as u64) };
-    bar.set_style(indicatif::ProgressStyle::with_template("train ψθ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]").unwrap());
+    let bar = if spec.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "train ψθ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]",
+        )
+        .unwrap(),
+    );
     bar.set_position(start as u64);
     let mut batch: Vec<Task<World>> = Vec::with_capacity(cfg.batch_size);
     for it in start..total {
-        let mut rng = Rng::seed_from_u64(spec.seed ^ 0xa2c ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let mut rng =
+            Rng::seed_from_u64(spec.seed ^ 0xa2c ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         ad.seed(spec.seed.wrapping_add(it as u64));
         batch.clear();
-        batch.extend((0..cfg.batch_size).map(|_| spec.train[rng.random_range(0..spec.train.len())].clone()));
+        batch.extend(
+            (0..cfg.batch_size).map(|_| spec.train[rng.random_range(0..spec.train.len())].clone()),
+        );
         let critic_only = it < cfg.critic_pretrain_iterations;
-        let (next, s) = a2c_step(ac, &mut optim_actor, &mut optim_critic, critic_only, spec, exec, &batch, &ad, &mut rng);
+        let (next, s) = a2c_step(
+            ac,
+            &mut optim_actor,
+            &mut optim_critic,
+            critic_only,
+            spec,
+            exec,
+            &batch,
+            &ad,
+            &mut rng,
+        );
         ac = next;
         let done_it = it + 1;
         let joint = done_it.saturating_sub(cfg.critic_pretrain_iterations);
@@ -296,12 +422,20 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
                 sum += row.success;
             }
             val = format!("{:.2}", sum / spec.val.len().max(1) as f64);
-            bar.println(format!("iteration {done_it}: cost {:.3}, val success {}", s.cost, parts.join(", ")));
+            bar.println(format!(
+                "iteration {done_it}: cost {:.3}, val success {}",
+                s.cost,
+                parts.join(", ")
+            ));
         }
         let c = s.counts;
         metrics.push(&[
             done_it.to_string(),
-            if critic_only { "critic".into() } else { "joint".into() },
+            if critic_only {
+                "critic".into()
+            } else {
+                "joint".into()
+            },
             format!("{:.5}", s.actor_loss),
             format!("{:.5}", s.critic_loss),
             format!("{:.4}", s.entropy),
@@ -317,18 +451,29 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
         ]);
         bar.set_message(format!("cost {:.3} critic {:.3}", s.cost, s.critic_loss));
         bar.inc(1);
-        if done_it % cfg.checkpoint_every == 0 || done_it == total {
+        let interrupted = spec.stop_after == Some(done_it) && done_it < total;
+        if done_it % cfg.checkpoint_every == 0 || done_it == total || interrupted {
             save_module(ac.actor.clone(), &dir.file("checkpoint_actor.bpk"))?;
             save_module(ac.critic.clone(), &dir.file("checkpoint_critic.bpk"))?;
             save_optim(&optim_actor, &dir.file("optim_actor.bpk"))?;
             save_optim(&optim_critic, &dir.file("optim_critic.bpk"))?;
             metrics.flush()?;
-            dir.set_progress(&Progress { iteration: done_it, done: false })?;
+            dir.set_progress(&Progress {
+                iteration: done_it,
+                done: false,
+            })?;
+        }
+        if interrupted {
+            bar.finish_and_clear();
+            return Ok(ac.actor.valid());
         }
     }
     bar.finish_and_clear();
     save_module(ac.actor.clone(), &dir.file("actor.bpk"))?;
     save_module(ac.critic.clone(), &dir.file("critic.bpk"))?;
-    dir.set_progress(&Progress { iteration: total, done: true })?;
+    dir.set_progress(&Progress {
+        iteration: total,
+        done: true,
+    })?;
     Ok(ac.actor.valid())
 }

@@ -29,7 +29,9 @@ use crate::framework::{ExecInput, ExecView, ExecutionPolicy as _, Rng};
 use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative, room_feature};
 use crate::han::tasks::HanTask;
 use crate::han::world::{HanState, Tokens, World};
-use crate::model::{DescTensors, ExecutionPolicy, ExecutionPolicyConfig, action_cross_entropy_from, argmax_rows};
+use crate::model::{
+    DescTensors, ExecutionPolicy, ExecutionPolicyConfig, action_cross_entropy_from, argmax_rows,
+};
 
 /// DAgger hyper-parameters (Table 4 at `paper`).
 #[derive(Config, Debug, PartialEq)]
@@ -73,7 +75,11 @@ pub enum GoalVariant {
 /// Draws the d^g variant of the appendix for a task whose start is `d` hops from its goal.
 pub fn goal_variant(d: u8, rng: &mut Rng) -> GoalVariant {
     if d == 1 {
-        [GoalVariant::Dense, GoalVariant::TargetAndRoom, GoalVariant::NextAction][rng.random_range(0..3)]
+        [
+            GoalVariant::Dense,
+            GoalVariant::TargetAndRoom,
+            GoalVariant::NextAction,
+        ][rng.random_range(0..3)]
     } else if rng.random::<bool>() {
         GoalVariant::Dense
     } else {
@@ -82,20 +88,44 @@ pub fn goal_variant(d: u8, rng: &mut Rng) -> GoalVariant {
 }
 
 /// The feature sets of a pre-training d^g.
-pub fn goal_features(world: &World, house: u16, task: &HanTask, variant: GoalVariant, out: &mut Vec<FeatureSet>) {
+pub fn goal_features(
+    world: &World,
+    house: u16,
+    task: &HanTask,
+    variant: GoalVariant,
+    out: &mut Vec<FeatureSet>,
+) {
     out.clear();
     let h = world.house(house);
     match variant {
-        GoalVariant::Dense => world.features(HanDesc { house, node: task.goal, kind: DescKind::GoalDense, extra: 0 }, out),
+        GoalVariant::Dense => world.features(
+            HanDesc {
+                house,
+                node: task.goal,
+                kind: DescKind::GoalDense,
+                extra: 0,
+            },
+            out,
+        ),
         GoalVariant::TargetAndRoom => {
             let room = world.room_tokens[house as usize][h.room_of(task.goal) as usize];
             out.push(room_feature(room));
             let name = world.object_tokens[house as usize][task.target as usize];
-            out.push(relative(name, FeatureType::Object, h.pos(task.goal), h.spec.objects[task.target as usize].pos));
+            out.push(relative(
+                name,
+                FeatureType::Object,
+                h.pos(task.goal),
+                h.spec.objects[task.target as usize].pos,
+            ));
         }
         GoalVariant::NextAction => {
             let next = h.next_hop(task.start, task.goal);
-            out.push(relative(Tokens::ACTION_GO, FeatureType::Action, h.pos(task.start), h.pos(next)));
+            out.push(relative(
+                Tokens::ACTION_GO,
+                FeatureType::Action,
+                h.pos(task.start),
+                h.pos(next),
+            ));
         }
     }
 }
@@ -121,7 +151,9 @@ pub fn oracle_index(world: &World, s: HanState, goal: u16) -> usize {
         nb.len()
     } else {
         let next = h.next_hop(s.node, goal);
-        nb.iter().position(|&u| u == next).expect("next hop is a neighbour")
+        nb.iter()
+            .position(|&u| u == next)
+            .expect("next hop is a neighbour")
     }
 }
 
@@ -156,7 +188,13 @@ pub fn dagger_step(
     }
     let refs: Vec<&[FeatureSet]> = goal_bufs.iter().map(Vec::as_slice).collect();
     let enc_goal_all = model.encode(DescTensors::from_descs(&refs, vocab, device));
-    let mut states: Vec<HanState> = tasks.iter().map(|&(house, t)| HanState { house, node: t.start }).collect();
+    let mut states: Vec<HanState> = tasks
+        .iter()
+        .map(|&(house, t)| HanState {
+            house,
+            node: t.start,
+        })
+        .collect();
     let mut live: Vec<usize> = (0..b).collect();
     let mut belief = model.initial_belief(b);
     let mut enc_goal = enc_goal_all;
@@ -172,20 +210,40 @@ pub fn dagger_step(
         for (k, &i) in live.iter().enumerate() {
             let s = states[i];
             dense.clear();
-            world.features(HanDesc { house: s.house, node: s.node, kind: DescKind::StateDense, extra: 0 }, &mut dense);
+            world.features(
+                HanDesc {
+                    house: s.house,
+                    node: s.node,
+                    kind: DescKind::StateDense,
+                    extra: 0,
+                },
+                &mut dense,
+            );
             drop_features(&dense, rng, &mut sbufs[k]);
         }
         let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
         let enc_s = model.encode(DescTensors::from_descs(&srefs, vocab, device));
         let cands: Vec<&[FeatureSet]> = live.iter().map(|&i| world.candidates(states[i])).collect();
-        let (new_belief, logits) = model.step(belief, &enc_s, &enc_goal, DescTensors::from_descs(&cands, vocab, device));
-        let targets: Vec<usize> = live.iter().map(|&i| oracle_index(world, states[i], tasks[i].1.goal)).collect();
+        let (new_belief, logits) = model.step(
+            belief,
+            &enc_s,
+            &enc_goal,
+            DescTensors::from_descs(&cands, vocab, device),
+        );
+        let targets: Vec<usize> = live
+            .iter()
+            .map(|&i| oracle_index(world, states[i], tasks[i].1.goal))
+            .collect();
         let learner = argmax_rows(&logits);
         losses.push(action_cross_entropy_from(logits, &targets, None));
         weights.push(live.len() as f32);
         let mut keep = Vec::with_capacity(live.len());
         for (k, &i) in live.iter().enumerate() {
-            let act = if rng.random::<f64>() < beta { targets[k] } else { learner[k] };
+            let act = if rng.random::<f64>() < beta {
+                targets[k]
+            } else {
+                learner[k]
+            };
             let s = states[i];
             let nb = world.house(s.house).neighbours(s.node);
             if targets[k] < nb.len() {
@@ -193,12 +251,21 @@ pub fn dagger_step(
                 agree += usize::from(learner[k] == targets[k]);
             }
             if act < nb.len() {
-                states[i] = HanState { house: s.house, node: nb[act] };
+                states[i] = HanState {
+                    house: s.house,
+                    node: nb[act],
+                };
                 keep.push(k);
             }
         }
         if keep.len() < live.len() && !keep.is_empty() {
-            let idx = Tensor::<1, Int>::from_data(TensorData::new(keep.iter().map(|&k| k as i64).collect::<Vec<_>>(), [keep.len()]), device);
+            let idx = Tensor::<1, Int>::from_data(
+                TensorData::new(
+                    keep.iter().map(|&k| k as i64).collect::<Vec<_>>(),
+                    [keep.len()],
+                ),
+                device,
+            );
             belief = new_belief.select(0, idx);
             enc_goal = enc_goal.select(&keep);
         } else {
@@ -207,24 +274,66 @@ pub fn dagger_step(
         live = keep.iter().map(|&k| live[k]).collect();
     }
     let total: f32 = weights.iter().sum();
-    let loss = losses.into_iter().zip(&weights).map(|(l, &w)| l.mul_scalar(w / total)).reduce(|a, c| a + c).expect("at least one step");
-    let loss_value = loss.clone().into_data().convert::<f32>().try_to_vec::<f32>().unwrap()[0];
+    let loss = losses
+        .into_iter()
+        .zip(&weights)
+        .map(|(l, &w)| l.mul_scalar(w / total))
+        .reduce(|a, c| a + c)
+        .expect("at least one step");
+    let loss_value = loss
+        .clone()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .unwrap()[0];
     let grads = GradientsParams::from_grads(loss.backward(), &model);
     let model = optim.step(cfg.learning_rate, model, grads);
-    (model, IterStats { loss: loss_value, states: total as usize, agreement: if moves == 0 { 1.0 } else { agree as f32 / moves as f32 } })
+    (
+        model,
+        IterStats {
+            loss: loss_value,
+            states: total as usize,
+            agreement: if moves == 0 {
+                1.0
+            } else {
+                agree as f32 / moves as f32
+            },
+        },
+    )
 }
 
 /// Greedy success rate of a frozen π̂ on `tasks`, alone (no assistance), with dense or sparse
 /// descriptions: it stops when a_done is its most probable action or after `max_steps` moves;
 /// success = it ends at the goal.
-pub fn exec_success(exec: &mut LearnedExec, world: &World, tasks: &[(u16, &HanTask)], dense: bool, max_steps: usize, batch: usize) -> f64 {
+pub fn exec_success(
+    exec: &mut LearnedExec,
+    world: &World,
+    tasks: &[(u16, &HanTask)],
+    dense: bool,
+    max_steps: usize,
+    batch: usize,
+) -> f64 {
     let mut rng = Rng::seed_from_u64(0);
     let mut ok = 0usize;
     for chunk in tasks.chunks(batch.max(1)) {
         exec.reset(chunk.len());
-        let mut states: Vec<HanState> = chunk.iter().map(|&(house, t)| HanState { house, node: t.start }).collect();
+        let mut states: Vec<HanState> = chunk
+            .iter()
+            .map(|&(house, t)| HanState {
+                house,
+                node: t.start,
+            })
+            .collect();
         let mut live: Vec<usize> = (0..chunk.len()).collect();
-        let mut views = vec![ExecView { best_move: None, wants_stop: false, top_prob: 0.0, entropy: 0.0 }; chunk.len()];
+        let mut views = vec![
+            ExecView {
+                best_move: None,
+                wants_stop: false,
+                top_prob: 0.0,
+                entropy: 0.0
+            };
+            chunk.len()
+        ];
         let mut first = true;
         for _ in 0..=max_steps {
             if live.is_empty() {
@@ -236,17 +345,34 @@ pub fn exec_success(exec: &mut LearnedExec, world: &World, tasks: &[(u16, &HanTa
                     let (house, t) = chunk[i];
                     let s = states[i];
                     let goal_desc = if dense {
-                        HanDesc { house, node: t.goal, kind: DescKind::GoalDense, extra: 0 }
+                        HanDesc {
+                            house,
+                            node: t.goal,
+                            kind: DescKind::GoalDense,
+                            extra: 0,
+                        }
                     } else {
                         t.to_task(house).goal_desc
                     };
-                    let kind = if dense { DescKind::StateDense } else { DescKind::StateSparse };
+                    let kind = if dense {
+                        DescKind::StateDense
+                    } else {
+                        DescKind::StateSparse
+                    };
                     ExecInput {
                         episode: i,
-                        state_desc: HanDesc { house, node: s.node, kind, extra: 0 },
+                        state_desc: HanDesc {
+                            house,
+                            node: s.node,
+                            kind,
+                            extra: 0,
+                        },
                         goal_desc,
                         state: s,
-                        goal: HanState { house, node: t.goal },
+                        goal: HanState {
+                            house,
+                            node: t.goal,
+                        },
                         goal_changed: first,
                         depth: 1,
                     }
@@ -258,7 +384,10 @@ pub fn exec_success(exec: &mut LearnedExec, world: &World, tasks: &[(u16, &HanTa
             for (k, &i) in live.iter().enumerate() {
                 match views[k].best_move {
                     Some(m) if !views[k].wants_stop => {
-                        states[i] = HanState { house: states[i].house, node: m };
+                        states[i] = HanState {
+                            house: states[i].house,
+                            node: m,
+                        };
                         next.push(i);
                     }
                     _ => {}
@@ -266,7 +395,11 @@ pub fn exec_success(exec: &mut LearnedExec, world: &World, tasks: &[(u16, &HanTa
             }
             live = next;
         }
-        ok += chunk.iter().zip(&states).filter(|((_, t), s)| s.node == t.goal).count();
+        ok += chunk
+            .iter()
+            .zip(&states)
+            .filter(|((_, t), s)| s.node == t.goal)
+            .count();
     }
     ok as f64 / tasks.len().max(1) as f64
 }
@@ -284,10 +417,20 @@ pub struct PretrainSpec<'a> {
     /// ψθ's top-k, for the frozen π̂ handed back.
     pub top_k: usize,
     pub quiet: bool,
+    /// Stop (as if interrupted) once this many iterations are done, after checkpointing.
+    pub stop_after: Option<usize>,
 }
 
 /// Columns of the pre-training metrics CSV.
-pub const METRICS: [&str; 7] = ["iteration", "loss", "agreement", "beta", "states", "val_success_dense", "val_success_sparse"];
+pub const METRICS: [&str; 7] = [
+    "iteration",
+    "loss",
+    "agreement",
+    "beta",
+    "states",
+    "val_success_dense",
+    "val_success_sparse",
+];
 
 /// Runs (or resumes, or reuses) DAgger pre-training in `dir`; returns the trained π̂ on the
 /// plain device.
@@ -312,19 +455,31 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPo
     };
     let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
     anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
-    let bar = if spec.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(cfg.iterations as u64) };
-    bar.set_style(indicatif::ProgressStyle::with_template("pretrain π̂ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]").unwrap());
+    let bar = if spec.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(cfg.iterations as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "pretrain π̂ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]",
+        )
+        .unwrap(),
+    );
     bar.set_position(start as u64);
     let mut order: Vec<usize> = Vec::new();
     for it in start..cfg.iterations {
         // Everything random in iteration `it` derives from (seed, it): resuming is exact.
-        let mut rng = Rng::seed_from_u64(spec.seed ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let mut rng =
+            Rng::seed_from_u64(spec.seed ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         ad.seed(spec.seed.wrapping_add(it as u64));
         order.clear();
         order.extend((0..cfg.batch_size).map(|_| rng.random_range(0..spec.train.len())));
         let batch: Vec<(u16, &HanTask)> = order.iter().map(|&i| spec.train[i]).collect();
         let beta = (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0);
-        let (m, stats) = dagger_step(model, &mut optim, cfg, spec.world, &batch, beta, &ad, &mut rng);
+        let (m, stats) = dagger_step(
+            model, &mut optim, cfg, spec.world, &batch, beta, &ad, &mut rng,
+        );
         model = m;
         let done_it = it + 1;
         let eval = done_it % cfg.eval_every == 0 || done_it == cfg.iterations;
@@ -336,7 +491,12 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPo
             val.truncate(cfg.eval_tasks);
             let d = exec_success(&mut exec, spec.world, &val, true, cfg.max_steps, 256);
             let s = exec_success(&mut exec, spec.world, &val, false, cfg.max_steps, 256);
-            bar.println(format!("iteration {done_it}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%", stats.loss, 100.0 * d, 100.0 * s));
+            bar.println(format!(
+                "iteration {done_it}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%",
+                stats.loss,
+                100.0 * d,
+                100.0 * s
+            ));
             dense = format!("{d:.4}");
             sparse = format!("{s:.4}");
         }
@@ -352,12 +512,36 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPo
         bar.set_message(format!("loss {:.3}", stats.loss));
         bar.inc(1);
         if done_it % cfg.checkpoint_every == 0 || done_it == cfg.iterations {
-            checkpoint(&model, &optim, dir, &ckpt_path, &optim_path, &metrics, done_it)?;
+            checkpoint(
+                &model,
+                &optim,
+                dir,
+                &ckpt_path,
+                &optim_path,
+                &metrics,
+                done_it,
+            )?;
+        }
+        if spec.stop_after == Some(done_it) && done_it < cfg.iterations {
+            checkpoint(
+                &model,
+                &optim,
+                dir,
+                &ckpt_path,
+                &optim_path,
+                &metrics,
+                done_it,
+            )?;
+            bar.finish_and_clear();
+            return Ok(model.valid());
         }
     }
     bar.finish_and_clear();
     save_module(model.clone(), &model_path)?;
-    dir.set_progress(&Progress { iteration: cfg.iterations, done: true })?;
+    dir.set_progress(&Progress {
+        iteration: cfg.iterations,
+        done: true,
+    })?;
     Ok(model.valid())
 }
 
@@ -373,5 +557,8 @@ fn checkpoint(
     save_module(model.clone(), ckpt)?;
     save_optim(optim, optim_path)?;
     metrics.flush()?;
-    dir.set_progress(&Progress { iteration, done: false })
+    dir.set_progress(&Progress {
+        iteration,
+        done: false,
+    })
 }

@@ -11,7 +11,9 @@ use crate::han::tasks::write_atomic;
 
 /// FNV-1a 64 of `bytes` (stable across platforms and releases, unlike `DefaultHasher`).
 pub fn stable_hash(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// A stage's directory: `<root>/<stage>-<preset>-<hash>/`.
@@ -33,14 +35,22 @@ pub struct Progress {
 
 impl RunDir {
     /// The directory of `stage` for `config` under `root` (created, with `config.json`).
-    pub fn open(root: &Path, stage: &str, preset: &str, config: serde_json::Value) -> anyhow::Result<Self> {
+    pub fn open(
+        root: &Path,
+        stage: &str,
+        preset: &str,
+        config: serde_json::Value,
+    ) -> anyhow::Result<Self> {
         let text = serde_json::to_string(&config)?;
         let hash = stable_hash(text.as_bytes());
         let path = root.join(format!("{stage}-{preset}-{hash:016x}"));
-        std::fs::create_dir_all(&path).with_context(|| format!("cannot create run directory {}", path.display()))?;
+        std::fs::create_dir_all(&path)
+            .with_context(|| format!("cannot create run directory {}", path.display()))?;
         let cfg_path = path.join("config.json");
         if !cfg_path.exists() {
-            write_atomic(&cfg_path, |f| f.write_all(serde_json::to_string_pretty(&config).unwrap().as_bytes()))?;
+            write_atomic(&cfg_path, |f| {
+                f.write_all(serde_json::to_string_pretty(&config).unwrap().as_bytes())
+            })?;
         }
         Ok(RunDir { path, config })
     }
@@ -55,36 +65,57 @@ impl RunDir {
         if !p.exists() {
             return Ok(Progress::default());
         }
-        let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("{}: not a progress record (delete the run directory to restart)", p.display()))
+        let text =
+            std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
+        serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{}: not a progress record (delete the run directory to restart)",
+                p.display()
+            )
+        })
     }
 
     pub fn set_progress(&self, p: &Progress) -> anyhow::Result<()> {
-        write_atomic(&self.file("progress.json"), |f| f.write_all(serde_json::to_string(p).unwrap().as_bytes()))
+        write_atomic(&self.file("progress.json"), |f| {
+            f.write_all(serde_json::to_string(p).unwrap().as_bytes())
+        })
     }
 }
 
 /// Saves a module to `path` through a temporary file and a rename.
 pub fn save_module<M: burn::module::Module>(module: M, path: &Path) -> anyhow::Result<()> {
     let tmp = path.with_extension("bpk.tmp");
-    module.save_file(&tmp).map_err(|e| anyhow::anyhow!("cannot write {}: {e:?}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} into place", tmp.display()))
+    module
+        .save_file(&tmp)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e:?}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} into place", tmp.display()))
 }
 
 /// Loads a module's parameters from `path` into `module`.
 pub fn load_module<M: burn::module::Module>(module: M, path: &Path) -> anyhow::Result<M> {
-    module.try_load_file(path).map_err(|e| anyhow::anyhow!("{}: cannot load checkpoint: {e:?}", path.display()))
+    module
+        .try_load_file(path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot load checkpoint: {e:?}", path.display()))
 }
 
 /// Saves an optimizer's state (Adam moments) through a temporary file and a rename.
 pub fn save_optim(optim: &burn::optim::ModuleOptimizer, path: &Path) -> anyhow::Result<()> {
     let tmp = path.with_extension("bpk.tmp");
-    optim.to_record().save(&tmp).map_err(|e| anyhow::anyhow!("cannot write {}: {e:?}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} into place", tmp.display()))
+    optim
+        .to_record()
+        .save(&tmp)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e:?}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} into place", tmp.display()))
 }
 
-pub fn load_optim(optim: burn::optim::ModuleOptimizer, path: &Path) -> anyhow::Result<burn::optim::ModuleOptimizer> {
-    let rec = burn::optim::OptimizerRecord::load(path).map_err(|e| anyhow::anyhow!("{}: cannot load optimizer state: {e:?}", path.display()))?;
+pub fn load_optim(
+    optim: burn::optim::ModuleOptimizer,
+    path: &Path,
+) -> anyhow::Result<burn::optim::ModuleOptimizer> {
+    let rec = burn::optim::OptimizerRecord::load(path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot load optimizer state: {e:?}", path.display()))?;
     Ok(optim.load_record(rec))
 }
 
@@ -101,9 +132,14 @@ impl MetricsCsv {
         let header = columns.join(",");
         let mut rows = Vec::new();
         if path.exists() {
-            let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
             for line in text.lines().skip(1) {
-                let it: usize = line.split(',').next().and_then(|x| x.parse().ok()).unwrap_or(usize::MAX);
+                let it: usize = line
+                    .split(',')
+                    .next()
+                    .and_then(|x| x.parse().ok())
+                    .unwrap_or(usize::MAX);
                 if it <= upto {
                     rows.push(line.to_string());
                 }

@@ -59,21 +59,28 @@ impl Graph {
 /// ends is kept as an undirected edge (`asymmetric_edges`): the simulator treats `unobstructed`
 /// as symmetric and the released files are (no asymmetric entry in the 90 public scans), so a
 /// one-sided entry is taken as a lost half rather than a one-way door.
-pub fn parse_connectivity(text: &str, file: &Path, scan: &str, repairs: &mut Repairs) -> Result<Graph, Mp3dError> {
+pub fn parse_connectivity(
+    text: &str,
+    file: &Path,
+    scan: &str,
+    repairs: &mut Repairs,
+) -> Result<Graph, Mp3dError> {
     let raw: Vec<RawViewpoint> = serde_json::from_str(text).map_err(|source| Mp3dError::Json {
         file: file.to_path_buf(),
         source,
         expected: "a JSON list of viewpoints {image_id, pose: [16 numbers], included, unobstructed: [bools], ...}",
     })?;
     let n = raw.len();
-    let field = |index: usize, id: &str, field: &'static str, problem: String, expected: String| Mp3dError::Field {
-        file: file.to_path_buf(),
-        scan: scan.to_string(),
-        index,
-        id: id.to_string(),
-        field,
-        problem,
-        expected,
+    let field = |index: usize, id: &str, field: &'static str, problem: String, expected: String| {
+        Mp3dError::Field {
+            file: file.to_path_buf(),
+            scan: scan.to_string(),
+            index,
+            id: id.to_string(),
+            field,
+            problem,
+            expected,
+        }
     };
     let mut seen: HashMap<&str, usize> = HashMap::with_capacity(n);
     let mut new_index = vec![u32::MAX; n];
@@ -120,16 +127,26 @@ pub fn parse_connectivity(text: &str, file: &Path, scan: &str, repairs: &mut Rep
         }
         let p = [v.pose[3], v.pose[7], v.pose[11]];
         if p.iter().any(|x| !x.is_finite() || x.abs() > 1e5) {
-            return Err(field(i, &v.image_id, "pose", format!("has translation {p:?}"), "finite metres".into()));
+            return Err(field(
+                i,
+                &v.image_id,
+                "pose",
+                format!("has translation {p:?}"),
+                "finite metres".into(),
+            ));
         }
         new_index[i] = g.ids.len() as u32;
         g.index.insert(v.image_id.clone(), g.ids.len() as u32);
         g.ids.push(v.image_id.clone());
         g.pos.push([p[0] as f32, p[1] as f32, p[2] as f32]);
-        g.height.push(v.height.filter(|h| h.is_finite()).map(|h| h as f32));
+        g.height
+            .push(v.height.filter(|h| h.is_finite()).map(|h| h as f32));
     }
     if g.ids.is_empty() {
-        return Err(Mp3dError::NoViewpoints { file: file.to_path_buf(), scan: scan.to_string() });
+        return Err(Mp3dError::NoViewpoints {
+            file: file.to_path_buf(),
+            scan: scan.to_string(),
+        });
     }
     for (i, v) in raw.iter().enumerate() {
         for (j, &u) in v.unobstructed.iter().enumerate() {
@@ -147,7 +164,10 @@ pub fn parse_connectivity(text: &str, file: &Path, scan: &str, repairs: &mut Rep
             if !back {
                 repairs.asymmetric_edges += 1;
             }
-            let (a, b) = (new_index[i].min(new_index[j]), new_index[i].max(new_index[j]));
+            let (a, b) = (
+                new_index[i].min(new_index[j]),
+                new_index[i].max(new_index[j]),
+            );
             g.edges.push([a, b]);
         }
     }

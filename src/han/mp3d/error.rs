@@ -32,7 +32,13 @@ pub enum Mp3dError {
         expected: String,
     },
     #[error("{}: scan {scan}: viewpoint {id} is listed twice (entries #{first} and #{second}); expected unique image ids", file.display())]
-    DuplicateViewpoint { file: PathBuf, scan: String, id: String, first: usize, second: usize },
+    DuplicateViewpoint {
+        file: PathBuf,
+        scan: String,
+        id: String,
+        first: usize,
+        second: usize,
+    },
     #[error("{}: scan {scan}: no viewpoint has `included: true`; expected at least one", file.display())]
     NoViewpoints { file: PathBuf, scan: String },
     #[error(
@@ -40,7 +46,12 @@ pub enum Mp3dError {
         file.display(),
         graph.display()
     )]
-    UnknownViewpoint { file: PathBuf, scan: String, viewpoint: String, graph: PathBuf },
+    UnknownViewpoint {
+        file: PathBuf,
+        scan: String,
+        viewpoint: String,
+        graph: PathBuf,
+    },
     #[error("{}: scan {scan}, viewpoint {viewpoint}, object {object}: field `{field}` {problem}; expected {expected}", file.display())]
     Sighting {
         file: PathBuf,
@@ -52,15 +63,30 @@ pub enum Mp3dError {
         expected: String,
     },
     #[error("{}:{line}: {problem}; expected {expected}", file.display())]
-    HouseLine { file: PathBuf, line: usize, problem: String, expected: String },
+    HouseLine {
+        file: PathBuf,
+        line: usize,
+        problem: String,
+        expected: String,
+    },
     #[error(
         "{}:{line}: region {region} has unknown label code `{code}`; expected one of {}",
         file.display(),
         super::REGION_LABELS.iter().map(|(c, _)| *c).collect::<Vec<_>>().join(" ")
     )]
-    UnknownRegionCode { file: PathBuf, line: usize, region: usize, code: String },
+    UnknownRegionCode {
+        file: PathBuf,
+        line: usize,
+        region: usize,
+        code: String,
+    },
     #[error("{}: scan {scan}: viewpoint {viewpoint} has no `P` panorama line in {}; expected one per included viewpoint", file.display(), house_file.display())]
-    MissingPanorama { file: PathBuf, scan: String, viewpoint: String, house_file: PathBuf },
+    MissingPanorama {
+        file: PathBuf,
+        scan: String,
+        viewpoint: String,
+        house_file: PathBuf,
+    },
     #[error("{}: no scans found; expected files named <scan>_connectivity.json", dir.display())]
     NoScans { dir: PathBuf },
     #[error("scan {scan} (from {}): invalid house: {source}", file.display())]

@@ -83,24 +83,40 @@ impl Line<'_> {
     }
 
     fn int(&self, i: usize, what: &str) -> Result<i64, Mp3dError> {
-        self.tok[i]
-            .parse::<i64>()
-            .map_err(|_| self.err(format!("field {i} ({what}) is `{}`", self.tok[i]), "an integer"))
+        self.tok[i].parse::<i64>().map_err(|_| {
+            self.err(
+                format!("field {i} ({what}) is `{}`", self.tok[i]),
+                "an integer",
+            )
+        })
     }
 
     fn float(&self, i: usize, what: &str) -> Result<f32, Mp3dError> {
         match self.tok[i].parse::<f32>() {
             Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(self.err(format!("field {i} ({what}) is `{}`", self.tok[i]), "a finite number")),
+            _ => Err(self.err(
+                format!("field {i} ({what}) is `{}`", self.tok[i]),
+                "a finite number",
+            )),
         }
     }
 
     fn point(&self, i: usize, what: &str) -> Result<[f32; 3], Mp3dError> {
-        Ok([self.float(i, what)?, self.float(i + 1, what)?, self.float(i + 2, what)?])
+        Ok([
+            self.float(i, what)?,
+            self.float(i + 1, what)?,
+            self.float(i + 2, what)?,
+        ])
     }
 
     /// An optional back reference: -1 is none, otherwise an index below `len`.
-    fn reference(&self, i: usize, what: &str, len: usize, section: &str) -> Result<Option<u32>, Mp3dError> {
+    fn reference(
+        &self,
+        i: usize,
+        what: &str,
+        len: usize,
+        section: &str,
+    ) -> Result<Option<u32>, Mp3dError> {
         match self.int(i, what)? {
             -1 => Ok(None),
             v if v >= 0 && (v as usize) < len => Ok(Some(v as u32)),
@@ -120,7 +136,18 @@ const C_FORMAT: &str =
 const O_FORMAT: &str = "O object_index region_index category_index px py pz ...";
 
 /// Section counts of the `H` line, in the order of [`SECTIONS`].
-const SECTIONS: [&str; 10] = ["L", "R", "portal P", "S", "V", "panorama P", "I", "C", "O", "E"];
+const SECTIONS: [&str; 10] = [
+    "L",
+    "R",
+    "portal P",
+    "S",
+    "V",
+    "panorama P",
+    "I",
+    "C",
+    "O",
+    "E",
+];
 
 /// Parses a `.house` file. Errors name `file` and the line: a missing or malformed header, a
 /// line with too few fields or a non-numeric field, a back reference to a
@@ -149,7 +176,10 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
         }
         let Some(counts) = declared else {
             if l.tok[0] != "H" {
-                return Err(l.err(format!("`{}` line before the `H` header", l.tok[0]), H_FORMAT));
+                return Err(l.err(
+                    format!("`{}` line before the `H` header", l.tok[0]),
+                    H_FORMAT,
+                ));
             }
             l.need(13, H_FORMAT)?;
             out.name = l.tok[1].to_string();
@@ -180,13 +210,21 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
             "O" => 8,
             "E" => 9,
             "H" => return Err(l.err("a second `H` line", "one header per file")),
-            other => return Err(l.err(format!("unknown line type `{other}`"), "one of H L R P S V I C O E")),
+            other => {
+                return Err(l.err(
+                    format!("unknown line type `{other}`"),
+                    "one of H L R P S V I C O E",
+                ));
+            }
         };
         let index = found[slot];
         found[slot] += 1;
         if found[slot] > counts[slot] {
             return Err(l.err(
-                format!("more {} lines than the {} the header declares", SECTIONS[slot], counts[slot]),
+                format!(
+                    "more {} lines than the {} the header declares",
+                    SECTIONS[slot], counts[slot]
+                ),
                 "the counts of the `H` line",
             ));
         }
@@ -200,12 +238,20 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
                     region: index,
                     code: code.to_string(),
                 })?;
-                out.regions.push(Region { code: code.to_string(), name, pos: l.point(6, "px py pz")? });
+                out.regions.push(Region {
+                    code: code.to_string(),
+                    name,
+                    pos: l.point(6, "px py pz")?,
+                });
             }
             5 => {
                 l.need(8, P_FORMAT)?;
                 let region = l.reference(3, "region_index", counts[1], "R")?;
-                out.panoramas.push(Panorama { name: l.tok[1].to_string(), region, pos: l.point(5, "px py pz")? });
+                out.panoramas.push(Panorama {
+                    name: l.tok[1].to_string(),
+                    region,
+                    pos: l.point(5, "px py pz")?,
+                });
             }
             7 => {
                 l.need(6, C_FORMAT)?;
@@ -220,7 +266,11 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
                 l.need(7, O_FORMAT)?;
                 let region = l.reference(2, "region_index", counts[1], "R")?;
                 let category = l.reference(3, "category_index", counts[7], "C")?;
-                out.objects.push(HouseObject { region, category, pos: l.point(4, "px py pz")? });
+                out.objects.push(HouseObject {
+                    region,
+                    category,
+                    pos: l.point(4, "px py pz")?,
+                });
             }
             _ => {}
         }
@@ -239,7 +289,10 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
                 file: file.to_path_buf(),
                 line: last_line,
                 problem: format!("file ends after {} {} lines", found[slot], SECTIONS[slot]),
-                expected: format!("{} as the `H` line declares (truncated file?)", counts[slot]),
+                expected: format!(
+                    "{} as the `H` line declares (truncated file?)",
+                    counts[slot]
+                ),
             });
         }
     }

@@ -92,7 +92,12 @@ fn triangulate(rays: &[Ray], default_distance: f64) -> [f64; 3] {
     solve3(a, b).unwrap_or_else(|| {
         // Only reachable with zero total weight; fall back to the mean prior point.
         let n = rays.len().max(1) as f64;
-        [0, 1, 2].map(|k| rays.iter().map(|r| r.origin[k] + default_distance * r.dir[k]).sum::<f64>() / n)
+        [0, 1, 2].map(|k| {
+            rays.iter()
+                .map(|r| r.origin[k] + default_distance * r.dir[k])
+                .sum::<f64>()
+                / n
+        })
     })
 }
 
@@ -101,7 +106,8 @@ pub const RAY_PRIOR: f64 = 0.01;
 
 fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
     let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     };
     let d = det(a);
@@ -172,7 +178,11 @@ pub(super) fn reconstruct(
             if s.visible_pos.len() != s.bbox2d.len() {
                 return Err(bad(
                     "bbox2d",
-                    format!("has {} boxes for {} visible views", s.bbox2d.len(), s.visible_pos.len()),
+                    format!(
+                        "has {} boxes for {} visible views",
+                        s.bbox2d.len(),
+                        s.visible_pos.len()
+                    ),
                     "one box per entry of visible_pos",
                 ));
             }
@@ -180,16 +190,26 @@ pub(super) fn reconstruct(
             let mut total = 0.0;
             for (&view, bbox) in s.visible_pos.iter().zip(&s.bbox2d) {
                 if !(0..VIEWS as i64).contains(&view) {
-                    return Err(bad("visible_pos", format!("holds view {view}"), "view indices 0..35"));
+                    return Err(bad(
+                        "visible_pos",
+                        format!("holds view {view}"),
+                        "view indices 0..35",
+                    ));
                 }
                 if bbox.len() != 4 || bbox.iter().any(|v| !v.is_finite()) {
-                    return Err(bad("bbox2d", format!("holds {bbox:?}"), "[x, y, w, h] (4 finite numbers)"));
+                    return Err(bad(
+                        "bbox2d",
+                        format!("holds {bbox:?}"),
+                        "[x, y, w, h] (4 finite numbers)",
+                    ));
                 }
                 let bb = [bbox[0], bbox[1], bbox[2], bbox[3]];
                 let d = view_ray(view as usize, bb, opts.heading_sign);
                 // A box cut by the image border has a biased centre: trust it less.
-                let clipped =
-                    bb[0] <= 0.0 || bb[1] <= 0.0 || bb[0] + bb[2] >= IMAGE_WIDTH || bb[1] + bb[3] >= IMAGE_HEIGHT;
+                let clipped = bb[0] <= 0.0
+                    || bb[1] <= 0.0
+                    || bb[0] + bb[2] >= IMAGE_WIDTH
+                    || bb[1] + bb[3] >= IMAGE_HEIGHT;
                 let w = if clipped { CLIPPED_WEIGHT } else { 1.0 };
                 total += w;
                 for k in 0..3 {
@@ -211,7 +231,12 @@ pub(super) fn reconstruct(
             *e.0.entry(s.name.clone()).or_default() += 1;
             // Views spread around the viewer (a large or enclosing object) give a short mean:
             // its length is the ray's confidence.
-            e.1.push(Ray { node, origin, dir: normalise(mean), weight: len });
+            e.1.push(Ray {
+                node,
+                origin,
+                dir: normalise(mean),
+                weight: len,
+            });
         }
     }
     let mut out = Vec::with_capacity(objects.len());
@@ -228,11 +253,22 @@ pub(super) fn reconstruct(
         let pos = triangulate(&rays, opts.single_sighting_distance);
         if rays.len() >= 2 {
             let wsum: f64 = rays.iter().map(|r| r.weight).sum();
-            let res: f64 = rays.iter().map(|r| r.weight * ray_distance(r, pos)).sum::<f64>() / wsum;
+            let res: f64 = rays
+                .iter()
+                .map(|r| r.weight * ray_distance(r, pos))
+                .sum::<f64>()
+                / wsum;
             report.multi_sighting_objects += 1;
             report.residual_sum += res;
             let behind = rays.iter().any(|r| {
-                dot([pos[0] - r.origin[0], pos[1] - r.origin[1], pos[2] - r.origin[2]], r.dir) <= 0.0
+                dot(
+                    [
+                        pos[0] - r.origin[0],
+                        pos[1] - r.origin[1],
+                        pos[2] - r.origin[2],
+                    ],
+                    r.dir,
+                ) <= 0.0
             });
             if behind {
                 report.objects_behind_a_camera += 1;
@@ -243,12 +279,20 @@ pub(super) fn reconstruct(
         let mut seen: Vec<(f64, u32)> = rays
             .iter()
             .map(|r| {
-                let v = [pos[0] - r.origin[0], pos[1] - r.origin[1], pos[2] - r.origin[2]];
+                let v = [
+                    pos[0] - r.origin[0],
+                    pos[1] - r.origin[1],
+                    pos[2] - r.origin[2],
+                ];
                 (dot(v, v), r.node)
             })
             .collect();
         seen.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        out.push(Reconstructed { name, pos, seen_from: seen.into_iter().map(|(_, n)| n).collect() });
+        out.push(Reconstructed {
+            name,
+            pos,
+            seen_from: seen.into_iter().map(|(_, n)| n).collect(),
+        });
     }
     Ok(out)
 }
@@ -338,9 +382,38 @@ pub const STRONG_EVIDENCE: f64 = 3.0;
 pub const HALLWAY_MAX_OBJECTS: usize = 3;
 /// Object names that say nothing about the room (structure, fixtures).
 const STRUCTURAL: &[&str] = &[
-    "wall", "floor", "ceiling", "door", "doorway", "doorframe", "window", "light", "lamp", "picture", "painting",
-    "frame", "column", "pillar", "beam", "vent", "railing", "switch", "curtain", "blinds", "molding", "trim",
-    "outlet", "unknown", "object", "decoration", "decor", "arch", "skylight", "chandelier", "smoke", "alarm",
+    "wall",
+    "floor",
+    "ceiling",
+    "door",
+    "doorway",
+    "doorframe",
+    "window",
+    "light",
+    "lamp",
+    "picture",
+    "painting",
+    "frame",
+    "column",
+    "pillar",
+    "beam",
+    "vent",
+    "railing",
+    "switch",
+    "curtain",
+    "blinds",
+    "molding",
+    "trim",
+    "outlet",
+    "unknown",
+    "object",
+    "decoration",
+    "decor",
+    "arch",
+    "skylight",
+    "chandelier",
+    "smoke",
+    "alarm",
 ];
 
 fn words(name: &str) -> Vec<String> {
@@ -357,8 +430,13 @@ fn name_evidence(name: &str, labels: &[&'static str]) -> Vec<(usize, f64)> {
     let mut out: Vec<(usize, f64)> = Vec::new();
     for &(label, phrase, weight) in LABEL_RULES {
         let p: Vec<&str> = phrase.split(' ').collect();
-        if w.windows(p.len()).any(|win| win.iter().zip(&p).all(|(a, b)| a == b)) {
-            let li = labels.iter().position(|l| *l == label).expect("rule labels are in the label list");
+        if w.windows(p.len())
+            .any(|win| win.iter().zip(&p).all(|(a, b)| a == b))
+        {
+            let li = labels
+                .iter()
+                .position(|l| *l == label)
+                .expect("rule labels are in the label list");
             // One object counts once per label, with its strongest matching rule.
             match out.iter_mut().find(|(l, _)| *l == li) {
                 Some(e) => e.1 = e.1.max(weight),
@@ -396,7 +474,9 @@ pub(super) fn label_rooms(
         let is_structural = structural(&o.name);
         for &node in &o.seen_from {
             let c = graph.pos[node as usize].map(f64::from);
-            let d = ((o.pos[0] - c[0]).powi(2) + (o.pos[1] - c[1]).powi(2) + (o.pos[2] - c[2]).powi(2)).sqrt();
+            let d =
+                ((o.pos[0] - c[0]).powi(2) + (o.pos[1] - c[1]).powi(2) + (o.pos[2] - c[2]).powi(2))
+                    .sqrt();
             // Nearer objects say more about the room the viewpoint is in.
             let closeness = (1.0 - d / 4.0).clamp(0.25, 1.0);
             for &(l, w) in &ev {
@@ -414,7 +494,11 @@ pub(super) fn label_rooms(
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
             .expect("at least one label");
-        if s >= EVIDENCE_THRESHOLD { (Some(l), s) } else { (None, s) }
+        if s >= EVIDENCE_THRESHOLD {
+            (Some(l), s)
+        } else {
+            (None, s)
+        }
     };
     let own: Vec<(Option<usize>, f64)> = (0..n).map(best).collect();
     let mut label: Vec<Option<usize>> = own.iter().map(|o| o.0).collect();
@@ -465,7 +549,11 @@ pub(super) fn label_rooms(
             Some(l) => labels[l],
             None => {
                 report.defaulted += 1;
-                if furniture[v] < HALLWAY_MAX_OBJECTS { HALLWAY } else { OTHER_ROOM }
+                if furniture[v] < HALLWAY_MAX_OBJECTS {
+                    HALLWAY
+                } else {
+                    OTHER_ROOM
+                }
             }
         })
         .collect();
@@ -481,7 +569,9 @@ pub(super) fn label_rooms(
             continue;
         }
         let r = rooms.len() as u32;
-        rooms.push(Room { name: names[s].to_string() });
+        rooms.push(Room {
+            name: names[s].to_string(),
+        });
         node_room[s] = r;
         stack.push(s);
         while let Some(v) = stack.pop() {
@@ -514,5 +604,13 @@ pub(super) fn build(
     report: &mut PublicReport,
 ) -> HouseSpec {
     let (node_room, rooms, objects) = label_rooms(&graph, objects, opts, report);
-    HouseSpec { id: graph.scan, pos: graph.pos, node_room, edges: graph.edges, rooms, objects, node_names: graph.ids }
+    HouseSpec {
+        id: graph.scan,
+        pos: graph.pos,
+        node_room,
+        edges: graph.edges,
+        rooms,
+        objects,
+        node_names: graph.ids,
+    }
 }

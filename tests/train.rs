@@ -1,0 +1,325 @@
+//! The trainers: pre-training description rules, DAgger's loss falls, A2C's cost-to-go, and
+//! checkpoint → resume reproduces the uninterrupted run exactly.
+//!
+//! burn's CPU backends share one process-global RNG, so tests that initialise models take LOCK.
+
+use std::sync::{Mutex, MutexGuard};
+
+use burn::optim::AdamConfig;
+use hari::config::Preset;
+use hari::experiment::{Pipeline, Variant};
+use hari::framework::Rng;
+use hari::han::description::{DescKind, FeatureSet, HanDesc};
+use hari::han::source::WorldSource;
+use hari::han::tasks::{HanTask, Split};
+use hari::model::{BackendKind, ExecutionPolicyConfig};
+use hari::train::a2c::{Exec, TrainSpec, cost_to_go, train};
+use hari::train::dagger::{
+    DaggerConfig, GoalVariant, PretrainSpec, dagger_step, drop_features, goal_variant,
+    oracle_index, pretrain,
+};
+use hari::train::run::RunDir;
+use rand::SeedableRng;
+
+static LOCK: Mutex<()> = Mutex::new(());
+
+fn lock() -> MutexGuard<'static, ()> {
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn pipeline() -> Pipeline {
+    let preset = Preset::load("tiny").unwrap();
+    Pipeline::new(
+        preset,
+        &WorldSource::Procedural,
+        std::env::temp_dir(),
+        BackendKind::Ndarray,
+        true,
+    )
+    .unwrap()
+}
+
+fn resolved(p: &Pipeline, s: Split) -> Vec<(u16, &HanTask)> {
+    p.dataset(s)
+        .tasks
+        .iter()
+        .map(|t| (p.world.world.house_index(&t.house).unwrap(), t))
+        .collect()
+}
+
+fn small_exec(vocab: usize) -> ExecutionPolicyConfig {
+    ExecutionPolicyConfig::new()
+        .with_vocab_size(vocab)
+        .with_hidden(16)
+        .with_layers(1)
+        .with_decoder_layers(1)
+        .with_heads(2)
+        .with_d_ff(32)
+        .with_attention_dropout(0.0)
+        .with_hidden_dropout(0.0)
+}
+
+#[test]
+fn feature_dropping_keeps_between_min5_and_all_in_order() {
+    let p = pipeline();
+    let w = &p.world.world;
+    let mut rng = Rng::seed_from_u64(1);
+    let mut dense = Vec::new();
+    let mut out: Vec<FeatureSet> = Vec::new();
+    for node in 0..w.house(0).len() as u16 {
+        dense.clear();
+        w.features(
+            HanDesc {
+                house: 0,
+                node,
+                kind: DescKind::StateDense,
+                extra: 0,
+            },
+            &mut dense,
+        );
+        let total = dense.len();
+        for _ in 0..20 {
+            drop_features(&dense, &mut rng, &mut out);
+            assert!(
+                out.len() >= total.min(5) && out.len() <= total,
+                "{} of {total}",
+                out.len()
+            );
+            // A subsequence of the dense description (order kept).
+            let mut it = dense.iter();
+            assert!(out.iter().all(|f| it.any(|g| g == f)));
+        }
+    }
+}
+
+#[test]
+fn goal_variants_follow_the_appendix() {
+    let mut rng = Rng::seed_from_u64(2);
+    let far: Vec<GoalVariant> = (0..600).map(|_| goal_variant(4, &mut rng)).collect();
+    assert!(
+        !far.contains(&GoalVariant::NextAction),
+        "the next action is described only next to the goal"
+    );
+    let dense = far.iter().filter(|&&v| v == GoalVariant::Dense).count();
+    assert!(
+        (240..360).contains(&dense),
+        "dense and sparse alternate uniformly: {dense}/600"
+    );
+    let near: Vec<GoalVariant> = (0..900).map(|_| goal_variant(1, &mut rng)).collect();
+    for v in [
+        GoalVariant::Dense,
+        GoalVariant::TargetAndRoom,
+        GoalVariant::NextAction,
+    ] {
+        let n = near.iter().filter(|&&x| x == v).count();
+        assert!((240..360).contains(&n), "{v:?}: {n}/900, expected a third");
+    }
+}
+
+#[test]
+fn oracle_labels_are_shortest_path_moves() {
+    let p = pipeline();
+    let w = &p.world.world;
+    for (house, t) in resolved(&p, Split::Pretrain).into_iter().take(50) {
+        let h = w.house(house);
+        let s = hari::han::world::HanState {
+            house,
+            node: t.start,
+        };
+        let k = oracle_index(w, s, t.goal);
+        let next = h.neighbours(t.start)[k];
+        assert_eq!(h.dist(next, t.goal) + 1, h.dist(t.start, t.goal));
+        assert_eq!(
+            oracle_index(
+                w,
+                hari::han::world::HanState {
+                    house,
+                    node: t.goal
+                },
+                t.goal
+            ),
+            h.neighbours(t.goal).len(),
+            "stop at the goal"
+        );
+    }
+}
+
+#[test]
+fn dagger_loss_falls_on_a_fixed_batch() {
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let device = BackendKind::Ndarray.device();
+    let ad = device.clone().autodiff();
+    ad.seed(3);
+    let mut model = small_exec(w.tokens.len()).init(&ad);
+    let mut optim = AdamConfig::new().init();
+    let cfg = DaggerConfig::new()
+        .with_learning_rate(3e-3)
+        .with_max_steps(15);
+    let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(8).collect();
+    let mut losses = Vec::new();
+    for it in 0..60 {
+        // β = 1: pure oracle roll-outs, so the batch's states are the same every time.
+        let _ = it;
+        let mut rng = Rng::seed_from_u64(7);
+        let (m, s) = dagger_step(model, &mut optim, &cfg, w, &batch, 1.0, &ad, &mut rng);
+        model = m;
+        losses.push(s.loss);
+    }
+    let first = losses[..5].iter().sum::<f32>() / 5.0;
+    let last = losses[55..].iter().sum::<f32>() / 5.0;
+    assert!(last < 0.5 * first, "DAgger loss {first:.3} → {last:.3}");
+}
+
+#[test]
+fn cost_to_go_sums_the_remaining_shaped_costs() {
+    let c = cost_to_go(&[vec![1.0, 2.0, 3.0], vec![0.5]], 3);
+    assert_eq!(c[0], vec![6.0, 0.5]);
+    assert_eq!(c[1], vec![5.0, 0.0]);
+    assert_eq!(c[2], vec![3.0, 0.0]);
+}
+
+fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec<'a> {
+    PretrainSpec {
+        world: &p.world.world,
+        train: resolved(p, Split::Pretrain),
+        val: resolved(p, Split::PretrainVal)
+            .into_iter()
+            .take(20)
+            .collect(),
+        model: small_exec(p.world.world.tokens.len()).with_hidden_dropout(0.1),
+        dagger: DaggerConfig::new()
+            .with_iterations(6)
+            .with_batch_size(4)
+            .with_eval_every(3)
+            .with_checkpoint_every(3)
+            .with_learning_rate(1e-3),
+        seed: 5,
+        device: BackendKind::Ndarray.device(),
+        top_k: 4,
+        quiet: true,
+        stop_after,
+    }
+}
+
+/// Every float parameter's values, in visiting order.
+struct Values(Vec<f32>);
+
+impl burn::module::ModuleVisitor for Values {
+    fn visit_float<const D: usize>(
+        &mut self,
+        param: &burn::module::Param<burn::tensor::Tensor<D>>,
+    ) {
+        self.0.extend(
+            param
+                .val()
+                .into_data()
+                .convert::<f32>()
+                .try_to_vec::<f32>()
+                .unwrap(),
+        );
+    }
+}
+
+fn params(m: &impl burn::module::Module) -> Vec<f32> {
+    let mut v = Values(Vec::new());
+    m.visit(&mut v);
+    v.0
+}
+
+fn same(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+#[test]
+fn interrupted_pretraining_resumes_to_the_same_model_and_metrics() {
+    let _g = lock();
+    let p = pipeline();
+    let root = tempfile::tempdir().unwrap();
+    let cfg = serde_json::json!({"test": "resume"});
+    let a = RunDir::open(&root.path().join("a"), "pretrain", "t", cfg.clone()).unwrap();
+    let b = RunDir::open(&root.path().join("b"), "pretrain", "t", cfg).unwrap();
+    let full = pretrain(&pretrain_spec(&p, None), &a).unwrap();
+    let part = pretrain(&pretrain_spec(&p, Some(3)), &b).unwrap();
+    assert_eq!(b.progress().unwrap().iteration, 3);
+    assert!(!b.progress().unwrap().done);
+    assert!(!same(&params(&part), &params(&full)), "stopped halfway");
+    let resumed = pretrain(&pretrain_spec(&p, None), &b).unwrap();
+    assert!(b.progress().unwrap().done);
+    let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
+    let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
+    assert_eq!(ma, mb, "same per-iteration metrics");
+    assert!(
+        same(&params(&resumed), &params(&full)),
+        "same final parameters"
+    );
+    // A finished stage is loaded, not retrained.
+    let again = pretrain(&pretrain_spec(&p, None), &b).unwrap();
+    assert!(same(&params(&again), &params(&full)));
+}
+
+#[test]
+fn interrupted_a2c_resumes_to_the_same_metrics() {
+    let _g = lock();
+    let p = pipeline();
+    let root = tempfile::tempdir().unwrap();
+    let exec_model = pretrain(
+        &pretrain_spec(&p, None),
+        &RunDir::open(root.path(), "pretrain", "t", serde_json::json!(1)).unwrap(),
+    )
+    .unwrap();
+    let v = Variant::of(&p.preset);
+    let mut intent = p.preset.intent_model.clone();
+    intent.belief_size = 16;
+    intent.top_k = 4;
+    let spec = |stop_after| TrainSpec {
+        world: &p.world.world,
+        assistant: hari::han::assistant::HanAssistant::new(3).unwrap(),
+        env: v.env(&p.preset),
+        train: p.tasks(Split::Train).unwrap(),
+        val: vec![(
+            Split::ValUnseenEnv,
+            p.tasks(Split::ValUnseenEnv)
+                .unwrap()
+                .into_iter()
+                .take(10)
+                .collect(),
+        )],
+        model: intent.clone(),
+        a2c: hari::train::a2c::A2cConfig::new()
+            .with_critic_pretrain_iterations(2)
+            .with_iterations(4)
+            .with_batch_size(4)
+            .with_learning_rate(1e-3)
+            .with_eval_every(2)
+            .with_eval_tasks(10)
+            .with_checkpoint_every(2),
+        skyline: false,
+        seed: 9,
+        device: BackendKind::Ndarray.device(),
+        quiet: true,
+        stop_after,
+    };
+    let exec = || {
+        Exec::new(
+            hari::agents::learned::LearnedExec::new(
+                exec_model.clone(),
+                BackendKind::Ndarray.device(),
+                4,
+            ),
+            false,
+        )
+    };
+    let a = RunDir::open(&root.path().join("a"), "train", "t", serde_json::json!(2)).unwrap();
+    let b = RunDir::open(&root.path().join("b"), "train", "t", serde_json::json!(2)).unwrap();
+    let full = train(&spec(None), &mut exec(), &a).unwrap();
+    train(&spec(Some(3)), &mut exec(), &b).unwrap();
+    assert_eq!(b.progress().unwrap().iteration, 3);
+    let resumed = train(&spec(None), &mut exec(), &b).unwrap();
+    let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
+    let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
+    assert_eq!(ma, mb, "same per-iteration metrics");
+    assert_eq!(ma.lines().count(), 7, "header + 6 iterations");
+    assert!(same(&params(&resumed), &params(&full)));
+}
