@@ -121,7 +121,7 @@ impl Preset {
                 self.exec_model.hidden
             );
         }
-        if self.exec_model.hidden % self.exec_model.heads != 0 {
+        if !self.exec_model.hidden.is_multiple_of(self.exec_model.heads) {
             bail!(
                 "exec_model.hidden = {} is not divisible by exec_model.heads = {}",
                 self.exec_model.hidden,

@@ -83,11 +83,9 @@ fn close(a: &[f32], b: &[f32], tol: f32) -> bool {
 }
 
 /// Batch of three variable-length examples: (state, goal, candidates).
-fn example_batch() -> (
-    Vec<Vec<FeatureSet>>,
-    Vec<Vec<FeatureSet>>,
-    Vec<Vec<FeatureSet>>,
-) {
+type Descs = Vec<Vec<FeatureSet>>;
+
+fn example_batch() -> (Descs, Descs, Descs) {
     let states = vec![
         vec![room(3), obj(5, 2, 1), obj(6, 7, 3)],
         vec![],

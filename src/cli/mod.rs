@@ -225,8 +225,9 @@ pub struct EvalArgs {
     /// An agent (no_assistance, dense_goal, dense_state, dense_goal_and_state, random_matched) or `all`.
     #[arg(long, default_value = "all")]
     pub agent: String,
-    /// Execution policy: oracle, or noisy:p (optimal move with probability p).
-    #[arg(long, default_value = "noisy:0.8")]
+    /// Execution policy: learned (π̂ pre-trained with DAgger for this preset; trained first if
+    /// needed), oracle, or noisy:p (optimal move with probability p).
+    #[arg(long, default_value = "learned")]
     pub exec: String,
     /// Goal stack size L.
     #[arg(long)]
@@ -249,6 +250,8 @@ pub struct EvalArgs {
     /// Read datasets from this folder (written by `hari data`) instead of building them.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -316,6 +319,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 w.world.houses.len()
             );
             print!("{}", stats.table());
+            if let Some(report) = w.stamp.get("report") {
+                // Matterport3D worlds: what the loader inferred and repaired.
+                println!("loader report: {}", serde_json::to_string_pretty(report)?);
+            }
             if let Some(path) = csv {
                 write_atomic(&path, |f| {
                     writeln!(f, "statistic,min,median,max")?;
@@ -455,7 +462,7 @@ fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<crate::han::wor
             .with_context(|| format!("--exec {s}: p must be a number in [0, 1]"))?;
         return Ok(Box::new(NoisyOracle::new(p).map_err(anyhow::Error::msg)?));
     }
-    bail!("--exec {s}: expected oracle or noisy:p")
+    bail!("--exec {s}: expected learned, oracle or noisy:p")
 }
 
 fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
@@ -504,8 +511,14 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     for name in &agents {
         make_agent(name, &preset)?;
     }
-    parse_exec(&a.exec)?;
     let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
+    let learned = if a.exec == "learned" {
+        let p = pipeline(&a.world, &a.run, preset.clone())?;
+        Some((p.pretrained()?, p.backend.device(), preset.intent_model.top_k))
+    } else {
+        parse_exec(&a.exec)?;
+        None
+    };
     let w = load_world(&preset, &source)?;
     let all: Vec<Dataset> = match &a.data {
         Some(dir) => splits
@@ -523,15 +536,15 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             .collect(),
     };
     let assistant = HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?;
-    let mut trace = match &a.trace {
-        Some(p) => Some((p.clone(), Vec::<u8>::new())),
-        None => None,
-    };
+    let mut trace = a.trace.as_ref().map(|p| (p.clone(), Vec::<u8>::new()));
     let mut rows: Vec<EvalRow> = Vec::new();
     for name in &agents {
         for d in &all {
             let tasks = d.framework_tasks(&w.world)?;
-            let mut exec = parse_exec(&a.exec)?;
+            let mut exec: Box<dyn ExecutionPolicy<crate::han::world::World>> = match &learned {
+                Some((model, device, k)) => Box::new(crate::agents::learned::LearnedExec::new(model.clone(), device.clone(), *k)),
+                None => parse_exec(&a.exec)?,
+            };
             let mut policy = make_agent(name, &preset)?;
             // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
             let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);

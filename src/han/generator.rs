@@ -543,13 +543,8 @@ impl<'a> Builder<'a> {
         let mut sides: [Vec<Slot>; 2] = [Vec::new(), Vec::new()];
         let mut used = [0.0f32; 2];
         for s in slots {
-            let side = if s.public {
-                0
-            } else if used[0] <= used[1] {
-                0
-            } else {
-                1
-            };
+            // Public rooms go to side 0; the rest fill the emptier side.
+            let side = usize::from(!s.public && used[0] > used[1]);
             used[side] += s.width;
             sides[side].push(s);
         }

@@ -1,3 +1,6 @@
+// Errors are built once, on the failure path, and carry the paths their messages name.
+#![allow(clippy::result_large_err)]
+
 //! Real houses from Matterport3D (§5 "Environment", appendix "Data").
 //!
 //! Two readers produce [`HouseSpec`]s, validated by [`House::new`]:

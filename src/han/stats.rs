@@ -128,13 +128,13 @@ pub fn world_stats(houses: &[House]) -> WorldStats {
             if comp_root[a] == usize::MAX {
                 comps += 1;
             }
-            for b in 0..n {
+            for (b, root) in comp_root.iter_mut().enumerate().take(n) {
                 let d = h.dist(a as u16, b as u16);
                 if d == UNREACHABLE {
                     continue;
                 }
-                if comp_root[b] == usize::MAX {
-                    comp_root[b] = a;
+                if *root == usize::MAX {
+                    *root = a;
                 }
                 if a != b {
                     path_hist[d as usize] += 1;

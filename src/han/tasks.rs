@@ -318,14 +318,14 @@ fn goal_candidates(world: &World, house: u16) -> Vec<Goal> {
                 (d, v)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        if let Some((d, v)) = best {
-            if d < GOAL_RADIUS {
-                out.push(Goal {
-                    node: v,
-                    target: i as u32,
-                    category: world.object_tokens[house as usize][i],
-                });
-            }
+        if let Some((d, v)) = best
+            && d < GOAL_RADIUS
+        {
+            out.push(Goal {
+                node: v,
+                target: i as u32,
+                category: world.object_tokens[house as usize][i],
+            });
         }
     }
     out

@@ -193,10 +193,10 @@ impl World {
             DescKind::GoalSparse => {
                 let row = descs.goal_sparse.row(node);
                 out.extend_from_slice(&row[..1]);
-                if let Some(target) = self.target_feature(d) {
-                    if !row.contains(&target) {
-                        out.push(target);
-                    }
+                if let Some(target) = self.target_feature(d)
+                    && !row.contains(&target)
+                {
+                    out.push(target);
                 }
                 out.extend_from_slice(&row[1..]);
             }

@@ -108,8 +108,8 @@ impl DescBatch {
             }
             for _ in desc.len()..len {
                 ids.extend_from_slice(&[0, oh, ov, od, ot]);
-                pad.push(true);
             }
+            pad.extend(std::iter::repeat_n(true, len - desc.len()));
         }
         DescBatch {
             batch,

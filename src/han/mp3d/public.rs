@@ -80,6 +80,7 @@ fn triangulate(rays: &[Ray], default_distance: f64) -> [f64; 3] {
     let mut b = [0.0f64; 3];
     for r in rays {
         let prior = [0, 1, 2].map(|k| r.origin[k] + default_distance * r.dir[k]);
+        #[allow(clippy::needless_range_loop)] // the 3×3 normal equations read best indexed
         for i in 0..3 {
             for j in 0..3 {
                 let p = if i == j { 1.0 } else { 0.0 } - r.dir[i] * r.dir[j];
@@ -150,7 +151,9 @@ pub(super) fn reconstruct(
         expected: "a JSON object: viewpoint id -> object id -> {name, visible_pos: [view indices], bbox2d: [[x, y, w, h]]}",
     })?;
     // Object id -> (name votes, rays); ordered by numeric id when ids are numbers.
-    let mut objects: BTreeMap<(u64, String), (HashMap<String, usize>, Vec<Ray>)> = BTreeMap::new();
+    // (object id, name) → (name votes, viewing rays).
+    type Sightings = (HashMap<String, usize>, Vec<Ray>);
+    let mut objects: BTreeMap<(u64, String), Sightings> = BTreeMap::new();
     for (vp, sightings) in &raw {
         let Some(&node) = graph.index.get(vp) else {
             if excluded.iter().any(|e| e == vp) {
