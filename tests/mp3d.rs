@@ -277,3 +277,22 @@ fn every_real_public_house_loads() {
         );
     }
 }
+
+#[test]
+fn viewpoints_without_sightings_load_and_get_a_label() {
+    // vpc is in the graph but not in the object file: it has no sightings, so its label comes
+    // from smoothing (its only neighbour's) or the default.
+    let mut objects = toilet_objects();
+    objects.as_object_mut().unwrap().remove("vpc");
+    let dir = public_fixture(&objects);
+    let (specs, report) = load_public(dir.path(), None).unwrap();
+    let h = &specs[0];
+    assert_eq!(h.pos.len(), 3);
+    assert_eq!(
+        report.label_counts.values().sum::<usize>(),
+        3,
+        "every viewpoint is labelled: {:?}",
+        report.label_counts
+    );
+    assert!(report.smoothing_filled + report.defaulted >= 1);
+}

@@ -514,7 +514,11 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
     let learned = if a.exec == "learned" {
         let p = pipeline(&a.world, &a.run, preset.clone())?;
-        Some((p.pretrained()?, p.backend.device(), preset.intent_model.top_k))
+        Some((
+            p.pretrained()?,
+            p.backend.device(),
+            preset.intent_model.top_k,
+        ))
     } else {
         parse_exec(&a.exec)?;
         None
@@ -542,7 +546,11 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         for d in &all {
             let tasks = d.framework_tasks(&w.world)?;
             let mut exec: Box<dyn ExecutionPolicy<crate::han::world::World>> = match &learned {
-                Some((model, device, k)) => Box::new(crate::agents::learned::LearnedExec::new(model.clone(), device.clone(), *k)),
+                Some((model, device, k)) => Box::new(crate::agents::learned::LearnedExec::new(
+                    model.clone(),
+                    device.clone(),
+                    *k,
+                )),
                 None => parse_exec(&a.exec)?,
             };
             let mut policy = make_agent(name, &preset)?;
