@@ -159,7 +159,7 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         .with_max_steps(15);
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(8).collect();
     let mut losses = Vec::new();
-    for it in 0..60 {
+    for it in 0..100 {
         // β = 1: pure oracle roll-outs, so the batch's states are the same every time.
         let _ = it;
         let mut rng = Rng::seed_from_u64(7);
@@ -168,8 +168,24 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         losses.push(s.loss);
     }
     let first = losses[..5].iter().sum::<f32>() / 5.0;
-    let last = losses[55..].iter().sum::<f32>() / 5.0;
+    let last = losses[95..].iter().sum::<f32>() / 5.0;
     assert!(last < 0.5 * first, "DAgger loss {first:.3} → {last:.3}");
+    // The fitted π̂ navigates its tasks alone; the untrained one (a random policy) does not.
+    ad.seed(3);
+    let untrained = small_exec(w.tokens.len()).init(&device);
+    let success = |m: hari::model::ExecutionPolicy| {
+        let mut exec = hari::agents::learned::LearnedExec::new(m, device.clone(), 4);
+        hari::train::dagger::exec_success(&mut exec, w, &batch, true, 15, 8)
+    };
+    let (before, after) = (
+        success(untrained),
+        success(burn::module::Module::valid(&model)),
+    );
+    eprintln!("success on its tasks: untrained {before:.2}, trained {after:.2}");
+    assert!(
+        after >= 0.6 && after > before + 0.5,
+        "untrained {before:.2} → trained {after:.2}"
+    );
 }
 
 #[test]
@@ -322,4 +338,66 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
     assert_eq!(ma, mb, "same per-iteration metrics");
     assert_eq!(ma.lines().count(), 7, "header + 6 iterations");
     assert!(same(&params(&resumed), &params(&full)));
+}
+
+/// A problem where one request clearly pays: with the skyline π̂ (subgoals executed perfectly)
+/// on top of an untrained π̂, `Sub` is the only way to reach the goal. A2C must learn to lower
+/// the episode cost, and does so by asking for subgoals.
+#[test]
+fn a2c_learns_to_request_subgoals_when_they_pay() {
+    let _g = lock();
+    let p = pipeline();
+    let device = BackendKind::Ndarray.device();
+    device.clone().autodiff().seed(11);
+    let exec_model = burn::module::Module::valid(
+        &small_exec(p.world.world.tokens.len()).init(&device.clone().autodiff()),
+    );
+    let v = Variant {
+        skyline: true,
+        ..Variant::of(&p.preset)
+    };
+    let mut intent = p.preset.intent_model.clone();
+    intent.belief_size = 16;
+    intent.top_k = 4;
+    let spec = TrainSpec {
+        world: &p.world.world,
+        assistant: hari::han::assistant::HanAssistant::new(3).unwrap(),
+        env: v.env(&p.preset),
+        train: p.tasks(Split::Train).unwrap(),
+        val: Vec::new(),
+        model: intent,
+        a2c: hari::train::a2c::A2cConfig::new()
+            .with_critic_pretrain_iterations(10)
+            .with_iterations(120)
+            .with_batch_size(16)
+            .with_learning_rate(3e-3)
+            .with_eval_every(1000)
+            .with_checkpoint_every(1000),
+        skyline: true,
+        seed: 4,
+        device: device.clone(),
+        quiet: true,
+        stop_after: None,
+    };
+    let root = tempfile::tempdir().unwrap();
+    let dir = RunDir::open(root.path(), "train", "t", serde_json::json!(3)).unwrap();
+    let mut exec = Exec::new(
+        hari::agents::learned::LearnedExec::new(exec_model, device, 4),
+        true,
+    );
+    train(&spec, &mut exec, &dir).unwrap();
+    let text = std::fs::read_to_string(dir.file("metrics.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').filter_map(|x| x.parse().ok()).collect())
+        .collect();
+    // Columns (numeric ones): iteration, actor_loss, critic_loss, entropy, cost, shaped_cost, success, cur, goal, sub, do, done.
+    let mean = |r: &[Vec<f64>], k: usize| r.iter().map(|x| x[k]).sum::<f64>() / r.len() as f64;
+    let (early, late) = (&rows[10..30], &rows[rows.len() - 20..]);
+    let (c0, c1) = (mean(early, 4), mean(late, 4));
+    let (s0, s1) = (mean(early, 9), mean(late, 9));
+    eprintln!("cost {c0:.3} → {c1:.3}, Sub {s0:.2} → {s1:.2}");
+    assert!(c1 < 0.8 * c0, "mean episode cost {c0:.3} → {c1:.3}");
+    assert!(s1 > s0, "Sub requests per episode {s0:.2} → {s1:.2}");
 }
