@@ -108,11 +108,16 @@ pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize) -> Vec<Vec<f32>> {
 }
 
 /// The A2C losses over a replay: (actor loss, critic loss, mean entropy), each `[1]`.
+///
+/// With `with_actor = false` (critic pre-training) ψθ is not run at all: an autodiff graph that
+/// is built but never back-propagated stays registered in burn-autodiff and makes every later
+/// `backward` slower (measured: 95 % of an iteration in its graph cleaner after 100 iterations).
 pub fn losses(
     ac: &ActorCritic,
     replay: &Replay,
     width: usize,
     entropy_weight: f64,
+    with_actor: bool,
     device: &Device,
 ) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
     let mut actor_state = None;
@@ -129,47 +134,39 @@ pub fn losses(
     for (t, step) in replay.steps.iter().enumerate() {
         let n = step.alive.len();
         let input = batch_input(step, width, device);
-        let (logits, st) = ac.actor.step(input.clone(), actor_state.take());
-        actor_state = Some(st);
-        let (value, st) = ac.critic.step(input, critic_state.take());
+        let (value, st) = ac.critic.step(input.clone(), critic_state.take());
         critic_state = Some(st);
-        let alive = Tensor::<1>::from_data(
-            TensorData::new(
-                step.alive
-                    .iter()
-                    .map(|&a| if a { norm } else { 0.0 })
-                    .collect::<Vec<f32>>(),
-                [n],
-            ),
-            device,
-        );
+        let weights: Vec<f32> = step
+            .alive
+            .iter()
+            .map(|&a| if a { norm } else { 0.0 })
+            .collect();
+        let alive = Tensor::<1>::from_data(TensorData::new(weights, [n]), device);
         let ctg =
             Tensor::<1>::from_data(TensorData::new(replay.cost_to_go[t].clone(), [n]), device);
-        let legal = legal_mask(&step.legal, 5, device);
-        let actions = Tensor::<1, Int>::from_data(
-            TensorData::new(
-                step.action.iter().map(|&a| a as i64).collect::<Vec<_>>(),
-                [n],
-            ),
-            device,
-        );
-        let logp = masked_log_prob(logits.clone(), legal.clone(), actions);
-        let ent = masked_entropy(logits, legal);
-        let advantage = (ctg.clone() - value.clone().detach()) * alive.clone();
-        actor_terms.push(
-            (advantage * logp).sum()
-                - (ent.clone() * alive.clone())
-                    .sum()
-                    .mul_scalar(entropy_weight as f32),
-        );
+        if with_actor {
+            let (logits, st) = ac.actor.step(input, actor_state.take());
+            actor_state = Some(st);
+            let legal = legal_mask(&step.legal, 5, device);
+            let picked: Vec<i64> = step.action.iter().map(|&a| a as i64).collect();
+            let actions = Tensor::<1, Int>::from_data(TensorData::new(picked, [n]), device);
+            let logp = masked_log_prob(logits.clone(), legal.clone(), actions);
+            let ent = masked_entropy(logits, legal);
+            let advantage = (ctg.clone() - value.clone().detach()) * alive.clone();
+            let bonus = (ent.clone() * alive.clone())
+                .sum()
+                .mul_scalar(entropy_weight as f32);
+            actor_terms.push((advantage * logp).sum() - bonus);
+            // The statistic is computed off the graph, so nothing is left un-back-propagated.
+            entropy_terms.push((ent.detach() * alive.clone().detach()).sum());
+        }
         let err = value - ctg;
-        critic_terms.push((err.clone() * err * alive.clone()).sum().mul_scalar(0.5));
-        entropy_terms.push((ent * alive).sum());
+        critic_terms.push((err.clone() * err * alive).sum().mul_scalar(0.5));
     }
     let sum = |v: Vec<Tensor<1>>| {
         v.into_iter()
             .reduce(|a, b| a + b)
-            .expect("a rollout has a step")
+            .unwrap_or_else(|| Tensor::zeros([1], device))
     };
     (sum(actor_terms), sum(critic_terms), sum(entropy_terms))
 }
@@ -278,8 +275,14 @@ pub fn a2c_step(
         cost_to_go: cost_to_go(&shaped, steps.len()),
         steps,
     };
-    let (actor_loss, critic_loss, entropy) =
-        losses(&ac, &replay, width, spec.a2c.entropy_weight, ad);
+    let (actor_loss, critic_loss, entropy) = losses(
+        &ac,
+        &replay,
+        width,
+        spec.a2c.entropy_weight,
+        !critic_only,
+        ad,
+    );
     let scalar = |t: &Tensor<1>| {
         t.clone()
             .into_data()
