@@ -210,64 +210,85 @@ impl Pipeline {
         let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
         train(&spec, &mut exec, &dir)
     }
+}
 
-    /// Runs `policy` on split `s` with π̂ (skyline optional) in `v`.
-    pub fn evaluate(
-        &self,
-        exec_model: &ExecModel,
+/// An intention policy to evaluate: a ready-made one, or the learned ψθ (greedy), which reads
+/// π̂'s shared outputs and is therefore built per run.
+pub enum Agent<'a> {
+    Policy(Box<dyn IntentionPolicy>),
+    Learned(&'a IntentionActor),
+}
+
+/// Runs agents on the frozen π̂. It keeps one π̂ executor per kind (plain and skyline) for all
+/// its runs, so each description is encoded once per experiment, not once per (agent, split).
+pub struct Evaluator<'p> {
+    pub p: &'p Pipeline,
+    plain: Exec,
+    skyline: Exec,
+}
+
+impl<'p> Evaluator<'p> {
+    pub fn new(p: &'p Pipeline, exec_model: &ExecModel) -> Self {
+        Evaluator {
+            p,
+            plain: Exec::new(p.learned_exec(exec_model), false),
+            skyline: Exec::new(p.learned_exec(exec_model), true),
+        }
+    }
+
+    /// Runs `agent` on split `s` in variant `v`.
+    pub fn run(
+        &mut self,
         v: &Variant,
         s: Split,
-        policy: &mut dyn AgentFactory,
+        agent: Agent,
         record: bool,
     ) -> anyhow::Result<Vec<EpisodeResult<World>>> {
-        let env = v.env(&self.preset);
-        let assistant = HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?;
-        let tasks = self.tasks(s)?;
-        let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
-        let mut psi = policy.make(&exec);
+        let p = self.p;
+        let env = v.env(&p.preset);
+        let assistant = HanAssistant::new(p.preset.l_max).map_err(anyhow::Error::msg)?;
+        let tasks = p.tasks(s)?;
+        let exec = if v.skyline {
+            &mut self.skyline
+        } else {
+            &mut self.plain
+        };
+        let mut psi: Box<dyn IntentionPolicy> = match agent {
+            Agent::Policy(psi) => psi,
+            Agent::Learned(actor) => Box::new(LearnedIntention::new(
+                actor.clone(),
+                p.backend.device(),
+                exec.features(),
+                false,
+            )),
+        };
         // Every (agent, split) pair draws from its own stream.
-        let mut rng = Rng::seed_from_u64(self.preset.seed ^ ((s as u64) << 8));
+        let mut rng = Rng::seed_from_u64(p.preset.seed ^ ((s as u64) << 8));
         Ok(run_agent(
-            &self.world.world,
+            &p.world.world,
             &assistant,
             &env,
             &tasks,
             exec.as_policy(),
             &mut *psi,
             &mut rng,
-            self.preset.eval_batch,
+            p.preset.eval_batch,
             record,
         ))
     }
-}
 
-/// Builds an intention policy once π̂'s shared outputs exist.
-pub trait AgentFactory {
-    fn make(&mut self, exec: &Exec) -> Box<dyn IntentionPolicy>;
-}
-
-/// Any ready-made policy (rules, thresholds, random budgets).
-pub struct Fixed<F: FnMut() -> Box<dyn IntentionPolicy>>(pub F);
-
-impl<F: FnMut() -> Box<dyn IntentionPolicy>> AgentFactory for Fixed<F> {
-    fn make(&mut self, _exec: &Exec) -> Box<dyn IntentionPolicy> {
-        (self.0)()
-    }
-}
-
-/// The learned ψθ (greedy).
-pub struct Learned<'a> {
-    pub actor: &'a IntentionActor,
-    pub device: burn::tensor::Device,
-}
-
-impl AgentFactory for Learned<'_> {
-    fn make(&mut self, exec: &Exec) -> Box<dyn IntentionPolicy> {
-        Box::new(LearnedIntention::new(
-            self.actor.clone(),
-            self.device.clone(),
-            exec.features(),
-            false,
+    /// [`Evaluator::run`] aggregated into one table row named `name`.
+    pub fn row(
+        &mut self,
+        name: &str,
+        v: &Variant,
+        s: Split,
+        agent: Agent,
+    ) -> anyhow::Result<EvalRow> {
+        Ok(EvalRow::from_results(
+            name,
+            s,
+            &self.run(v, s, agent, false)?,
         ))
     }
 }
@@ -333,7 +354,6 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let exec = p.pretrained()?;
     let base = Variant::of(&p.preset);
-    let device = p.backend.device();
     let ours = p.trained(&exec, &base)?;
     let unco = Variant {
         uncooperative: true,
@@ -346,21 +366,14 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     };
     let sky_actor = p.trained(&exec, &sky)?;
 
+    let mut ev = Evaluator::new(p, &exec);
+
     // Tuning on validation: the random baseline's budgets and the uncertainty thresholds.
     let mut val_results: Vec<EpisodeResult<World>> = Vec::new();
     let mut fig_rows: Vec<EvalRow> = Vec::new();
     let mut env_results: Vec<EpisodeResult<World>> = Vec::new();
     for s in Split::VAL {
-        let r = p.evaluate(
-            &exec,
-            &base,
-            s,
-            &mut Learned {
-                actor: &ours,
-                device: device.clone(),
-            },
-            true,
-        )?;
+        let r = ev.run(&base, s, Agent::Learned(&ours), true)?;
         fig_rows.push(EvalRow::from_results("learned_rl", s, &r));
         val_results.extend(r.iter().cloned());
         if s == Split::ValUnseenEnv {
@@ -368,110 +381,62 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         }
     }
     let budgets = mean_budgets(&val_results);
-    let mut thresholds: Vec<(Signal, Intention, f32, f64)> = Vec::new();
+    let mut thresholds: Vec<(ThresholdAgent, f64)> = Vec::new();
     for signal in [Signal::TopProb, Signal::Entropy] {
         for request in [Intention::Cur, Intention::Sub] {
-            let mut best = (f32::NAN, f64::INFINITY);
-            for tau in ThresholdAgent::grid(signal) {
+            let mut best: Option<(ThresholdAgent, f64)> = None;
+            for threshold in ThresholdAgent::grid(signal) {
+                let agent = ThresholdAgent {
+                    signal,
+                    threshold,
+                    request,
+                };
                 let mut all = Vec::new();
                 for s in Split::VAL {
-                    let agent = ThresholdAgent {
-                        signal,
-                        threshold: tau,
-                        request,
-                    };
-                    all.extend(p.evaluate(
-                        &exec,
-                        &base,
-                        s,
-                        &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>),
-                        false,
-                    )?);
+                    all.extend(ev.run(&base, s, Agent::Policy(Box::new(agent)), false)?);
                 }
                 let c = mean_cost(&all);
-                if c < best.1 {
-                    best = (tau, c);
+                if best.is_none_or(|(_, b)| c < b) {
+                    best = Some((agent, c));
                 }
             }
-            thresholds.push((signal, request, best.0, best.1));
+            thresholds.push(best.expect("the grid is not empty"));
         }
     }
 
     let mut rows: Vec<EvalRow> = Vec::new();
     for s in Split::TEST {
         for kind in RuleKind::ALL {
-            let r = p.evaluate(
-                &exec,
+            rows.push(ev.row(
+                kind.name(),
                 &base,
                 s,
-                &mut Fixed(move || Box::new(RuleAgent { kind }) as Box<dyn IntentionPolicy>),
-                false,
-            )?;
-            rows.push(EvalRow::from_results(kind.name(), s, &r));
+                Agent::Policy(Box::new(RuleAgent { kind })),
+            )?);
         }
-        let r = p.evaluate(
-            &exec,
-            &base,
-            s,
-            &mut Fixed(move || {
-                Box::new(RandomBudgets::new(budgets).expect("budgets ≥ 0"))
-                    as Box<dyn IntentionPolicy>
-            }),
-            false,
-        )?;
-        rows.push(EvalRow::from_results("random_matched", s, &r));
-        for &(signal, request, tau, _) in &thresholds {
-            let agent = ThresholdAgent {
-                signal,
-                threshold: tau,
-                request,
-            };
-            let r = p.evaluate(
-                &exec,
+        let random = RandomBudgets::new(budgets).expect("budgets ≥ 0");
+        rows.push(ev.row("random_matched", &base, s, Agent::Policy(Box::new(random)))?);
+        for &(agent, _) in &thresholds {
+            rows.push(ev.row(
+                &ThresholdAgent::name(agent.signal, agent.request),
                 &base,
                 s,
-                &mut Fixed(move || Box::new(agent) as Box<dyn IntentionPolicy>),
-                false,
-            )?;
-            rows.push(EvalRow::from_results(
-                &ThresholdAgent::name(signal, request),
-                s,
-                &r,
-            ));
+                Agent::Policy(Box::new(agent)),
+            )?);
         }
-        let r = p.evaluate(
-            &exec,
-            &base,
-            s,
-            &mut Learned {
-                actor: &ours,
-                device: device.clone(),
-            },
-            false,
-        )?;
-        rows.push(EvalRow::from_results("learned_rl", s, &r));
-        let r = p.evaluate(
-            &exec,
+        rows.push(ev.row("learned_rl", &base, s, Agent::Learned(&ours))?);
+        rows.push(ev.row(
+            "learned_rl_uncooperative",
             &unco,
             s,
-            &mut Learned {
-                actor: &unco_actor,
-                device: device.clone(),
-            },
-            false,
-        )?;
-        rows.push(EvalRow::from_results("learned_rl_uncooperative", s, &r));
-        let r = p.evaluate(
-            &exec,
+            Agent::Learned(&unco_actor),
+        )?);
+        rows.push(ev.row(
+            "skyline_perfect_subgoals",
             &sky,
             s,
-            &mut Learned {
-                actor: &sky_actor,
-                device: device.clone(),
-            },
-            false,
-        )?;
-        rows.push(EvalRow::from_results("skyline_perfect_subgoals", s, &r));
+            Agent::Learned(&sky_actor),
+        )?);
     }
     write_csv(&out.join("table1_test_long.csv"), &rows)?;
     write_text(&out.join("table1_test.csv"), &paper_shape(&rows))?;
@@ -479,10 +444,11 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     notes.push_str(&format!(
         "\n# random_matched budgets (learned_rl's mean counts on validation): {budgets:?}\n"
     ));
-    for (signal, request, tau, cost) in &thresholds {
+    for (agent, cost) in &thresholds {
         notes.push_str(&format!(
-            "# {}: threshold {tau} (validation mean cost {cost:.3})\n",
-            ThresholdAgent::name(*signal, *request)
+            "# {}: threshold {} (validation mean cost {cost:.3})\n",
+            ThresholdAgent::name(agent.signal, agent.request),
+            agent.threshold
         ));
     }
     write_text(&out.join("table1_config.txt"), &notes)?;
@@ -588,34 +554,38 @@ pub fn paper_shape(rows: &[EvalRow]) -> String {
     );
     for a in agents {
         let mine: Vec<&EvalRow> = rows.iter().filter(|r| r.agent == a).collect();
-        let succ = |suffix: &str| {
-            mine.iter()
-                .find(|r| r.split.ends_with(suffix))
-                .map_or(String::new(), |r| format!("{:.1}", r.success))
-        };
-        let n = mine.len().max(1) as f64;
-        let m = |f: &dyn Fn(&EvalRow) -> f64| {
-            format!("{:.1}", mine.iter().map(|r| f(r)).sum::<f64>() / n)
-        };
-        out.push_str(&format!(
-            "{a},{},{},{},{},{},{},{}\n",
-            succ("unseen_str"),
-            succ("unseen_obj"),
-            succ("unseen_env"),
-            m(&|r| r.cur),
-            m(&|r| r.goal),
-            m(&|r| r.sub),
-            m(&|r| r.r#do)
-        ));
+        out.push_str(&format!("{a},{}\n", paper_columns(&mine)));
     }
     out
+}
+
+/// One agent's rows as the paper's columns: success per test/validation split, then the mean
+/// Cur, Goal, Sub, Do counts over the splits.
+fn paper_columns(mine: &[&EvalRow]) -> String {
+    let succ = |suffix: &str| {
+        mine.iter()
+            .find(|r| r.split.ends_with(suffix))
+            .map_or(String::new(), |r| format!("{:.1}", r.success))
+    };
+    let n = mine.len().max(1) as f64;
+    let m = |f: fn(&EvalRow) -> f64| format!("{:.1}", mine.iter().map(|r| f(r)).sum::<f64>() / n);
+    [
+        succ("unseen_str"),
+        succ("unseen_obj"),
+        succ("unseen_env"),
+        m(|r| r.cur),
+        m(|r| r.goal),
+        m(|r| r.sub),
+        m(|r| r.r#do),
+    ]
+    .join(",")
 }
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
 pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
     std::fs::create_dir_all(out)?;
     let exec = p.pretrained()?;
-    let device = p.backend.device();
+    let mut ev = Evaluator::new(p, &exec);
     let mut rows = Vec::new();
     let mut text = String::from(
         "stack_size,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n",
@@ -628,21 +598,12 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for s in Split::VAL {
-            let r = p.evaluate(
-                &exec,
-                &v,
-                s,
-                &mut Learned {
-                    actor: &actor,
-                    device: device.clone(),
-                },
-                false,
-            )?;
-            mine.push(EvalRow::from_results(&format!("learned_rl_L{l}"), s, &r));
+            mine.push(ev.row(&format!("learned_rl_L{l}"), &v, s, Agent::Learned(&actor))?);
         }
-        let line = paper_shape(&mine);
-        let body = line.lines().nth(1).unwrap_or_default();
-        text.push_str(&format!("{l}{}\n", &body[body.find(',').unwrap_or(0)..]));
+        text.push_str(&format!(
+            "{l},{}\n",
+            paper_columns(&mine.iter().collect::<Vec<_>>())
+        ));
         rows.extend(mine);
     }
     write_text(&out.join("table2_val_stack_size.csv"), &text)?;
@@ -661,7 +622,7 @@ pub const COSTS: [f32; 5] = [0.0, 0.01, 0.05, 0.1, 0.2];
 pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
     std::fs::create_dir_all(out)?;
     let exec = p.pretrained()?;
-    let device = p.backend.device();
+    let mut ev = Evaluator::new(p, &exec);
     let mut rows = Vec::new();
     let mut success = vec![Vec::new(); 3];
     let mut actions = vec![Vec::new(); 4];
@@ -674,17 +635,12 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for (k, s) in Split::VAL.into_iter().enumerate() {
-            let r = p.evaluate(
-                &exec,
+            let row = ev.row(
+                &format!("learned_rl_cost{c}"),
                 &v,
                 s,
-                &mut Learned {
-                    actor: &actor,
-                    device: device.clone(),
-                },
-                false,
+                Agent::Learned(&actor),
             )?;
-            let row = EvalRow::from_results(&format!("learned_rl_cost{c}"), s, &r);
             success[k].push(row.success);
             csv.push_str(&format!(
                 "{c},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n",

@@ -9,7 +9,7 @@ use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
 
-use burn::tensor::{Device, Tensor, TensorData, s};
+use burn::tensor::{Device, Int, Tensor, TensorData, s};
 
 use crate::framework::{
     ExecInput, ExecView, ExecutionPolicy, Intention, IntentionObs, IntentionPolicy, Rng,
@@ -35,10 +35,13 @@ pub struct ExecFeatures {
     pub rows: Vec<f32>,
 }
 
-/// Summary of a probability vector: top-k sorted descending (zero-padded) then the entropy.
-pub fn summarise(probs: &[f32], top_k: usize, out: &mut [f32]) {
+/// Summary of a probability vector: top-k sorted descending (zero-padded) then the entropy —
+/// the CPU twin of [`crate::model::prob_summary`] (same values; kept on the CPU because π̂'s
+/// probabilities are already there for the view, and `tests/model.rs` checks the tensor one).
+pub fn summarise(probs: &[f32], top_k: usize, sorted: &mut Vec<f32>, out: &mut [f32]) {
     debug_assert_eq!(out.len(), top_k + 1);
-    let mut sorted: Vec<f32> = probs.to_vec();
+    sorted.clear();
+    sorted.extend_from_slice(probs);
     sorted.sort_by(|a, b| b.total_cmp(a));
     for (k, o) in out[..top_k].iter_mut().enumerate() {
         *o = sorted.get(k).copied().unwrap_or(0.0);
@@ -88,11 +91,14 @@ pub struct LearnedExec {
     pub top_k: usize,
     /// Encodings of viewpoint descriptions (they never change).
     cache: HashMap<HanDesc, Encoded>,
-    beliefs: Vec<Option<Tensor<2>>>,
+    /// b^s of the last step for all its inputs (`[rows, hidden]`), and each episode's row in it.
+    last_belief: Option<Tensor<2>>,
+    belief_row: Vec<Option<usize>>,
     /// Outputs of the last step, for ψθ.
     pub features: Rc<RefCell<ExecFeatures>>,
     scratch: Vec<FeatureSet>,
     probs: Vec<f32>,
+    sorted: Vec<f32>,
 }
 
 impl LearnedExec {
@@ -104,13 +110,15 @@ impl LearnedExec {
             device,
             top_k,
             cache: HashMap::new(),
-            beliefs: Vec::new(),
+            last_belief: None,
+            belief_row: Vec::new(),
             features: Rc::new(RefCell::new(ExecFeatures {
                 width,
                 rows: Vec::new(),
             })),
             scratch: Vec::new(),
             probs: Vec::new(),
+            sorted: Vec::new(),
         }
     }
 
@@ -137,8 +145,9 @@ impl LearnedExec {
 
 impl ExecutionPolicy<World> for LearnedExec {
     fn reset(&mut self, n: usize) {
-        self.beliefs.clear();
-        self.beliefs.resize(n, None);
+        self.last_belief = None;
+        self.belief_row.clear();
+        self.belief_row.resize(n, None);
         let mut f = self.features.borrow_mut();
         let w = f.width;
         f.rows.clear();
@@ -164,18 +173,31 @@ impl ExecutionPolicy<World> for LearnedExec {
         }
         let enc_s = Encoded::cat(states);
         let enc_g = Encoded::cat(goals);
-        let init = self.model.initial_belief(1);
-        let prev = Tensor::cat(
-            inputs
-                .iter()
-                .map(|i| {
-                    self.beliefs[i.episode]
-                        .clone()
-                        .unwrap_or_else(|| init.clone())
-                })
-                .collect(),
-            0,
-        );
+        // b^s_{t-1}: one row gather when every episode stepped before (the usual case: the live
+        // set only shrinks), b^s_0 for a fresh batch, row by row otherwise.
+        let rows: Vec<Option<usize>> = inputs.iter().map(|i| self.belief_row[i.episode]).collect();
+        let prev = match (
+            &self.last_belief,
+            rows.iter().all(Option::is_some),
+            rows.iter().all(Option::is_none),
+        ) {
+            (_, _, true) => self.model.initial_belief(inputs.len()),
+            (Some(last), true, _) => {
+                let idx: Vec<i64> = rows.iter().map(|r| r.unwrap() as i64).collect();
+                last.clone().select(
+                    0,
+                    Tensor::<1, Int>::from_data(TensorData::new(idx, [inputs.len()]), &self.device),
+                )
+            }
+            (last, _, _) => {
+                let init = self.model.initial_belief(1);
+                let one = |r: Option<usize>| match (r, last) {
+                    (Some(r), Some(l)) => l.clone().slice(s![r..r + 1, ..]),
+                    _ => init.clone(),
+                };
+                Tensor::cat(rows.iter().map(|&r| one(r)).collect(), 0)
+            }
+        };
         let cands: Vec<&[FeatureSet]> = inputs.iter().map(|i| world.candidates(i.state)).collect();
         let (belief, logits) = self.model.step(
             prev,
@@ -196,18 +218,21 @@ impl ExecutionPolicy<World> for LearnedExec {
             .convert::<f32>()
             .try_to_vec::<f32>()
             .expect("f32 belief");
+        // Rows of the new belief tensor: this step's inputs only.
+        self.belief_row.iter_mut().for_each(|r| *r = None);
         let mut feats = self.features.borrow_mut();
         let w = feats.width;
         for (k, inp) in inputs.iter().enumerate() {
-            self.beliefs[inp.episode] = Some(belief.clone().slice(s![k..k + 1, ..]));
+            self.belief_row[inp.episode] = Some(k);
             let moves = world.house(inp.state.house).neighbours(inp.state.node);
             let real = moves.len() + 1;
             softmax_into(&logit_rows[k * n_cand..k * n_cand + real], &mut self.probs);
             out[k] = view_from_probs(&self.probs, moves);
             let row = &mut feats.rows[inp.episode * w..(inp.episode + 1) * w];
             row[..d].copy_from_slice(&belief_rows[k * d..(k + 1) * d]);
-            summarise(&self.probs, self.top_k, &mut row[d..]);
+            summarise(&self.probs, self.top_k, &mut self.sorted, &mut row[d..]);
         }
+        self.last_belief = Some(belief);
         debug_assert_eq!(m, inputs.len());
     }
 }

@@ -229,18 +229,8 @@ pub struct EvalArgs {
     /// needed), oracle, or noisy:p (optimal move with probability p).
     #[arg(long, default_value = "learned")]
     pub exec: String,
-    /// Goal stack size L.
-    #[arg(long)]
-    pub stack_size: Option<usize>,
-    /// cooperative or uncooperative.
-    #[arg(long, default_value = "cooperative")]
-    pub assistant: String,
-    /// Horizon H.
-    #[arg(long)]
-    pub horizon: Option<usize>,
-    /// Cost of each Cur, Goal, Sub and Do.
-    #[arg(long)]
-    pub cost: Option<f32>,
+    #[command(flatten)]
+    pub variant: VariantArgs,
     /// Write every episode as a JSON line here.
     #[arg(long)]
     pub trace: Option<PathBuf>,
@@ -270,20 +260,15 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let p = pipeline(&a.world, &a.run, preset)?;
             let exec = p.pretrained()?;
             let actor = p.trained(&exec, &v)?;
-            let device = p.backend.device();
+            let mut ev = crate::experiment::Evaluator::new(&p, &exec);
             let mut rows = Vec::new();
             for s in Split::VAL {
-                let r = p.evaluate(
-                    &exec,
+                rows.push(ev.row(
+                    "learned_rl",
                     &v,
                     s,
-                    &mut crate::experiment::Learned {
-                        actor: &actor,
-                        device: device.clone(),
-                    },
-                    false,
-                )?;
-                rows.push(EvalRow::from_results("learned_rl", s, &r));
+                    crate::experiment::Agent::Learned(&actor),
+                )?);
             }
             println!("{}", crate::experiment::variant_name(&v));
             print!("{}", table(&rows));
@@ -493,21 +478,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         vec![a.agent.clone()]
     };
     let mut preset = Preset::load(&a.world.preset)?;
-    if let Some(l) = a.stack_size {
-        preset.env.stack_size = l;
-    }
-    if let Some(h) = a.horizon {
-        preset.env.horizon = h;
-    }
-    if let Some(c) = a.cost {
-        preset.env.costs = crate::framework::Costs::uniform(c);
-    }
-    preset.env.uncooperative = match a.assistant.as_str() {
-        "cooperative" => false,
-        "uncooperative" => true,
-        s => bail!("--assistant {s}: expected cooperative or uncooperative"),
-    };
-    preset.validate().context("command-line overrides")?;
+    let variant = a.variant.apply(&mut preset)?;
     for name in &agents {
         make_agent(name, &preset)?;
     }
@@ -553,6 +524,9 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 )),
                 None => parse_exec(&a.exec)?,
             };
+            if variant.skyline {
+                exec = Box::new(crate::agents::learned::SkylineExec { inner: exec });
+            }
             let mut policy = make_agent(name, &preset)?;
             // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
             let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);
@@ -581,7 +555,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         a.exec,
         preset.env.stack_size,
         preset.env.horizon,
-        a.assistant,
+        a.variant.assistant,
         preset.env.costs
     );
     print!("{}", table(&rows));

@@ -445,17 +445,6 @@ pub fn build_datasets(
             }
         }
     }
-    // UnseenStr needs the (house, target type) to be a training target somewhere.
-    let trained: HashSet<(u16, u32)> = triple_role
-        .iter()
-        .filter(|(_, r)| **r == Split::Train)
-        .map(|(k, _)| (k.0, k.1))
-        .collect();
-    for split in [Split::ValUnseenStr, Split::TestUnseenStr] {
-        if let Some(p) = pools.get_mut(&split) {
-            p.retain(|c| trained.contains(&(c.house, goals[&c.house][c.goal as usize].category)));
-        }
-    }
     for (split, houses) in [
         (Split::ValUnseenEnv, &val_env),
         (Split::TestUnseenEnv, &test_env),
@@ -480,7 +469,8 @@ pub fn build_datasets(
 
     let mut out = Vec::new();
     let mut pretrain_rest: Vec<Cand> = Vec::new();
-    // (house, type) pairs that are targets of the sampled pre-training and training tasks.
+    // UnseenStr needs its (house, target type) to be a target of the sampled pre-training or
+    // training tasks (not merely of their pools).
     let mut sampled: HashSet<(u16, u32)> = HashSet::new();
     debug_assert!(
         Split::ALL.iter().position(|&s| s == Split::Train)
