@@ -4,6 +4,7 @@ use std::path::Path;
 use std::sync::Once;
 
 use anyhow::Context;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -34,6 +35,33 @@ fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> anyhow::Error 
     move |e| anyhow::anyhow!("drawing {}: {e:?}", path.display())
 }
 
+/// Draws a 800×480 PNG through `draw` into a temporary file, then renames it into place.
+fn render(
+    path: &Path,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    font();
+    let tmp = path.with_extension("tmp.png");
+    {
+        let root = BitMapBackend::new(&tmp, (800, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(path))?;
+        draw(&root)?;
+        root.present().map_err(draw_err(path))?;
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} into place", tmp.display()))
+}
+
+/// Upper end of the y axis: room above the data for the legend box (upper right).
+fn y_top(values: &[Vec<f64>]) -> f64 {
+    values
+        .iter()
+        .flatten()
+        .copied()
+        .fold(0.0f64, f64::max)
+        .max(1e-6)
+        * 1.35
+}
+
 /// Grouped bars: one group per `groups` entry, one bar per series (`values[series][group]`).
 pub fn grouped_bars(
     path: &Path,
@@ -43,20 +71,10 @@ pub fn grouped_bars(
     series: &[String],
     values: &[Vec<f64>],
 ) -> anyhow::Result<()> {
-    font();
-    let tmp = path.with_extension("tmp.png");
-    {
-        let root = BitMapBackend::new(&tmp, (800, 480)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err(path))?;
-        let ymax = values
-            .iter()
-            .flatten()
-            .copied()
-            .fold(0.0f64, f64::max)
-            .max(1e-6)
-            * 1.15;
+    render(path, |root| {
+        let ymax = y_top(values);
         let ng = groups.len().max(1);
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(40)
@@ -103,9 +121,8 @@ pub fn grouped_bars(
             .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(draw_err(path))?;
-        root.present().map_err(draw_err(path))?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} into place", tmp.display()))
+        Ok(())
+    })
 }
 
 /// Lines over a shared x axis: `ys[series][i]` at `xs[i]`.
@@ -118,11 +135,7 @@ pub fn lines(
     series: &[String],
     ys: &[Vec<f64>],
 ) -> anyhow::Result<()> {
-    font();
-    let tmp = path.with_extension("tmp.png");
-    {
-        let root = BitMapBackend::new(&tmp, (800, 480)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err(path))?;
+    render(path, |root| {
         let (x0, x1) = (
             xs.iter().copied().fold(f64::INFINITY, f64::min),
             xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
@@ -132,14 +145,8 @@ pub fn lines(
         } else {
             (x0 - 1.0, x0 + 1.0)
         };
-        let ymax = ys
-            .iter()
-            .flatten()
-            .copied()
-            .fold(0.0f64, f64::max)
-            .max(1e-6)
-            * 1.1;
-        let mut chart = ChartBuilder::on(&root)
+        let ymax = y_top(ys);
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(40)
@@ -175,7 +182,6 @@ pub fn lines(
             .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(draw_err(path))?;
-        root.present().map_err(draw_err(path))?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} into place", tmp.display()))
+        Ok(())
+    })
 }

@@ -22,7 +22,9 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::{Rng as _, SeedableRng};
 
-use super::run::{MetricsCsv, Progress, RunDir, load_module, load_optim, save_module, save_optim};
+use super::run::{
+    MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
+};
 use crate::agents::learned::{
     ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input,
 };
@@ -378,18 +380,7 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
     anyhow::ensure!(!spec.train.is_empty(), "the training split is empty");
     let total = cfg.critic_pretrain_iterations + cfg.iterations;
     let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
-    let bar = if spec.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(total as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "train ψθ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]",
-        )
-        .unwrap(),
-    );
-    bar.set_position(start as u64);
+    let bar = progress_bar(spec.quiet, "train ψθ", total, start);
     let mut batch: Vec<Task<World>> = Vec::with_capacity(cfg.batch_size);
     for it in start..total {
         let mut rng =

@@ -23,7 +23,9 @@ use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand::{Rng as _, SeedableRng};
 
-use super::run::{MetricsCsv, Progress, RunDir, load_module, load_optim, save_module, save_optim};
+use super::run::{
+    MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
+};
 use crate::agents::learned::LearnedExec;
 use crate::framework::{ExecInput, ExecView, ExecutionPolicy as _, Rng};
 use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative, room_feature};
@@ -455,18 +457,7 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPo
     };
     let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
     anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
-    let bar = if spec.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(cfg.iterations as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "pretrain π̂ {bar:30} {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]",
-        )
-        .unwrap(),
-    );
-    bar.set_position(start as u64);
+    let bar = progress_bar(spec.quiet, "pretrain π̂", cfg.iterations, start);
     let mut order: Vec<usize> = Vec::new();
     for it in start..cfg.iterations {
         // Everything random in iteration `it` derives from (seed, it): resuming is exact.

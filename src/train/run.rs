@@ -119,6 +119,26 @@ pub fn load_optim(
     Ok(optim.load_record(rec))
 }
 
+/// A progress bar for a training stage resumed at `start` of `total` iterations (hidden when
+/// `quiet`).
+pub fn progress_bar(
+    quiet: bool,
+    label: &str,
+    total: usize,
+    start: usize,
+) -> indicatif::ProgressBar {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total as u64)
+    };
+    let template =
+        format!("{label} {{bar:30}} {{pos}}/{{len}} {{msg}} [{{elapsed_precise}}<{{eta_precise}}]");
+    bar.set_style(indicatif::ProgressStyle::with_template(&template).expect("a valid template"));
+    bar.set_position(start as u64);
+    bar
+}
+
 /// A metrics CSV that survives resumption: rows past the checkpoint are dropped on reopen.
 pub struct MetricsCsv {
     path: PathBuf,
