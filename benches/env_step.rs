@@ -56,12 +56,8 @@ fn bench(c: &mut Criterion) {
                 } else {
                     cycle[k % cycle.len()]
                 };
-                if !ep.mask(a_do.is_some()).contains(it) {
-                    it = if a_do.is_some() {
-                        Intention::Do
-                    } else {
-                        Intention::Done
-                    };
+                if !ep.mask().contains(it) {
+                    it = Intention::Do;
                 }
                 k += 1;
                 std::hint::black_box(ep.step(world, &assistant, &cfg, it, a_do, &mut rng));

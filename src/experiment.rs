@@ -181,6 +181,7 @@ impl Pipeline {
             "env": env,
             "l_max": self.preset.l_max,
             "skyline": v.skyline,
+            "semantics": crate::agents::learned::TRAINING_SEMANTICS,
             "intent_model": self.preset.intent_model,
             "a2c": self.preset.a2c,
             "seed": self.preset.seed,

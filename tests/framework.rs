@@ -69,6 +69,7 @@ impl ExecutionPolicy<Corridor> for Toward {
                 wants_stop: i.state == i.goal,
                 top_prob: 1.0,
                 entropy: 0.0,
+                stop_prob: if i.state == i.goal { 1.0 } else { 0.0 },
             };
         }
     }
@@ -164,7 +165,7 @@ fn sub_pushes_and_is_masked_when_full() {
     let c = Corridor { len: 12 };
     let cfg = cfg();
     let mut ep = episode(&c, &cfg);
-    assert!(ep.mask(true).contains(Intention::Sub));
+    assert!(ep.mask().contains(Intention::Sub));
     let out = ep.step(&c, &Guide, &cfg, Intention::Sub, Some(1), &mut rng());
     assert_eq!(ep.stack.len(), 2);
     let top = *ep.stack.top().unwrap();
@@ -175,11 +176,33 @@ fn sub_pushes_and_is_masked_when_full() {
     // Φ goes from d(2, 9) = 7 to d(2, 5) = 3.
     assert!((out.shaped_cost - (0.3 + 3.0 - 7.0)).abs() < 1e-6);
     assert!(
-        !ep.mask(true).contains(Intention::Sub),
+        !ep.mask().contains(Intention::Sub),
         "L = 2: the stack is full"
     );
-    assert!(ep.mask(true).contains(Intention::Cur) && ep.mask(true).contains(Intention::Done));
-    assert!(!ep.mask(false).contains(Intention::Do), "no move, no Do");
+    assert!(ep.mask().contains(Intention::Cur) && ep.mask().contains(Intention::Done));
+    assert!(
+        ep.mask().contains(Intention::Do),
+        "Do is always legal: a^do may be a_done"
+    );
+}
+
+/// §4.2: `Do` executes π̂'s most probable action; when that is a_done it terminates the top goal
+/// exactly as `Done` would — a subgoal is popped for free, the main goal ends the episode with
+/// the task error and no move cost.
+#[test]
+fn do_with_a_done_terminates_the_top_goal() {
+    let c = Corridor { len: 12 };
+    let cfg = cfg();
+    let mut ep = episode(&c, &cfg);
+    ep.step(&c, &Guide, &cfg, Intention::Sub, Some(1), &mut rng());
+    let out = ep.step(&c, &Guide, &cfg, Intention::Do, None, &mut rng());
+    assert_eq!((ep.state, ep.stack.len(), out.end), (2, 1, None));
+    assert_eq!(out.cost, 0.0, "a subgoal's task error is excluded");
+    let out = ep.step(&c, &Guide, &cfg, Intention::Do, None, &mut rng());
+    assert_eq!(out.end, Some(EpisodeEnd::Done));
+    assert_eq!(out.cost, 7.0, "task error d(2, 9), no Do cost");
+    assert!(out.shaped_cost.abs() < 1e-6, "7 + Φ_end 0 − Φ 7");
+    assert_eq!(ep.counts[Intention::Do.index()], 2);
 }
 
 #[test]
@@ -208,7 +231,7 @@ fn done_on_subgoal_costs_nothing_done_on_main_costs_task_error() {
     assert_eq!(out.cost, 7.0, "task error d(2, 9)");
     assert_eq!(out.end, Some(EpisodeEnd::Done));
     assert!(ep.is_over());
-    assert_eq!(ep.mask(true), Mask(0));
+    assert_eq!(ep.mask(), Mask(0));
     // Φ = 0 after the end: shaped = 7 + 0 − 7.
     assert!(out.shaped_cost.abs() < 1e-6);
 }

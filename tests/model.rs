@@ -110,6 +110,11 @@ fn example_batch() -> (Descs, Descs, Descs) {
     (states, goals, cands)
 }
 
+/// Column of a_done (the last candidate) in each row.
+fn stops(cands: &[Vec<FeatureSet>]) -> Vec<usize> {
+    cands.iter().map(|c| c.len() - 1).collect()
+}
+
 fn refs(v: &[Vec<FeatureSet>]) -> Vec<&[FeatureSet]> {
     v.iter().map(|d| d.as_slice()).collect()
 }
@@ -241,8 +246,8 @@ fn exec_shapes_and_padding_invariance() {
             }
         }
     }
-    let p = vec2(&prob_summary(logits.clone(), 2));
-    assert_eq!(p.len(), 3 * 3);
+    let p = vec2(&prob_summary(logits.clone(), &stops(&cands), 2));
+    assert_eq!(p.len(), 3 * 4);
 
     // A second step from the new belief works and changes it.
     let c2 = DescTensors::from_descs(&refs(&cands), VOCAB, &device);
@@ -337,7 +342,14 @@ fn actor_and_critic_gradients_reach_every_parameter() {
             burn::tensor::Distribution::Normal(0.0, 1.0),
             &device,
         );
-        let input = IntentionInput::from_exec(belief, exec_logits, &prev, cfg.top_k, &device);
+        let input = IntentionInput::from_exec(
+            belief,
+            exec_logits,
+            &vec![1 + t; batch],
+            &prev,
+            cfg.top_k,
+            &device,
+        );
         let (logits, na) = actor.step(input.clone(), sa);
         let (values, nc) = critic.step(input, sc);
         sa = Some(na);
@@ -381,7 +393,8 @@ fn frozen_exec_feeds_trainable_actor() {
     let enc_g = exec.encode(DescTensors::from_descs(&refs(&goals), VOCAB, &plain));
     let c = DescTensors::from_descs(&refs(&cands), VOCAB, &plain);
     let (belief, logits) = exec.step(exec.initial_belief(3), &enc_s, &enc_g, c);
-    let input = IntentionInput::from_exec(belief, logits, &[START; 3], cfg.top_k, &ad);
+    let input =
+        IntentionInput::from_exec(belief, logits, &stops(&cands), &[START; 3], cfg.top_k, &ad);
     let (out, _) = actor.step(input, None);
     let grads = out.sum().backward();
     assert_all_grads(&actor.head, &grads);
@@ -527,8 +540,14 @@ fn actor_probabilities_sum_to_one_over_legal() {
     let batch = 3;
     let belief = Tensor::<2>::ones([batch, 16], &device);
     let exec_logits = Tensor::<2>::zeros([batch, 4], &device);
-    let input =
-        IntentionInput::from_exec(belief, exec_logits, &[START, DO, CUR], cfg.top_k, &device);
+    let input = IntentionInput::from_exec(
+        belief,
+        exec_logits,
+        &[3; 3],
+        &[START, DO, CUR],
+        cfg.top_k,
+        &device,
+    );
     let (logits, _) = actor.step(input, None);
     let legal = vec![
         true, true, true, true, true, //
@@ -573,12 +592,18 @@ fn prob_summary_sorts_pads_and_adds_entropy() {
         TensorData::new(vec![0.0f32, 2.0f32.ln(), NEG_LOGIT, 0.0, 0.0, 0.0], [2, 3]),
         &device,
     );
-    let v = vec2(&prob_summary(logits, 4));
+    // Row 0's a_done is column 1 (the third column is padding), row 1's is column 2.
+    let v = vec2(&prob_summary(logits, &[1, 2], 4));
     let h0 = -(1.0f32 / 3.0 * (1.0f32 / 3.0).ln() + 2.0 / 3.0 * (2.0f32 / 3.0).ln());
-    let expect0 = [2.0 / 3.0, 1.0 / 3.0, 0.0, 0.0, h0];
-    let expect1 = [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.0, 3.0f32.ln()];
-    assert!(close(&v[..5], &expect0, 1e-5), "{v:?}");
-    assert!(close(&v[5..], &expect1, 1e-5), "{v:?}");
+    let expect0 = [2.0 / 3.0, 1.0 / 3.0, 0.0, 0.0, h0, 2.0 / 3.0];
+    let expect1 = [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.0, 3.0f32.ln(), 1.0 / 3.0];
+    assert!(close(&v[..6], &expect0, 1e-5), "{v:?}");
+    assert!(close(&v[6..], &expect1, 1e-5), "{v:?}");
+    // The CPU twin fed to ψθ agrees.
+    let mut sorted = Vec::new();
+    let mut out = [0.0f32; 6];
+    hari::agents::learned::summarise(&[1.0 / 3.0, 2.0 / 3.0], 4, &mut sorted, &mut out);
+    assert!(close(&out, &expect0, 1e-5), "{out:?}");
 }
 
 #[test]
@@ -591,6 +616,7 @@ fn recurrent_state_reset_and_select() {
     let input = IntentionInput::from_exec(
         Tensor::ones([3, 16], &device),
         Tensor::zeros([3, 2], &device),
+        &[1; 3],
         &[START, SUB, DONE],
         cfg.top_k,
         &device,
@@ -626,7 +652,14 @@ fn same_seed_same_model_and_outputs() {
             let enc_g = exec.encode(DescTensors::from_descs(&refs(&goals), VOCAB, &device));
             let c = DescTensors::from_descs(&refs(&cands), VOCAB, &device);
             let (b, l) = exec.step(exec.initial_belief(3), &enc_s, &enc_g, c);
-            let input = IntentionInput::from_exec(b.clone(), l.clone(), &[START; 3], 3, &device);
+            let input = IntentionInput::from_exec(
+                b.clone(),
+                l.clone(),
+                &stops(&cands),
+                &[START; 3],
+                3,
+                &device,
+            );
             let (a, _) = actor.step(input, None);
             (
                 vec2(&exec.init_belief.val().reshape([1, 16])),

@@ -190,10 +190,31 @@ fn dagger_loss_falls_on_a_fixed_batch() {
 
 #[test]
 fn cost_to_go_sums_the_remaining_shaped_costs() {
-    let c = cost_to_go(&[vec![1.0, 2.0, 3.0], vec![0.5]], 3);
+    let (c, boot) = cost_to_go(&[vec![1.0, 2.0, 3.0], vec![0.5]], 3, 0);
     assert_eq!(c[0], vec![6.0, 0.5]);
     assert_eq!(c[1], vec![5.0, 0.0]);
     assert_eq!(c[2], vec![3.0, 0.0]);
+    assert!(
+        boot.iter().flatten().all(|&b| b == 0.0),
+        "Monte-Carlo: no bootstrapping"
+    );
+}
+
+/// n-step targets: the next n shaped costs, plus V_φ(b̄_{t+n}) where the episode still runs.
+#[test]
+fn n_step_cost_to_go_cuts_and_marks_bootstrapped_steps() {
+    let (c, boot) = cost_to_go(&[vec![1.0, 2.0, 3.0, 4.0], vec![0.5, 0.25]], 4, 2);
+    assert_eq!(c[0], vec![3.0, 0.75]);
+    assert_eq!(c[1], vec![5.0, 0.25]);
+    assert_eq!(c[2], vec![7.0, 0.0]);
+    assert_eq!(c[3], vec![4.0, 0.0]);
+    assert_eq!(
+        boot[0],
+        vec![1.0, 0.0],
+        "episode 0 runs at t = 2; episode 1 has ended"
+    );
+    assert_eq!(boot[1], vec![1.0, 0.0]);
+    assert_eq!(boot[2], vec![0.0, 0.0], "t + n = 4 is past the end");
 }
 
 fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec<'a> {
@@ -400,4 +421,72 @@ fn a2c_learns_to_request_subgoals_when_they_pay() {
     eprintln!("cost {c0:.3} → {c1:.3}, Sub {s0:.2} → {s1:.2}");
     assert!(c1 < 0.8 * c0, "mean episode cost {c0:.3} → {c1:.3}");
     assert!(s1 > s0, "Sub requests per episode {s0:.2} → {s1:.2}");
+}
+
+/// The skyline's executor is perfect on subgoals, and ψθ must see it so: while a subgoal is on
+/// top, the view moves along the shortest path and offers no move at the subgoal (only a_done),
+/// and the p_t part of ψθ's input is that certain executor's one-hot (p(a_done) = 1 exactly at
+/// the subgoal); rows of the main goal keep π̂'s own outputs.
+#[test]
+fn skyline_executor_is_certain_and_psi_sees_it() {
+    use hari::agents::learned::{LearnedExec, SkylineExec, feature_width};
+    use hari::framework::{ExecInput, ExecView, ExecutionEnv, ExecutionPolicy};
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let device = BackendKind::Ndarray.device();
+    device.clone().autodiff().seed(12);
+    let hidden = 16;
+    let exec_model =
+        burn::module::Module::valid(&small_exec(w.tokens.len()).init(&device.clone().autodiff()));
+    let mut sky = SkylineExec::learned(LearnedExec::new(exec_model, device, 4));
+    let feats = sky.inner.features.clone();
+    let task = p.tasks(Split::Train).unwrap()[0].clone();
+    let mut rng = Rng::seed_from_u64(1);
+    let house = w.house(task.start.house);
+    let next = house.next_hop(task.start.node, task.goal.node);
+    let desc = w.perceive(task.start, &mut rng);
+    let input = |episode, goal, depth| ExecInput {
+        episode,
+        state_desc: desc,
+        goal_desc: task.goal_desc,
+        state: task.start,
+        goal,
+        goal_changed: true,
+        depth,
+    };
+    // Episode 0 follows a subgoal elsewhere, 1 stands on its subgoal, 2 follows the main goal.
+    let inputs = [
+        input(0, task.goal, 2),
+        input(1, task.start, 2),
+        input(2, task.goal, 1),
+    ];
+    sky.reset(3);
+    let none = ExecView {
+        best_move: None,
+        wants_stop: false,
+        top_prob: 0.0,
+        entropy: 0.0,
+        stop_prob: 0.0,
+    };
+    let mut out = [none; 3];
+    sky.step(w, &inputs, &mut rng, &mut out);
+    assert_eq!(out[0].best_move, Some(next));
+    assert!(!out[0].wants_stop && out[0].top_prob == 1.0 && out[0].entropy == 0.0);
+    assert_eq!(
+        out[1].best_move, None,
+        "at the subgoal the perfect executor only stops"
+    );
+    assert!(out[1].wants_stop && out[1].stop_prob == 1.0);
+    assert!(out[0].stop_prob == 0.0);
+    assert!(out[2].top_prob < 1.0, "the main goal is π̂'s own");
+    let f = feats.borrow();
+    let width = feature_width(hidden, 4);
+    assert_eq!(f.width, width);
+    let summary = |e: usize| f.rows[e * width + hidden..(e + 1) * width].to_vec();
+    assert_eq!(summary(0), vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(summary(1), vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let s2 = summary(2);
+    assert!(s2[0] < 1.0 && s2[4] > 0.0, "π̂'s top-k and entropy: {s2:?}");
+    assert!(s2[5] > 0.0 && s2[5] < 1.0, "π̂'s p(a_done): {s2:?}");
 }

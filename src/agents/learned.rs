@@ -21,9 +21,15 @@ use crate::model::{
     RecurrentState, greedy_masked, sample_masked,
 };
 
-/// Row width of the features π̂ hands to ψθ: b^s_t, the sorted top-k of p_t, and H(p_t).
+/// What a row of [`ExecFeatures`] holds and what `Do` executes. Part of every ψθ run's
+/// configuration, so that runs trained under other semantics are never reused.
+pub const TRAINING_SEMANTICS: &str =
+    "rows: b^s_t, top-k p_t, H(p_t), p_t(a_done); skyline rows one-hot; Do: argmax incl. a_done";
+
+/// Row width of the features π̂ hands to ψθ: b^s_t, the sorted top-k of p_t, H(p_t) and
+/// p_t(a_done).
 pub fn feature_width(hidden: usize, top_k: usize) -> usize {
-    hidden + top_k + 1
+    hidden + top_k + 2
 }
 
 /// Per-episode outputs of the last π̂ step, shared with the intention policy.
@@ -35,11 +41,12 @@ pub struct ExecFeatures {
     pub rows: Vec<f32>,
 }
 
-/// Summary of a probability vector: top-k sorted descending (zero-padded) then the entropy —
-/// the CPU twin of [`crate::model::prob_summary`] (same values; kept on the CPU because π̂'s
-/// probabilities are already there for the view, and `tests/model.rs` checks the tensor one).
+/// Summary of a probability vector over `[moves…, a_done]`: top-k sorted descending
+/// (zero-padded), the entropy, then p(a_done) — the CPU twin of [`crate::model::prob_summary`]
+/// (same values; kept on the CPU because π̂'s probabilities are already there for the view, and
+/// `tests/model.rs` checks the tensor one).
 pub fn summarise(probs: &[f32], top_k: usize, sorted: &mut Vec<f32>, out: &mut [f32]) {
-    debug_assert_eq!(out.len(), top_k + 1);
+    debug_assert_eq!(out.len(), top_k + 2);
     sorted.clear();
     sorted.extend_from_slice(probs);
     sorted.sort_by(|a, b| b.total_cmp(a));
@@ -51,6 +58,17 @@ pub fn summarise(probs: &[f32], top_k: usize, sorted: &mut Vec<f32>, out: &mut [
         .filter(|&&p| p > 0.0)
         .map(|&p| -p * p.ln())
         .sum();
+    out[top_k + 1] = probs.last().copied().unwrap_or(0.0);
+}
+
+/// The summary of a one-hot p_t (a certain executor): top-1 = 1, entropy 0, p(a_done) = `stop`.
+pub fn certain_summary(top_k: usize, stop: bool, out: &mut [f32]) {
+    debug_assert_eq!(out.len(), top_k + 2);
+    out.fill(0.0);
+    if top_k > 0 {
+        out[0] = 1.0;
+    }
+    out[top_k + 1] = if stop { 1.0 } else { 0.0 };
 }
 
 /// Softmax of the first `n` logits into `out`.
@@ -80,6 +98,7 @@ pub fn view_from_probs(probs: &[f32], moves: &[u16]) -> ExecView<u16> {
         wants_stop,
         top_prob: top,
         entropy,
+        stop_prob: probs[n_moves],
     }
 }
 
@@ -238,9 +257,31 @@ impl ExecutionPolicy<World> for LearnedExec {
 }
 
 /// The skyline of Table 1: π̂ whose subgoals are fulfilled perfectly — while a subgoal is on top
-/// of the stack, a^do is the shortest-path move toward it.
+/// of the stack, a^do is the shortest-path move toward it and a_done is chosen at it, with
+/// certainty. When `features` is given (π̂'s outputs shared with ψθ), the p_t part of those rows
+/// is replaced by the perfect executor's one-hot distribution too, so the intention policy sees
+/// the executor it is paired with (b^s_t stays π̂'s).
 pub struct SkylineExec<P> {
     pub inner: P,
+    pub features: Option<(Rc<RefCell<ExecFeatures>>, usize)>,
+}
+
+impl<P> SkylineExec<P> {
+    /// Without shared features (rule-based intention policies read only the view).
+    pub fn new(inner: P) -> Self {
+        SkylineExec {
+            inner,
+            features: None,
+        }
+    }
+}
+
+impl SkylineExec<LearnedExec> {
+    /// Around a learned π̂ whose features (belief size `hidden`, top-k) feed ψθ.
+    pub fn learned(inner: LearnedExec) -> Self {
+        let features = Some((inner.features.clone(), inner.model.hidden));
+        SkylineExec { inner, features }
+    }
 }
 
 impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
@@ -256,14 +297,24 @@ impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
         out: &mut [ExecView<u16>],
     ) {
         self.inner.step(world, inputs, rng, out);
+        let mut feats = self.features.as_ref().map(|(f, d)| (f.borrow_mut(), *d));
         for (inp, v) in inputs.iter().zip(out.iter_mut()) {
             if inp.depth > 1 {
                 let h = world.house(inp.state.house);
-                if inp.state.node == inp.goal.node {
-                    v.wants_stop = true;
+                let arrived = inp.state.node == inp.goal.node;
+                v.best_move = if arrived {
+                    None
                 } else {
-                    v.best_move = Some(h.next_hop(inp.state.node, inp.goal.node));
-                    v.wants_stop = false;
+                    Some(h.next_hop(inp.state.node, inp.goal.node))
+                };
+                v.wants_stop = arrived;
+                v.top_prob = 1.0;
+                v.entropy = 0.0;
+                v.stop_prob = if arrived { 1.0 } else { 0.0 };
+                if let Some((f, d)) = feats.as_mut() {
+                    let w = f.width;
+                    let row = &mut f.rows[inp.episode * w..(inp.episode + 1) * w];
+                    certain_summary(w - *d - 2, arrived, &mut row[*d..]);
                 }
             }
         }

@@ -34,6 +34,7 @@ impl ExecutionPolicy<World> for Oracle {
                 wants_stop: at_goal,
                 top_prob: 1.0,
                 entropy: 0.0,
+                stop_prob: if at_goal { 1.0 } else { 0.0 },
             };
         }
     }
@@ -78,6 +79,7 @@ impl ExecutionPolicy<World> for NoisyOracle {
                     wants_stop: true,
                     top_prob: 1.0,
                     entropy: 0.0,
+                    stop_prob: 1.0,
                 };
                 continue;
             }
@@ -89,6 +91,7 @@ impl ExecutionPolicy<World> for NoisyOracle {
                     wants_stop: true,
                     top_prob: 1.0,
                     entropy: 0.0,
+                    stop_prob: 1.0,
                 };
                 continue;
             }
@@ -108,6 +111,7 @@ impl ExecutionPolicy<World> for NoisyOracle {
                 wants_stop: false,
                 top_prob: top,
                 entropy,
+                stop_prob: 0.0,
             };
         }
     }

@@ -162,7 +162,7 @@ pub struct WorldArgs {
 
 impl WorldArgs {
     fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
-        let preset = Preset::load(&self.preset)?;
+        let preset = load_preset(&self.preset)?;
         let source = WorldSource::parse(&self.world, self.mp3d_dir.clone())?;
         let world = load_world(&preset, &source)?;
         Ok((preset, world))
@@ -248,14 +248,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval(a),
         Command::Pretrain(a) => {
-            let preset = Preset::load(&a.world.preset)?;
+            let preset = load_preset(&a.world.preset)?;
             let p = pipeline(&a.world, &a.run, preset)?;
             p.pretrained()?;
             println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
             Ok(())
         }
         Command::Train(a) => {
-            let mut preset = Preset::load(&a.world.preset)?;
+            let mut preset = load_preset(&a.world.preset)?;
             let v = a.variant.apply(&mut preset)?;
             let p = pipeline(&a.world, &a.run, preset)?;
             let exec = p.pretrained()?;
@@ -275,7 +275,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Experiment(a) => {
-            let preset = Preset::load(&a.world.preset)?;
+            let preset = load_preset(&a.world.preset)?;
             let names: Vec<&str> = match a.name.as_str() {
                 "all" => vec!["main", "stack", "cost"],
                 n @ ("main" | "stack" | "cost") => vec![n],
@@ -477,7 +477,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     } else {
         vec![a.agent.clone()]
     };
-    let mut preset = Preset::load(&a.world.preset)?;
+    let mut preset = load_preset(&a.world.preset)?;
     let variant = a.variant.apply(&mut preset)?;
     for name in &agents {
         make_agent(name, &preset)?;
@@ -525,7 +525,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 None => parse_exec(&a.exec)?,
             };
             if variant.skyline {
-                exec = Box::new(crate::agents::learned::SkylineExec { inner: exec });
+                exec = Box::new(crate::agents::learned::SkylineExec::new(exec));
             }
             let mut policy = make_agent(name, &preset)?;
             // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
@@ -568,4 +568,11 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         write_atomic(&path, |f| f.write_all(&buf))?;
     }
     Ok(())
+}
+
+/// Loads a preset and sizes the CPU thread pool as it says.
+fn load_preset(name: &str) -> anyhow::Result<Preset> {
+    let preset = Preset::load(name)?;
+    crate::model::backend::set_cpu_threads(preset.threads);
+    Ok(preset)
 }

@@ -22,7 +22,8 @@ pub enum Intention {
     Goal = 1,
     /// Request a subgoal (legal only while the stack is not full).
     Sub = 2,
-    /// Execute π̂'s most probable move a^do.
+    /// Execute π̂'s most probable action a^do = argmax_a π̂(a | b^s_t, d^g_t) (§4.2): a move, or
+    /// a_done, which terminates the top goal as `Done` does.
     Do = 3,
     /// Declare the top goal reached and pop it.
     Done = 4,
@@ -221,20 +222,30 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         self.end.is_some()
     }
 
-    /// Legal intentions now; `has_move` says whether π̂ offers a move for `Do`.
+    /// Legal intentions now: all five while the episode runs, except `Sub` on a full stack.
     #[inline]
-    pub fn mask(&self, has_move: bool) -> Mask {
+    pub fn mask(&self) -> Mask {
         if self.end.is_some() {
             return Mask(0);
         }
-        let mut m = Mask::ALL;
         if self.stack.is_full() {
-            m = m.without(Intention::Sub);
+            Mask::ALL.without(Intention::Sub)
+        } else {
+            Mask::ALL
         }
-        if !has_move {
-            m = m.without(Intention::Do);
+    }
+
+    /// Terminates the top goal (`Done`, or `Do` when π̂'s a^do is a_done): pops it; on the main
+    /// goal the episode ends and the task error c(s_t, a_done) is returned.
+    fn terminate_top(&mut self, env: &E) -> f32 {
+        let mut cost = 0.0;
+        if self.stack.len() == 1 {
+            cost = env.task_error(self.state, self.main_goal);
+            self.end = Some(EpisodeEnd::Done);
         }
-        m
+        self.stack.pop();
+        self.goal_changed = true;
+        cost
     }
 
     /// Φ(s_t, g_t): task error for terminating now with the top goal; 0 after the episode.
@@ -263,7 +274,8 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         input
     }
 
-    /// One step of Ē with intention `asked`; `a_do` is π̂'s a^do (used only by `Do`).
+    /// One step of Ē with intention `asked`; `a_do` is π̂'s a^do (used only by `Do`): `Some`
+    /// move, or `None` for a_done.
     ///
     /// Panics if the episode is over or `asked` is not legal (callers mask their choice).
     pub fn step<A: Assistant<E>>(
@@ -280,7 +292,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             "step called on an episode that has ended"
         );
         assert!(
-            self.mask(a_do.is_some()).contains(asked),
+            self.mask().contains(asked),
             "intention {asked:?} is not legal here"
         );
         let phi_before = self.potential(env);
@@ -316,26 +328,22 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
                 self.stack.push(sub, desc, budget);
                 self.goal_changed = true;
             }
-            Intention::Do => {
-                let a = a_do.expect("Do is legal only with a move");
-                self.state = env.transition(self.state, a, rng);
-                self.state_desc = env.perceive(self.state, rng);
-                let top = self.stack.top_mut().expect("running episode");
-                top.do_taken += 1;
-                if top.do_budget.is_some_and(|b| top.do_taken >= b) {
-                    self.stack.pop();
-                    self.goal_changed = true;
-                    auto_pop = true;
+            Intention::Do => match a_do {
+                Some(a) => {
+                    self.state = env.transition(self.state, a, rng);
+                    self.state_desc = env.perceive(self.state, rng);
+                    let top = self.stack.top_mut().expect("running episode");
+                    top.do_taken += 1;
+                    if top.do_budget.is_some_and(|b| top.do_taken >= b) {
+                        self.stack.pop();
+                        self.goal_changed = true;
+                        auto_pop = true;
+                    }
                 }
-            }
-            Intention::Done => {
-                if self.stack.len() == 1 {
-                    cost += env.task_error(self.state, self.main_goal);
-                    self.end = Some(EpisodeEnd::Done);
-                }
-                self.stack.pop();
-                self.goal_changed = true;
-            }
+                // a^do = a_done: executing it costs c(s_t, a_done), the task error (on g₁ only).
+                None => cost = self.terminate_top(env),
+            },
+            Intention::Done => cost += self.terminate_top(env),
         }
         self.counts[asked.index()] += 1;
         self.prev = Some(intention);

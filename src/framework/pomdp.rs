@@ -57,18 +57,22 @@ pub trait Assistant<E: ExecutionEnv> {
     ) -> (E::State, E::Desc);
 }
 
-/// What the intention policy sees of π̂ at one step: the most probable move a^do (what `Do`
-/// executes), whether a_done is π̂'s most probable action, and a fixed-size summary of p_t.
+/// What the intention policy sees of π̂ at one step: its most probable move, whether a_done is
+/// its most probable action overall, and a fixed-size summary of p_t. `Do` executes
+/// a^do_t = argmax_a π̂(a | b^s_t, d^g_t): a_done when `wants_stop` (or there is no move), else
+/// `best_move`.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct ExecView<A> {
-    /// a^do_t = argmax over moves of π̂(a | b^s_t, d^g_t); `None` when there is no move.
+    /// argmax over moves of π̂(a | b^s_t, d^g_t); `None` when there is no move.
     pub best_move: Option<A>,
-    /// π̂'s most probable action overall is a_done (used by the rule-based agents to call `Done`).
+    /// π̂'s most probable action overall is a_done.
     pub wants_stop: bool,
     /// Largest action probability.
     pub top_prob: f32,
     /// Entropy of p_t in nats.
     pub entropy: f32,
+    /// p_t(a_done): how sure π̂ is that it has reached its (top) goal.
+    pub stop_prob: f32,
 }
 
 /// What an execution policy may read about one episode when it updates its belief. Learned

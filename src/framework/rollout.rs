@@ -20,6 +20,8 @@ pub struct IntentionObs {
     /// π̂'s largest action probability and entropy.
     pub top_prob: f32,
     pub entropy: f32,
+    /// π̂'s p_t(a_done).
+    pub stop_prob: f32,
     /// |G_t| and L.
     pub stack_len: usize,
     pub stack_capacity: usize,
@@ -144,6 +146,7 @@ impl<E: ExecutionEnv> Rollout<E> {
                     wants_stop: false,
                     top_prob: 0.0,
                     entropy: 0.0,
+                    stop_prob: 0.0,
                 },
             );
             exec.step(env, &self.inputs, rng, &mut self.views[..m]);
@@ -154,10 +157,11 @@ impl<E: ExecutionEnv> Rollout<E> {
                 self.obs.push(IntentionObs {
                     episode: i,
                     t: ep.t,
-                    mask: ep.mask(v.best_move.is_some()),
+                    mask: ep.mask(),
                     wants_stop: v.wants_stop,
                     top_prob: v.top_prob,
                     entropy: v.entropy,
+                    stop_prob: v.stop_prob,
                     stack_len: ep.stack.len(),
                     stack_capacity: ep.stack.capacity(),
                     prev: ep.prev,
@@ -184,7 +188,15 @@ impl<E: ExecutionEnv> Rollout<E> {
                     assistant,
                     cfg,
                     self.chosen[k],
-                    self.views[k].best_move,
+                    // a^do: π̂'s most probable action, a_done (None) when it would stop.
+                    match self.views[k] {
+                        ExecView {
+                            wants_stop: false,
+                            best_move: Some(m),
+                            ..
+                        } => Some(m),
+                        _ => None,
+                    },
                     rng,
                 );
                 totals[i].0 += out.cost;

@@ -12,6 +12,16 @@ use std::str::FromStr;
 
 use burn::tensor::Device;
 
+/// Sizes the process-wide rayon pool that burn-flex computes on (`0` = one thread per core).
+/// The pool is built once per process: later calls, and calls after burn first used it, keep
+/// the pool that exists (returns `false`).
+pub fn set_cpu_threads(threads: usize) -> bool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .is_ok()
+}
+
 /// CPU backend to run the models on.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub enum BackendKind {

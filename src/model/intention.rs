@@ -2,7 +2,9 @@
 //! time step at a time for a batch of episodes.
 //!
 //! Input at step t: π̂'s belief b^s_t, a fixed-size view of π̂'s action distribution p_t
-//! ([`prob_summary`]: the `top_k` largest probabilities, sorted, zero-padded, then the entropy),
+//! ([`prob_summary`]: the `top_k` largest probabilities, sorted, zero-padded, then the entropy
+//! and the probability of a_done — the one entry of p_t whose identity is the same at every
+//! viewpoint, so ψθ can tell when π̂ believes it has arrived),
 //! and a learned embedding of the previous intention ā_{t−1} (5 intentions + [`START`]).
 //! The actor maps the top LSTM output to logits over {Cur, Goal, Sub, Do, Done}; the critic to a
 //! scalar. Legality masks are applied by [`masked_logits`] & co., never inside the modules.
@@ -55,9 +57,9 @@ pub struct IntentionPolicyConfig {
 }
 
 impl IntentionPolicyConfig {
-    /// Width of [`IntentionInput::features`]: `belief_size + top_k + 1`.
+    /// Width of [`IntentionInput::features`]: `belief_size + top_k + 2`.
     pub fn feature_size(&self) -> usize {
-        self.belief_size + self.top_k + 1
+        self.belief_size + self.top_k + 2
     }
 
     fn init_core(&self, device: &Device) -> IntentionCore {
@@ -231,7 +233,8 @@ impl RecurrentState {
 /// One step's input to ψθ / V_φ.
 #[derive(Clone, Debug)]
 pub struct IntentionInput {
-    /// `[batch, belief_size + top_k + 1]`: `[b^s_t ; top-k of p_t ; H(p_t)]`, detached.
+    /// `[batch, belief_size + top_k + 2]`: `[b^s_t ; top-k of p_t ; H(p_t) ; p_t(a_done)]`,
+    /// detached.
     pub features: Tensor<2>,
     /// `[batch]` ā_{t−1} ∈ 0..=5 ([`START`] at t = 1).
     pub prev_intention: Tensor<1, Int>,
@@ -239,16 +242,21 @@ pub struct IntentionInput {
 
 impl IntentionInput {
     /// Builds the input from π̂'s outputs (on any device; they are detached and moved to
-    /// `device`, the actor's device). `prev_intention[i] ∈ 0..=5`.
+    /// `device`, the actor's device). `prev_intention[i] ∈ 0..=5`; `stop[i]` is the column of
+    /// a_done in row i of `exec_logits`.
     pub fn from_exec(
         belief: Tensor<2>,
         exec_logits: Tensor<2>,
+        stop: &[usize],
         prev_intention: &[usize],
         top_k: usize,
         device: &Device,
     ) -> Self {
         let features = Tensor::cat(
-            vec![belief.detach(), prob_summary(exec_logits.detach(), top_k)],
+            vec![
+                belief.detach(),
+                prob_summary(exec_logits.detach(), stop, top_k),
+            ],
             1,
         )
         .to_device(device);
@@ -287,7 +295,7 @@ impl IntentionCore {
         let [batch, width] = input.features.dims();
         assert_eq!(
             width, self.feature_size,
-            "intention features must be belief_size + top_k + 1"
+            "intention features must be belief_size + top_k + 2"
         );
         let prev = self
             .prev_embed
@@ -359,16 +367,21 @@ fn index_tensor(indices: &[usize], device: &Device) -> Tensor<1, Int> {
     )
 }
 
-/// `[batch, k + 1]`: the k largest probabilities of `softmax(logits)` in decreasing order
-/// (zeros past the number of columns), then the entropy of the distribution. Padding logits
-/// ([`NEG_LOGIT`]) count as probability 0 and add 0 to the entropy.
-pub fn prob_summary(logits: Tensor<2>, k: usize) -> Tensor<2> {
+/// `[batch, k + 2]`: the k largest probabilities of `softmax(logits)` in decreasing order
+/// (zeros past the number of columns), the entropy of the distribution, then the probability in
+/// column `stop[i]` (a_done's). Padding logits ([`NEG_LOGIT`]) count as probability 0 and add 0
+/// to the entropy.
+pub fn prob_summary(logits: Tensor<2>, stop: &[usize], k: usize) -> Tensor<2> {
     let [batch, n] = logits.dims();
+    assert_eq!(stop.len(), batch, "one a_done column per row");
     let device = logits.device();
     let logp = log_softmax(logits, 1);
     let p = logp.clone().exp();
     let entropy = (p.clone() * logp).sum_dim(1).neg();
-    let mut parts = Vec::with_capacity(3);
+    let p_stop = p
+        .clone()
+        .gather(1, index_tensor(stop, &device).reshape([batch, 1]));
+    let mut parts = Vec::with_capacity(4);
     if k > 0 {
         let sorted = p.sort_descending(1);
         let take = k.min(n);
@@ -378,6 +391,7 @@ pub fn prob_summary(logits: Tensor<2>, k: usize) -> Tensor<2> {
         }
     }
     parts.push(entropy);
+    parts.push(p_stop);
     Tensor::cat(parts, 1)
 }
 

@@ -10,8 +10,9 @@
 //!   actor gradient with (V_φ − C_t) for ascent; with costs, descending this loss lowers the
 //!   probability of intentions whose cost-to-go C_t exceeds the critic's estimate.
 //!
-//! C_t = Σ_{j ≥ t} c̃_j is the shaped cost-to-go (undiscounted, horizon H). Losses are averaged
-//! over the live (episode, step) pairs of the batch.
+//! C_t = Σ_{j ≥ t} c̃_j is the shaped cost-to-go (undiscounted, horizon H); with
+//! `bootstrap_steps = n > 0` it is cut after n steps and completed by V_φ(b̄_{t+n}) (detached), the
+//! n-step form of A2C. Losses are averaged over the live (episode, step) pairs of the batch.
 
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -56,6 +57,11 @@ pub struct A2cConfig {
     /// Entropy regularisation weight λ_H (Table 4: 0.001).
     #[config(default = 0.001)]
     pub entropy_weight: f64,
+    /// n of the cost-to-go target: 0 = the appendix's Monte-Carlo C_t = Σ_{j ≥ t} c̃_j; n > 0 =
+    /// the n-step target Σ_{j=t}^{t+n−1} c̃_j + V_φ(b̄_{t+n}) of Mnih et al. (2016), which trades
+    /// the variance of the far future for the critic's bias.
+    #[config(default = 0)]
+    pub bootstrap_steps: usize,
     /// Evaluate (greedy) on the validation splits every this many joint iterations.
     #[config(default = 5000)]
     pub eval_every: usize,
@@ -91,22 +97,36 @@ pub struct ActorCritic {
 /// Per-step arrays of a rollout, padded to the batch: what the A2C losses need.
 pub struct Replay {
     pub steps: Vec<StepInputs>,
-    /// `[t][i]` shaped cost-to-go C_t (0 where the episode has ended).
+    /// `[t][i]` shaped cost summed from t to the end, or over n steps with bootstrapping
+    /// (0 where the episode has ended).
     pub cost_to_go: Vec<Vec<f32>>,
+    /// `[t][i]` 1 where the target adds V_φ(b̄_{t+n}) (the episode still runs at t + n), else 0.
+    pub bootstrap: Vec<Vec<f32>>,
+    /// n (0: Monte-Carlo, no bootstrapping).
+    pub n: usize,
 }
 
-/// Builds the cost-to-go table from the rollout's per-step records.
-pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize) -> Vec<Vec<f32>> {
-    let n = shaped.len();
-    let mut out = vec![vec![0.0f32; n]; steps];
+/// Builds the cost-to-go table from the rollout's per-step shaped costs: `(sums, bootstrap)`,
+/// with `sums[t][i]` = Σ_{j=t}^{t+n−1} c̃_j (n = 0: to the episode's end) and `bootstrap[t][i]` = 1
+/// when episode i is still running at t + n, so that its target adds V_φ(b̄_{t+n}).
+pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize, n: usize) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
+    let m = shaped.len();
+    let mut sums = vec![vec![0.0f32; m]; steps];
+    let mut boot = vec![vec![0.0f32; m]; steps];
     for (i, costs) in shaped.iter().enumerate() {
+        let len = costs.len().min(steps);
         let mut acc = 0.0f32;
-        for t in (0..costs.len().min(steps)).rev() {
-            acc += costs[t];
-            out[t][i] = acc;
+        for t in (0..len).rev() {
+            if n == 0 {
+                acc += costs[t];
+                sums[t][i] = acc;
+            } else {
+                sums[t][i] = costs[t..len.min(t + n)].iter().sum();
+                boot[t][i] = if t + n < len { 1.0 } else { 0.0 };
+            }
         }
     }
-    out
+    (sums, boot)
 }
 
 /// The A2C losses over a replay: (actor loss, critic loss, mean entropy), each `[1]`.
@@ -130,22 +150,16 @@ pub fn losses(
         .map(|s| s.alive.iter().filter(|&&a| a).count())
         .sum();
     let norm = 1.0 / alive_total.max(1) as f32;
-    let mut actor_terms: Vec<Tensor<1>> = Vec::new();
-    let mut critic_terms: Vec<Tensor<1>> = Vec::new();
-    let mut entropy_terms: Vec<Tensor<1>> = Vec::new();
-    for (t, step) in replay.steps.iter().enumerate() {
+    let row = |v: &[f32]| Tensor::<1>::from_data(TensorData::new(v.to_vec(), [v.len()]), device);
+    // Forward through every step first: an n-step target needs V_φ of a later step.
+    let mut values: Vec<Tensor<1>> = Vec::with_capacity(replay.steps.len());
+    let mut actor_out: Vec<(Tensor<1>, Tensor<1>)> = Vec::new();
+    for step in &replay.steps {
         let n = step.alive.len();
         let input = batch_input(step, width, device);
         let (value, st) = ac.critic.step(input.clone(), critic_state.take());
         critic_state = Some(st);
-        let weights: Vec<f32> = step
-            .alive
-            .iter()
-            .map(|&a| if a { norm } else { 0.0 })
-            .collect();
-        let alive = Tensor::<1>::from_data(TensorData::new(weights, [n]), device);
-        let ctg =
-            Tensor::<1>::from_data(TensorData::new(replay.cost_to_go[t].clone(), [n]), device);
+        values.push(value);
         if with_actor {
             let (logits, st) = ac.actor.step(input, actor_state.take());
             actor_state = Some(st);
@@ -153,16 +167,34 @@ pub fn losses(
             let picked: Vec<i64> = step.action.iter().map(|&a| a as i64).collect();
             let actions = Tensor::<1, Int>::from_data(TensorData::new(picked, [n]), device);
             let logp = masked_log_prob(logits.clone(), legal.clone(), actions);
-            let ent = masked_entropy(logits, legal);
-            let advantage = (ctg.clone() - value.clone().detach()) * alive.clone();
+            actor_out.push((logp, masked_entropy(logits, legal)));
+        }
+    }
+    let mut actor_terms: Vec<Tensor<1>> = Vec::new();
+    let mut critic_terms: Vec<Tensor<1>> = Vec::new();
+    let mut entropy_terms: Vec<Tensor<1>> = Vec::new();
+    for (t, step) in replay.steps.iter().enumerate() {
+        let weights: Vec<f32> = step
+            .alive
+            .iter()
+            .map(|&a| if a { norm } else { 0.0 })
+            .collect();
+        let alive = row(&weights);
+        let mut target = row(&replay.cost_to_go[t]);
+        if replay.n > 0 && t + replay.n < values.len() {
+            target = target + values[t + replay.n].clone().detach() * row(&replay.bootstrap[t]);
+        }
+        let value = values[t].clone();
+        if let Some((logp, ent)) = actor_out.get(t) {
+            let advantage = (target.clone() - value.clone().detach()) * alive.clone();
             let bonus = (ent.clone() * alive.clone())
                 .sum()
                 .mul_scalar(entropy_weight as f32);
-            actor_terms.push((advantage * logp).sum() - bonus);
+            actor_terms.push((advantage * logp.clone()).sum() - bonus);
             // The statistic is computed off the graph, so nothing is left un-back-propagated.
-            entropy_terms.push((ent.detach() * alive.clone().detach()).sum());
+            entropy_terms.push((ent.clone().detach() * alive.clone().detach()).sum());
         }
-        let err = value - ctg;
+        let err = value - target;
         critic_terms.push((err.clone() * err * alive).sum().mul_scalar(0.5));
     }
     let sum = |v: Vec<Tensor<1>>| {
@@ -219,7 +251,7 @@ pub enum Exec {
 impl Exec {
     pub fn new(exec: LearnedExec, skyline: bool) -> Self {
         if skyline {
-            Exec::Skyline(SkylineExec { inner: exec })
+            Exec::Skyline(SkylineExec::learned(exec))
         } else {
             Exec::Learned(exec)
         }
@@ -273,8 +305,12 @@ pub fn a2c_step(
         .map(|r| r.steps.iter().map(|s| s.outcome.shaped_cost).collect())
         .collect();
     let steps = std::mem::take(&mut psi.recorded);
+    let n = spec.a2c.bootstrap_steps;
+    let (sums, bootstrap) = cost_to_go(&shaped, steps.len(), n);
     let replay = Replay {
-        cost_to_go: cost_to_go(&shaped, steps.len()),
+        cost_to_go: sums,
+        bootstrap,
+        n,
         steps,
     };
     let (actor_loss, critic_loss, entropy) = losses(

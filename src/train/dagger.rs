@@ -332,7 +332,8 @@ pub fn exec_success(
                 best_move: None,
                 wants_stop: false,
                 top_prob: 0.0,
-                entropy: 0.0
+                entropy: 0.0,
+                stop_prob: 0.0,
             };
             chunk.len()
         ];
