@@ -47,8 +47,8 @@ pub struct Preset {
     /// Episodes stepped together during evaluation.
     #[config(default = 256)]
     pub eval_batch: usize,
-    /// CPU threads of the flex backend's pool; 0 = one per core. Small models run faster on
-    /// one thread (per-operation overhead dominates), paper-size ones on all.
+    /// CPU threads of the flex backend's pool; 0 = one per core. It changes speed, not results;
+    /// 1 suits stages run side by side.
     #[config(default = 0)]
     pub threads: usize,
     /// Mean counts X_a the random baseline matches (Table 1's learned-RL row until tuned).
