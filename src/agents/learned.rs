@@ -37,8 +37,18 @@ pub fn feature_width(hidden: usize, top_k: usize) -> usize {
 pub struct ExecFeatures {
     /// Row width ([`feature_width`]).
     pub width: usize,
+    /// Width of the b^s_t part at the start of each row (π̂'s hidden size).
+    pub belief: usize,
     /// `[n * width]`, row = episode index.
     pub rows: Vec<f32>,
+}
+
+impl ExecFeatures {
+    /// Episode `e`'s row, split into its b^s_t part and its p_t summary.
+    pub fn row_mut(&mut self, e: usize) -> (&mut [f32], &mut [f32]) {
+        let w = self.width;
+        self.rows[e * w..(e + 1) * w].split_at_mut(self.belief)
+    }
 }
 
 /// Summary of a probability vector over `[moves…, a_done]`: top-k sorted descending
@@ -61,9 +71,10 @@ pub fn summarise(probs: &[f32], top_k: usize, sorted: &mut Vec<f32>, out: &mut [
     out[top_k + 1] = probs.last().copied().unwrap_or(0.0);
 }
 
-/// The summary of a one-hot p_t (a certain executor): top-1 = 1, entropy 0, p(a_done) = `stop`.
-pub fn certain_summary(top_k: usize, stop: bool, out: &mut [f32]) {
-    debug_assert_eq!(out.len(), top_k + 2);
+/// The summary (`top_k + 2` entries) of a one-hot p_t, a certain executor's: top-1 = 1, the
+/// rest of the top-k 0, entropy 0, p(a_done) = `stop`.
+pub fn certain_summary(stop: bool, out: &mut [f32]) {
+    let top_k = out.len() - 2;
     out.fill(0.0);
     if top_k > 0 {
         out[0] = 1.0;
@@ -123,7 +134,8 @@ pub struct LearnedExec {
 impl LearnedExec {
     /// `model` must live on a plain (non-autodiff) device; call `.valid()` on a trained one.
     pub fn new(model: ExecModel, device: Device, top_k: usize) -> Self {
-        let width = feature_width(model.hidden, top_k);
+        let belief = model.hidden;
+        let width = feature_width(belief, top_k);
         LearnedExec {
             model,
             device,
@@ -133,6 +145,7 @@ impl LearnedExec {
             belief_row: Vec::new(),
             features: Rc::new(RefCell::new(ExecFeatures {
                 width,
+                belief,
                 rows: Vec::new(),
             })),
             scratch: Vec::new(),
@@ -240,16 +253,15 @@ impl ExecutionPolicy<World> for LearnedExec {
         // Rows of the new belief tensor: this step's inputs only.
         self.belief_row.iter_mut().for_each(|r| *r = None);
         let mut feats = self.features.borrow_mut();
-        let w = feats.width;
         for (k, inp) in inputs.iter().enumerate() {
             self.belief_row[inp.episode] = Some(k);
             let moves = world.house(inp.state.house).neighbours(inp.state.node);
             let real = moves.len() + 1;
             softmax_into(&logit_rows[k * n_cand..k * n_cand + real], &mut self.probs);
             out[k] = view_from_probs(&self.probs, moves);
-            let row = &mut feats.rows[inp.episode * w..(inp.episode + 1) * w];
-            row[..d].copy_from_slice(&belief_rows[k * d..(k + 1) * d]);
-            summarise(&self.probs, self.top_k, &mut self.sorted, &mut row[d..]);
+            let (b, summary) = feats.row_mut(inp.episode);
+            b.copy_from_slice(&belief_rows[k * d..(k + 1) * d]);
+            summarise(&self.probs, self.top_k, &mut self.sorted, summary);
         }
         self.last_belief = Some(belief);
         debug_assert_eq!(m, inputs.len());
@@ -263,7 +275,7 @@ impl ExecutionPolicy<World> for LearnedExec {
 /// the executor it is paired with (b^s_t stays π̂'s).
 pub struct SkylineExec<P> {
     pub inner: P,
-    pub features: Option<(Rc<RefCell<ExecFeatures>>, usize)>,
+    pub features: Option<Rc<RefCell<ExecFeatures>>>,
 }
 
 impl<P> SkylineExec<P> {
@@ -277,9 +289,9 @@ impl<P> SkylineExec<P> {
 }
 
 impl SkylineExec<LearnedExec> {
-    /// Around a learned π̂ whose features (belief size `hidden`, top-k) feed ψθ.
+    /// Around a learned π̂ whose features feed ψθ.
     pub fn learned(inner: LearnedExec) -> Self {
-        let features = Some((inner.features.clone(), inner.model.hidden));
+        let features = Some(inner.features.clone());
         SkylineExec { inner, features }
     }
 }
@@ -297,7 +309,7 @@ impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
         out: &mut [ExecView<u16>],
     ) {
         self.inner.step(world, inputs, rng, out);
-        let mut feats = self.features.as_ref().map(|(f, d)| (f.borrow_mut(), *d));
+        let mut feats = self.features.as_ref().map(|f| f.borrow_mut());
         for (inp, v) in inputs.iter().zip(out.iter_mut()) {
             if inp.depth > 1 {
                 let h = world.house(inp.state.house);
@@ -311,10 +323,8 @@ impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
                 v.top_prob = 1.0;
                 v.entropy = 0.0;
                 v.stop_prob = if arrived { 1.0 } else { 0.0 };
-                if let Some((f, d)) = feats.as_mut() {
-                    let w = f.width;
-                    let row = &mut f.rows[inp.episode * w..(inp.episode + 1) * w];
-                    certain_summary(w - *d - 2, arrived, &mut row[*d..]);
+                if let Some(f) = feats.as_mut() {
+                    certain_summary(arrived, f.row_mut(inp.episode).1);
                 }
             }
         }

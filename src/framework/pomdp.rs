@@ -75,6 +75,19 @@ pub struct ExecView<A> {
     pub stop_prob: f32,
 }
 
+impl<A: Copy> ExecView<A> {
+    /// a^do_t, what `Do` executes: `Some(move)`, or `None` for a_done (π̂'s most probable action
+    /// is to stop, or there is no move).
+    #[inline]
+    pub fn a_do(&self) -> Option<A> {
+        if self.wants_stop {
+            None
+        } else {
+            self.best_move
+        }
+    }
+}
+
 /// What an execution policy may read about one episode when it updates its belief. Learned
 /// policies read only the descriptions; oracles are privileged and also read the true states.
 #[derive(Copy, Clone, Debug)]

@@ -188,15 +188,7 @@ impl<E: ExecutionEnv> Rollout<E> {
                     assistant,
                     cfg,
                     self.chosen[k],
-                    // a^do: π̂'s most probable action, a_done (None) when it would stop.
-                    match self.views[k] {
-                        ExecView {
-                            wants_stop: false,
-                            best_move: Some(m),
-                            ..
-                        } => Some(m),
-                        _ => None,
-                    },
+                    self.views[k].a_do(),
                     rng,
                 );
                 totals[i].0 += out.cost;

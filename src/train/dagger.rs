@@ -385,15 +385,12 @@ pub fn exec_success(
             exec.step(world, &inputs, &mut rng, &mut views[..live.len()]);
             let mut next = Vec::with_capacity(live.len());
             for (k, &i) in live.iter().enumerate() {
-                match views[k].best_move {
-                    Some(m) if !views[k].wants_stop => {
-                        states[i] = HanState {
-                            house: states[i].house,
-                            node: m,
-                        };
-                        next.push(i);
-                    }
-                    _ => {}
+                if let Some(m) = views[k].a_do() {
+                    states[i] = HanState {
+                        house: states[i].house,
+                        node: m,
+                    };
+                    next.push(i);
                 }
             }
             live = next;
