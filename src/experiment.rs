@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use rand::SeedableRng;
 
-use crate::agents::learned::{LearnedExec, LearnedIntention};
+use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention};
 use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
 use crate::agents::uncertainty::{Signal, ThresholdAgent};
 use crate::config::Preset;
@@ -213,11 +213,11 @@ impl Pipeline {
     }
 }
 
-/// An intention policy to evaluate: a ready-made one, or the learned ψθ (greedy), which reads
-/// π̂'s shared outputs and is therefore built per run.
+/// An intention policy to evaluate: a ready-made one, or the learned ψθ with its decoding, which
+/// reads π̂'s shared outputs and is therefore built per run.
 pub enum Agent<'a> {
     Policy(Box<dyn IntentionPolicy>),
-    Learned(&'a IntentionActor),
+    Learned(&'a IntentionActor, Decoding),
 }
 
 /// Runs agents on the frozen π̂. It keeps one π̂ executor per kind (plain and skyline) for all
@@ -256,11 +256,11 @@ impl<'p> Evaluator<'p> {
         };
         let mut psi: Box<dyn IntentionPolicy> = match agent {
             Agent::Policy(psi) => psi,
-            Agent::Learned(actor) => Box::new(LearnedIntention::new(
+            Agent::Learned(actor, decoding) => Box::new(LearnedIntention::new(
                 actor.clone(),
                 p.backend.device(),
                 exec.features(),
-                false,
+                decoding,
             )),
         };
         // Every (agent, split) pair draws from its own stream.
@@ -374,7 +374,7 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     let mut fig_rows: Vec<EvalRow> = Vec::new();
     let mut env_results: Vec<EpisodeResult<World>> = Vec::new();
     for s in Split::VAL {
-        let r = ev.run(&base, s, Agent::Learned(&ours), true)?;
+        let r = ev.run(&base, s, Agent::Learned(&ours, Decoding::Sample), true)?;
         fig_rows.push(EvalRow::from_results("learned_rl", s, &r));
         val_results.extend(r.iter().cloned());
         if s == Split::ValUnseenEnv {
@@ -425,18 +425,23 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
                 Agent::Policy(Box::new(agent)),
             )?);
         }
-        rows.push(ev.row("learned_rl", &base, s, Agent::Learned(&ours))?);
+        for (name, decoding) in [
+            ("learned_rl", Decoding::Sample),
+            ("learned_rl_greedy", Decoding::Greedy),
+        ] {
+            rows.push(ev.row(name, &base, s, Agent::Learned(&ours, decoding))?);
+        }
         rows.push(ev.row(
             "learned_rl_uncooperative",
             &unco,
             s,
-            Agent::Learned(&unco_actor),
+            Agent::Learned(&unco_actor, Decoding::Sample),
         )?);
         rows.push(ev.row(
             "skyline_perfect_subgoals",
             &sky,
             s,
-            Agent::Learned(&sky_actor),
+            Agent::Learned(&sky_actor, Decoding::Sample),
         )?);
     }
     write_csv(&out.join("table1_test_long.csv"), &rows)?;
@@ -599,7 +604,12 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for s in Split::VAL {
-            mine.push(ev.row(&format!("learned_rl_L{l}"), &v, s, Agent::Learned(&actor))?);
+            mine.push(ev.row(
+                &format!("learned_rl_L{l}"),
+                &v,
+                s,
+                Agent::Learned(&actor, Decoding::Sample),
+            )?);
         }
         text.push_str(&format!(
             "{l},{}\n",
@@ -640,7 +650,7 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
                 &format!("learned_rl_cost{c}"),
                 &v,
                 s,
-                Agent::Learned(&actor),
+                Agent::Learned(&actor, Decoding::Sample),
             )?;
             success[k].push(row.success);
             csv.push_str(&format!(

@@ -345,14 +345,25 @@ pub struct StepInputs {
     pub alive: Vec<bool>,
 }
 
+/// How ψθ turns its distribution over intentions into one intention.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Decoding {
+    /// ā_t ~ ψθ(· | b̄_t): the stochastic policy whose expected cost A2C minimises. Training
+    /// rolls out with it, and evaluation reports it by default.
+    Sample,
+    /// The most probable legal intention. Not what A2C optimises: measured at `small`, greedy
+    /// decoding of the cooperative ψθ never asks Goal and loses 10 points on val UnseenStr.
+    Greedy,
+}
+
 /// ψθ acting on π̂'s shared outputs. Runs the LSTM over the whole batch each step (rows of
 /// finished episodes are fed zeros and ignored), exactly as the A2C update replays it.
 pub struct LearnedIntention {
     pub actor: IntentionActor,
     pub device: Device,
     pub features: Rc<RefCell<ExecFeatures>>,
-    /// Sample from ψθ (training) or take its most probable legal intention (evaluation).
-    pub sample: bool,
+    /// Sample from ψθ or take its most probable legal intention.
+    pub decoding: Decoding,
     /// Keep [`StepInputs`] of every step (training).
     pub record: bool,
     pub recorded: Vec<StepInputs>,
@@ -365,13 +376,13 @@ impl LearnedIntention {
         actor: IntentionActor,
         device: Device,
         features: Rc<RefCell<ExecFeatures>>,
-        sample: bool,
+        decoding: Decoding,
     ) -> Self {
         LearnedIntention {
             actor,
             device,
             features,
-            sample,
+            decoding,
             record: false,
             recorded: Vec::new(),
             state: None,
@@ -424,10 +435,9 @@ impl IntentionPolicy for LearnedIntention {
             .actor
             .step(batch_input(&step, w, &self.device), self.state.take());
         self.state = Some(state);
-        let picks = if self.sample {
-            sample_masked(&logits, &step.legal, rng)
-        } else {
-            greedy_masked(&logits, &step.legal)
+        let picks = match self.decoding {
+            Decoding::Sample => sample_masked(&logits, &step.legal, rng),
+            Decoding::Greedy => greedy_masked(&logits, &step.legal),
         };
         for (k, o) in obs.iter().enumerate() {
             let a = Intention::ALL[picks[o.episode]];

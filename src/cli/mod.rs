@@ -6,6 +6,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use rand::SeedableRng;
 
+use crate::agents::learned::Decoding;
 use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use crate::config::Preset;
 use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv, write_trace};
@@ -263,12 +264,17 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let mut ev = crate::experiment::Evaluator::new(&p, &exec);
             let mut rows = Vec::new();
             for s in Split::VAL {
-                rows.push(ev.row(
-                    "learned_rl",
-                    &v,
-                    s,
-                    crate::experiment::Agent::Learned(&actor),
-                )?);
+                for (name, decoding) in [
+                    ("learned_rl", Decoding::Sample),
+                    ("learned_rl_greedy", Decoding::Greedy),
+                ] {
+                    rows.push(ev.row(
+                        name,
+                        &v,
+                        s,
+                        crate::experiment::Agent::Learned(&actor, decoding),
+                    )?);
+                }
             }
             println!("{}", crate::experiment::variant_name(&v));
             print!("{}", table(&rows));

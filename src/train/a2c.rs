@@ -27,7 +27,7 @@ use super::run::{
     MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
 };
 use crate::agents::learned::{
-    ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input,
+    Decoding, ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input,
 };
 use crate::eval::{EvalRow, run_agent};
 use crate::framework::{ExecutionPolicy, IntentionEnvConfig, Rng, Rollout, Task};
@@ -62,7 +62,7 @@ pub struct A2cConfig {
     /// the variance of the far future for the critic's bias.
     #[config(default = 0)]
     pub bootstrap_steps: usize,
-    /// Evaluate (greedy) on the validation splits every this many joint iterations.
+    /// Evaluate (sampling ψθ) on the validation splits every this many joint iterations.
     #[config(default = 5000)]
     pub eval_every: usize,
     /// Validation tasks per split at each evaluation.
@@ -287,7 +287,12 @@ pub fn a2c_step(
 ) -> (ActorCritic, A2cStats) {
     let feats = exec.features();
     let width = feats.borrow().width;
-    let mut psi = LearnedIntention::new(ac.actor.valid(), spec.device.clone(), feats, true);
+    let mut psi = LearnedIntention::new(
+        ac.actor.valid(),
+        spec.device.clone(),
+        feats,
+        Decoding::Sample,
+    );
     psi.record = true;
     let mut rollout = Rollout::default();
     let results = rollout.run(
@@ -362,7 +367,7 @@ pub fn a2c_step(
     (ActorCritic { actor, critic }, stats)
 }
 
-/// Greedy evaluation of ψθ on `tasks`.
+/// Evaluation of ψθ on `tasks`, sampling its intentions as the reported evaluation does.
 pub fn evaluate(
     actor: &IntentionActor,
     exec: &mut Exec,
@@ -371,7 +376,12 @@ pub fn evaluate(
     split: Split,
     agent: &str,
 ) -> EvalRow {
-    let mut psi = LearnedIntention::new(actor.valid(), spec.device.clone(), exec.features(), false);
+    let mut psi = LearnedIntention::new(
+        actor.valid(),
+        spec.device.clone(),
+        exec.features(),
+        Decoding::Sample,
+    );
     let mut rng = Rng::seed_from_u64(spec.seed ^ 0xe7a1);
     let results = run_agent(
         spec.world,
