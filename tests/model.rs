@@ -174,7 +174,16 @@ fn backend_kind_parses() {
         "NdArray".parse::<BackendKind>().unwrap(),
         BackendKind::Ndarray
     );
-    assert!("cuda".parse::<BackendKind>().is_err());
+    // A GPU backend is a cargo feature; a build without it names the feature to enable.
+    #[cfg(not(feature = "cuda"))]
+    assert!(
+        "cuda"
+            .parse::<BackendKind>()
+            .unwrap_err()
+            .to_string()
+            .contains("--features cuda")
+    );
+    assert!("tpu".parse::<BackendKind>().is_err());
     assert_eq!(BackendKind::Flex.to_string(), "flex");
     assert!(BackendKind::Flex.autodiff_device().is_autodiff());
     assert!(!BackendKind::Ndarray.device().is_autodiff());

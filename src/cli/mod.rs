@@ -52,7 +52,7 @@ pub enum Command {
 /// Where runs go and which backend runs the models.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// CPU backend: flex (default) or ndarray.
+    /// Backend: flex (default) or ndarray; wgpu / cuda in a build with that cargo feature.
     #[arg(long, default_value = "flex")]
     pub backend: String,
     /// Folder of run directories (checkpoints, metrics).

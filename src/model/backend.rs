@@ -6,6 +6,11 @@
 //! SIMD), `Device::ndarray()` the deprecated NdArray backend (single-threaded in this crate's
 //! feature set). Autodiff is a device decorator: `device.autodiff()` records gradients for
 //! tensors created on it, `device.without_autodiff()` removes it again.
+//!
+//! The GPU backends are cargo features: `--features wgpu` adds `--backend wgpu`
+//! (`Device::wgpu(DeviceKind::DefaultDevice)`, wgpu's own adapter choice) and `--features cuda`
+//! adds `--backend cuda` (`Device::cuda(0)`). They compile here but were never run on a GPU by
+//! this project; a CPU build refuses their names with the feature to enable.
 
 use std::fmt;
 use std::str::FromStr;
@@ -22,7 +27,7 @@ pub fn set_cpu_threads(threads: usize) -> bool {
         .is_ok()
 }
 
-/// CPU backend to run the models on.
+/// Backend to run the models on.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub enum BackendKind {
     /// `burn-flex` (pure Rust, SIMD, rayon-threaded): `Device::flex()`.
@@ -30,10 +35,16 @@ pub enum BackendKind {
     Flex,
     /// `burn-ndarray` (deprecated in 0.22, single-threaded here): `Device::ndarray()`.
     Ndarray,
+    /// burn-wgpu on wgpu's default adapter (cargo feature `wgpu`).
+    #[cfg(feature = "wgpu")]
+    Wgpu,
+    /// burn-cuda on CUDA device 0 (cargo feature `cuda`).
+    #[cfg(feature = "cuda")]
+    Cuda,
 }
 
 impl BackendKind {
-    /// Every kind, for benches and sweeps.
+    /// The CPU kinds, which every build has: for benches and sweeps.
     pub const ALL: [BackendKind; 2] = [BackendKind::Flex, BackendKind::Ndarray];
 
     /// Plain device (no autodiff): frozen inference, e.g. π̂ while training ψθ.
@@ -42,6 +53,10 @@ impl BackendKind {
         match self {
             BackendKind::Flex => Device::flex(),
             BackendKind::Ndarray => Device::ndarray(),
+            #[cfg(feature = "wgpu")]
+            BackendKind::Wgpu => Device::wgpu(burn::tensor::DeviceKind::DefaultDevice),
+            #[cfg(feature = "cuda")]
+            BackendKind::Cuda => Device::cuda(0),
         }
     }
 
@@ -64,6 +79,10 @@ impl BackendKind {
         match self {
             BackendKind::Flex => "flex",
             BackendKind::Ndarray => "ndarray",
+            #[cfg(feature = "wgpu")]
+            BackendKind::Wgpu => "wgpu",
+            #[cfg(feature = "cuda")]
+            BackendKind::Cuda => "cuda",
         }
     }
 }
@@ -76,8 +95,16 @@ impl fmt::Display for BackendKind {
 
 /// Error of [`BackendKind::from_str`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown backend {0:?} (expected \"flex\" or \"ndarray\")")]
-pub struct UnknownBackend(pub String);
+pub enum UnknownBackend {
+    #[error(
+        "unknown backend {0:?} (expected flex or ndarray, or wgpu / cuda in a build with that cargo feature)"
+    )]
+    Unknown(String),
+    #[error(
+        "backend {0:?} is not in this build: rebuild with `cargo build --release --features {0}`"
+    )]
+    NotBuilt(&'static str),
+}
 
 impl FromStr for BackendKind {
     type Err = UnknownBackend;
@@ -86,7 +113,15 @@ impl FromStr for BackendKind {
         match s.trim().to_ascii_lowercase().as_str() {
             "flex" => Ok(BackendKind::Flex),
             "ndarray" | "nd-array" | "nd_array" => Ok(BackendKind::Ndarray),
-            _ => Err(UnknownBackend(s.to_string())),
+            #[cfg(feature = "wgpu")]
+            "wgpu" => Ok(BackendKind::Wgpu),
+            #[cfg(not(feature = "wgpu"))]
+            "wgpu" => Err(UnknownBackend::NotBuilt("wgpu")),
+            #[cfg(feature = "cuda")]
+            "cuda" => Ok(BackendKind::Cuda),
+            #[cfg(not(feature = "cuda"))]
+            "cuda" => Err(UnknownBackend::NotBuilt("cuda")),
+            _ => Err(UnknownBackend::Unknown(s.to_string())),
         }
     }
 }
