@@ -191,6 +191,30 @@ fn backend_kind_parses() {
 }
 
 #[test]
+fn eval_of_learned_psi_needs_the_learned_exec() {
+    use clap::Parser;
+    // ψθ reads π̂'s belief and p_t: with an oracle executor there is nothing to read.
+    let cli = hari::cli::Cli::try_parse_from([
+        "hari",
+        "eval",
+        "--preset",
+        "tiny",
+        "--agent",
+        "learned_rl",
+        "--exec",
+        "oracle",
+        "--quiet",
+    ])
+    .unwrap();
+    let err = hari::cli::run(cli).unwrap_err().to_string();
+    assert!(err.contains("needs --exec learned"), "{err}");
+    let cli =
+        hari::cli::Cli::try_parse_from(["hari", "eval", "--agent", "learned_rl_sampled"]).unwrap();
+    let err = hari::cli::run(cli).unwrap_err().to_string();
+    assert!(err.contains("unknown agent 'learned_rl_sampled'"), "{err}");
+}
+
+#[test]
 fn desc_batch_pads_and_offsets() {
     let _g = lock();
     let a = [room(3), obj(5, 2, 1), go(11, 4)];

@@ -6,7 +6,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use rand::SeedableRng;
 
-use crate::agents::learned::Decoding;
+use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
 use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use crate::config::Preset;
 use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv, write_trace};
@@ -16,6 +16,7 @@ use crate::han::description::{DescKind, HanDesc};
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::stats::world_stats;
 use crate::han::tasks::{Dataset, Split, write_atomic};
+use crate::train::a2c::Exec;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -223,7 +224,9 @@ pub struct EvalArgs {
     /// A split name, `val`, `test` (default) or `all`.
     #[arg(long, default_value = "test")]
     pub split: String,
-    /// An agent (no_assistance, dense_goal, dense_state, dense_goal_and_state, random_matched) or `all`.
+    /// An agent (no_assistance, dense_goal, dense_state, dense_goal_and_state, random_matched;
+    /// learned_rl or learned_rl_greedy: the trained ψθ, sampled or greedy, trained first if
+    /// needed) or `all` (the rule-based agents).
     #[arg(long, default_value = "all")]
     pub agent: String,
     /// Execution policy: learned (π̂ pre-trained with DAgger for this preset; trained first if
@@ -456,6 +459,16 @@ fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<crate::han::wor
     bail!("--exec {s}: expected learned, oracle or noisy:p")
 }
 
+/// The learned ψθ's names in `hari eval`, with their decoding.
+const LEARNED: [(&str, Decoding); 2] = [
+    ("learned_rl", Decoding::Sample),
+    ("learned_rl_greedy", Decoding::Greedy),
+];
+
+fn learned_decoding(name: &str) -> Option<Decoding> {
+    LEARNED.iter().find(|(n, _)| *n == name).map(|&(_, d)| d)
+}
+
 fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
     if let Some(k) = RuleKind::ALL.into_iter().find(|k| k.name() == name) {
         return Ok(Box::new(RuleAgent { kind: k }));
@@ -466,7 +479,7 @@ fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPo
         ));
     }
     bail!(
-        "unknown agent '{name}': expected one of {} or all",
+        "unknown agent '{name}': expected one of {}, learned_rl, learned_rl_greedy or all",
         AGENTS.join(", ")
     )
 }
@@ -485,17 +498,30 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     };
     let mut preset = load_preset(&a.world.preset)?;
     let variant = a.variant.apply(&mut preset)?;
+    let wants_psi = agents.iter().any(|n| learned_decoding(n).is_some());
     for name in &agents {
-        make_agent(name, &preset)?;
+        if learned_decoding(name).is_none() {
+            make_agent(name, &preset)?;
+        }
+    }
+    if wants_psi && a.exec != "learned" {
+        bail!(
+            "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {})",
+            a.agent,
+            a.exec
+        );
     }
     let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
+    // π̂ (and ψθ, when asked for) for this preset, pre-trained / trained first if needed.
     let learned = if a.exec == "learned" {
         let p = pipeline(&a.world, &a.run, preset.clone())?;
-        Some((
-            p.pretrained()?,
-            p.backend.device(),
-            preset.intent_model.top_k,
-        ))
+        let model = p.pretrained()?;
+        let actor = if wants_psi {
+            Some(p.trained(&model, &variant)?)
+        } else {
+            None
+        };
+        Some((model, p.backend.device(), preset.intent_model.top_k, actor))
     } else {
         parse_exec(&a.exec)?;
         None
@@ -522,18 +548,31 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     for name in &agents {
         for d in &all {
             let tasks = d.framework_tasks(&w.world)?;
-            let mut exec: Box<dyn ExecutionPolicy<crate::han::world::World>> = match &learned {
-                Some((model, device, k)) => Box::new(crate::agents::learned::LearnedExec::new(
-                    model.clone(),
-                    device.clone(),
-                    *k,
-                )),
-                None => parse_exec(&a.exec)?,
+            let (mut exec, mut policy) = match (&learned, learned_decoding(name)) {
+                (Some((model, device, k, actor)), decoding) => {
+                    let exec = Exec::new(
+                        LearnedExec::new(model.clone(), device.clone(), *k),
+                        variant.skyline,
+                    );
+                    let policy: Box<dyn IntentionPolicy> = match (decoding, actor) {
+                        (Some(decoding), Some(actor)) => Box::new(LearnedIntention::new(
+                            actor.clone(),
+                            device.clone(),
+                            exec.features(),
+                            decoding,
+                        )),
+                        _ => make_agent(name, &preset)?,
+                    };
+                    (EvalExec::Learned(Box::new(exec)), policy)
+                }
+                (None, _) => {
+                    let mut exec = parse_exec(&a.exec)?;
+                    if variant.skyline {
+                        exec = Box::new(SkylineExec::new(exec));
+                    }
+                    (EvalExec::Rule(exec), make_agent(name, &preset)?)
+                }
             };
-            if variant.skyline {
-                exec = Box::new(crate::agents::learned::SkylineExec::new(exec));
-            }
-            let mut policy = make_agent(name, &preset)?;
             // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
             let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);
             let results = run_agent(
@@ -541,8 +580,8 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 &assistant,
                 &preset.env,
                 &tasks,
-                &mut exec,
-                &mut policy,
+                exec.as_policy(),
+                &mut *policy,
                 &mut rng,
                 preset.eval_batch,
                 trace.is_some(),
@@ -574,6 +613,21 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         write_atomic(&path, |f| f.write_all(&buf))?;
     }
     Ok(())
+}
+
+/// The executor of one `hari eval` run: the trained π̂ (whose outputs ψθ reads) or a rule one.
+enum EvalExec {
+    Learned(Box<Exec>),
+    Rule(Box<dyn ExecutionPolicy<crate::han::world::World>>),
+}
+
+impl EvalExec {
+    fn as_policy(&mut self) -> &mut dyn ExecutionPolicy<crate::han::world::World> {
+        match self {
+            EvalExec::Learned(e) => e.as_policy(),
+            EvalExec::Rule(e) => &mut **e,
+        }
+    }
 }
 
 /// Loads a preset and sizes the CPU thread pool as it says.
