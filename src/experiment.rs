@@ -270,7 +270,7 @@ impl<'p> Evaluator<'p> {
             &assistant,
             &env,
             &tasks,
-            exec.as_policy(),
+            exec,
             &mut *psi,
             &mut rng,
             p.preset.eval_batch,

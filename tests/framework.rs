@@ -64,13 +64,7 @@ impl ExecutionPolicy<Corridor> for Toward {
     ) {
         for (i, o) in inputs.iter().zip(out) {
             let dir = if i.goal >= i.state { 1 } else { -1 };
-            *o = ExecView {
-                best_move: Some(dir),
-                wants_stop: i.state == i.goal,
-                top_prob: 1.0,
-                entropy: 0.0,
-                stop_prob: if i.state == i.goal { 1.0 } else { 0.0 },
-            };
+            *o = ExecView::certain(Some(dir), i.state == i.goal);
         }
     }
 }

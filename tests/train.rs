@@ -462,14 +462,7 @@ fn skyline_executor_is_certain_and_psi_sees_it() {
         input(2, task.goal, 1),
     ];
     sky.reset(3);
-    let none = ExecView {
-        best_move: None,
-        wants_stop: false,
-        top_prob: 0.0,
-        entropy: 0.0,
-        stop_prob: 0.0,
-    };
-    let mut out = [none; 3];
+    let mut out = [ExecView::default(); 3];
     sky.step(w, &inputs, &mut rng, &mut out);
     assert_eq!(out[0].best_move, Some(next));
     assert!(!out[0].wants_stop && out[0].top_prob == 1.0 && out[0].entropy == 0.0);

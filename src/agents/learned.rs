@@ -314,15 +314,8 @@ impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
             if inp.depth > 1 {
                 let h = world.house(inp.state.house);
                 let arrived = inp.state.node == inp.goal.node;
-                v.best_move = if arrived {
-                    None
-                } else {
-                    Some(h.next_hop(inp.state.node, inp.goal.node))
-                };
-                v.wants_stop = arrived;
-                v.top_prob = 1.0;
-                v.entropy = 0.0;
-                v.stop_prob = if arrived { 1.0 } else { 0.0 };
+                let next = (!arrived).then(|| h.next_hop(inp.state.node, inp.goal.node));
+                *v = ExecView::certain(next, arrived);
                 if let Some(f) = feats.as_mut() {
                     certain_summary(arrived, f.row_mut(inp.episode).1);
                 }

@@ -29,13 +29,7 @@ impl ExecutionPolicy<World> for Oracle {
             } else {
                 Some(h.next_hop(s, g))
             };
-            *o = ExecView {
-                best_move: best_move.filter(|&m| m != s),
-                wants_stop: at_goal,
-                top_prob: 1.0,
-                entropy: 0.0,
-                stop_prob: if at_goal { 1.0 } else { 0.0 },
-            };
+            *o = ExecView::certain(best_move.filter(|&m| m != s), at_goal);
         }
     }
 }
@@ -74,25 +68,13 @@ impl ExecutionPolicy<World> for NoisyOracle {
             let (s, g) = (inp.state.node, inp.goal.node);
             let nbrs = h.neighbours(s);
             if nbrs.is_empty() {
-                *o = ExecView {
-                    best_move: None,
-                    wants_stop: true,
-                    top_prob: 1.0,
-                    entropy: 0.0,
-                    stop_prob: 1.0,
-                };
+                *o = ExecView::certain(None, true);
                 continue;
             }
             let k = nbrs.len() as f32;
             let q = (1.0 - self.p) / k;
             if s == g {
-                *o = ExecView {
-                    best_move: Some(nbrs[rng.random_range(0..nbrs.len())]),
-                    wants_stop: true,
-                    top_prob: 1.0,
-                    entropy: 0.0,
-                    stop_prob: 1.0,
-                };
+                *o = ExecView::certain(Some(nbrs[rng.random_range(0..nbrs.len())]), true);
                 continue;
             }
             let best = h.next_hop(s, g);

@@ -16,6 +16,7 @@ use crate::han::description::{DescKind, HanDesc};
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::stats::world_stats;
 use crate::han::tasks::{Dataset, Split, write_atomic};
+use crate::han::world::World;
 use crate::train::a2c::Exec;
 
 #[derive(Parser, Debug)]
@@ -446,7 +447,7 @@ const AGENTS: [&str; 5] = [
     "random_matched",
 ];
 
-fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<crate::han::world::World>>> {
+fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
     if s == "oracle" {
         return Ok(Box::new(Oracle));
     }
@@ -521,7 +522,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         } else {
             None
         };
-        Some((model, p.backend.device(), preset.intent_model.top_k, actor))
+        Some((model, p.backend.device(), actor))
     } else {
         parse_exec(&a.exec)?;
         None
@@ -544,34 +545,35 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     };
     let assistant = HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?;
     let mut trace = a.trace.as_ref().map(|p| (p.clone(), Vec::<u8>::new()));
+    // One executor for every (agent, split) run, so π̂ encodes each fixed description once; with
+    // π̂, also the outputs it shares with ψθ.
+    let (mut exec, features): (Box<dyn ExecutionPolicy<World>>, _) = match &learned {
+        Some((model, device, _)) => {
+            let k = preset.intent_model.top_k;
+            let exec = Exec::new(
+                LearnedExec::new(model.clone(), device.clone(), k),
+                variant.skyline,
+            );
+            let features = exec.features();
+            (Box::new(exec), Some(features))
+        }
+        None if variant.skyline => (Box::new(SkylineExec::new(parse_exec(&a.exec)?)), None),
+        None => (parse_exec(&a.exec)?, None),
+    };
     let mut rows: Vec<EvalRow> = Vec::new();
     for name in &agents {
         for d in &all {
             let tasks = d.framework_tasks(&w.world)?;
-            let (mut exec, mut policy) = match (&learned, learned_decoding(name)) {
-                (Some((model, device, k, actor)), decoding) => {
-                    let exec = Exec::new(
-                        LearnedExec::new(model.clone(), device.clone(), *k),
-                        variant.skyline,
-                    );
-                    let policy: Box<dyn IntentionPolicy> = match (decoding, actor) {
-                        (Some(decoding), Some(actor)) => Box::new(LearnedIntention::new(
-                            actor.clone(),
-                            device.clone(),
-                            exec.features(),
-                            decoding,
-                        )),
-                        _ => make_agent(name, &preset)?,
-                    };
-                    (EvalExec::Learned(Box::new(exec)), policy)
+            let mut policy: Box<dyn IntentionPolicy> = match (learned_decoding(name), &learned) {
+                (Some(decoding), Some((_, device, Some(actor)))) => {
+                    Box::new(LearnedIntention::new(
+                        actor.clone(),
+                        device.clone(),
+                        features.clone().expect("π̂ shares its outputs"),
+                        decoding,
+                    ))
                 }
-                (None, _) => {
-                    let mut exec = parse_exec(&a.exec)?;
-                    if variant.skyline {
-                        exec = Box::new(SkylineExec::new(exec));
-                    }
-                    (EvalExec::Rule(exec), make_agent(name, &preset)?)
-                }
+                _ => make_agent(name, &preset)?,
             };
             // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
             let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);
@@ -580,7 +582,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 &assistant,
                 &preset.env,
                 &tasks,
-                exec.as_policy(),
+                &mut exec,
                 &mut *policy,
                 &mut rng,
                 preset.eval_batch,
@@ -613,21 +615,6 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         write_atomic(&path, |f| f.write_all(&buf))?;
     }
     Ok(())
-}
-
-/// The executor of one `hari eval` run: the trained π̂ (whose outputs ψθ reads) or a rule one.
-enum EvalExec {
-    Learned(Box<Exec>),
-    Rule(Box<dyn ExecutionPolicy<crate::han::world::World>>),
-}
-
-impl EvalExec {
-    fn as_policy(&mut self) -> &mut dyn ExecutionPolicy<crate::han::world::World> {
-        match self {
-            EvalExec::Learned(e) => e.as_policy(),
-            EvalExec::Rule(e) => &mut **e,
-        }
-    }
 }
 
 /// Loads a preset and sizes the CPU thread pool as it says.

@@ -75,7 +75,33 @@ pub struct ExecView<A> {
     pub stop_prob: f32,
 }
 
+impl<A> Default for ExecView<A> {
+    /// A placeholder for buffers the execution policy fills: no move, nothing known.
+    fn default() -> Self {
+        ExecView {
+            best_move: None,
+            wants_stop: false,
+            top_prob: 0.0,
+            entropy: 0.0,
+            stop_prob: 0.0,
+        }
+    }
+}
+
 impl<A: Copy> ExecView<A> {
+    /// The view of a certain executor, whose p_t is one-hot: on a_done when `stop`, else on
+    /// `best_move`.
+    #[inline]
+    pub fn certain(best_move: Option<A>, stop: bool) -> Self {
+        ExecView {
+            best_move,
+            wants_stop: stop,
+            top_prob: 1.0,
+            entropy: 0.0,
+            stop_prob: if stop { 1.0 } else { 0.0 },
+        }
+    }
+
     /// a^do_t, what `Do` executes: `Some(move)`, or `None` for a_done (π̂'s most probable action
     /// is to stop, or there is no move).
     #[inline]

@@ -20,8 +20,6 @@ pub struct IntentionObs {
     /// π̂'s largest action probability and entropy.
     pub top_prob: f32,
     pub entropy: f32,
-    /// π̂'s p_t(a_done).
-    pub stop_prob: f32,
     /// |G_t| and L.
     pub stack_len: usize,
     pub stack_capacity: usize,
@@ -139,16 +137,7 @@ impl<E: ExecutionEnv> Rollout<E> {
                 self.inputs.push(self.episodes[i].exec_input(i));
             }
             let m = self.live.len();
-            self.views.resize(
-                m,
-                ExecView {
-                    best_move: None,
-                    wants_stop: false,
-                    top_prob: 0.0,
-                    entropy: 0.0,
-                    stop_prob: 0.0,
-                },
-            );
+            self.views.resize(m, ExecView::default());
             exec.step(env, &self.inputs, rng, &mut self.views[..m]);
             self.obs.clear();
             for (k, &i) in self.live.iter().enumerate() {
@@ -161,7 +150,6 @@ impl<E: ExecutionEnv> Rollout<E> {
                     wants_stop: v.wants_stop,
                     top_prob: v.top_prob,
                     entropy: v.entropy,
-                    stop_prob: v.stop_prob,
                     stack_len: ep.stack.len(),
                     stack_capacity: ep.stack.capacity(),
                     prev: ep.prev,

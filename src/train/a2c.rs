@@ -264,11 +264,27 @@ impl Exec {
         }
     }
 
-    pub fn as_policy(&mut self) -> &mut dyn ExecutionPolicy<World> {
+    fn as_policy(&mut self) -> &mut dyn ExecutionPolicy<World> {
         match self {
             Exec::Learned(e) => e,
             Exec::Skyline(s) => s,
         }
+    }
+}
+
+impl ExecutionPolicy<World> for Exec {
+    fn reset(&mut self, n: usize) {
+        self.as_policy().reset(n)
+    }
+
+    fn step(
+        &mut self,
+        world: &World,
+        inputs: &[crate::framework::ExecInput<World>],
+        rng: &mut Rng,
+        out: &mut [crate::framework::ExecView<u16>],
+    ) {
+        self.as_policy().step(world, inputs, rng, out)
     }
 }
 
@@ -300,7 +316,7 @@ pub fn a2c_step(
         &spec.assistant,
         &spec.env,
         tasks,
-        &mut exec.as_policy(),
+        exec,
         &mut psi,
         rng,
         true,
@@ -388,7 +404,7 @@ pub fn evaluate(
         &spec.assistant,
         &spec.env,
         tasks,
-        exec.as_policy(),
+        exec,
         &mut psi,
         &mut rng,
         256,

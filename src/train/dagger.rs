@@ -327,16 +327,7 @@ pub fn exec_success(
             })
             .collect();
         let mut live: Vec<usize> = (0..chunk.len()).collect();
-        let mut views = vec![
-            ExecView {
-                best_move: None,
-                wants_stop: false,
-                top_prob: 0.0,
-                entropy: 0.0,
-                stop_prob: 0.0,
-            };
-            chunk.len()
-        ];
+        let mut views = vec![ExecView::default(); chunk.len()];
         let mut first = true;
         for _ in 0..=max_steps {
             if live.is_empty() {
