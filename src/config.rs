@@ -12,7 +12,7 @@ use burn::config::Config;
 use crate::agents::rules::Budgets;
 use crate::framework::IntentionEnvConfig;
 use crate::han::generator::GeneratorConfig;
-use crate::han::tasks::DatasetConfig;
+use crate::han::tasks::{DatasetConfig, SparseGoal};
 use crate::model::{ExecutionPolicyConfig, IntentionPolicyConfig};
 use crate::train::a2c::A2cConfig;
 use crate::train::dagger::DaggerConfig;
@@ -41,6 +41,11 @@ pub struct Preset {
     /// Intention environment: L, H, costs γ_a, subgoal budget, assistant cooperation.
     #[config(default = "IntentionEnvConfig::new()")]
     pub env: IntentionEnvConfig,
+    /// What the sparse d^g₁ of a task request holds (the agent's reading of "find a ⟨object⟩ in
+    /// the ⟨room⟩"): `target_and_room` (appendix) or `frequent_objects` (§5 read literally).
+    /// π̂'s pre-training does not read it; ψθ's training and every evaluation do.
+    #[config(default = "SparseGoal::TargetAndRoom")]
+    pub sparse_goal: SparseGoal,
     /// l_max: farthest subgoal along the shortest path, in nodes (Table 4: 3).
     #[config(default = 3)]
     pub l_max: u32,

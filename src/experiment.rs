@@ -71,6 +71,11 @@ pub struct Pipeline {
     pub runs: PathBuf,
     pub backend: BackendKind,
     pub quiet: bool,
+    /// Finished stages to reuse before training anything (committed results ship theirs in
+    /// `results/<preset>/stages/`); `None` trains whatever `runs` lacks.
+    pub stages: Option<PathBuf>,
+    /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
+    used: std::cell::RefCell<Vec<RunDir>>,
 }
 
 impl Pipeline {
@@ -90,7 +95,39 @@ impl Pipeline {
             runs,
             backend,
             quiet,
+            stages: None,
+            used: Default::default(),
         })
+    }
+
+    /// Opens the run directory of a stage, filled from [`Pipeline::stages`] when that holds it
+    /// finished.
+    fn stage_dir(&self, stage: &str, cfg: serde_json::Value) -> anyhow::Result<RunDir> {
+        let dir = RunDir::open(&self.runs, stage, &self.preset.name, cfg)?;
+        if let Some(stages) = &self.stages
+            && dir.seed_from(stages)?
+            && !self.quiet
+        {
+            eprintln!(
+                "reusing the committed stage {}",
+                stages.join(dir.path.file_name().unwrap()).display()
+            );
+        }
+        let mut used = self.used.borrow_mut();
+        if !used.iter().any(|d| d.path == dir.path) {
+            used.push(dir.clone());
+        }
+        Ok(dir)
+    }
+
+    /// Copies every finished stage this pipeline used to `out` (what `stages` reads back).
+    pub fn export_stages(&self, out: &Path) -> anyhow::Result<()> {
+        for d in self.used.borrow().iter() {
+            if d.progress()?.done {
+                d.export_to(out)?;
+            }
+        }
+        Ok(())
     }
 
     pub fn dataset(&self, s: Split) -> &Dataset {
@@ -132,6 +169,7 @@ impl Pipeline {
     pub fn pretrain_dir(&self) -> anyhow::Result<RunDir> {
         let cfg = serde_json::json!({
             "stage": "pretrain",
+            "semantics": crate::train::dagger::PRETRAIN_SEMANTICS,
             "world": self.world.stamp,
             "data": self.preset.data,
             "exec_model": self.exec_config(),
@@ -139,7 +177,7 @@ impl Pipeline {
             "seed": self.preset.seed,
             "backend": self.backend.name(),
         });
-        RunDir::open(&self.runs, "pretrain", &self.preset.name, cfg)
+        self.stage_dir("pretrain", cfg)
     }
 
     /// π̂, pre-trained with DAgger (or loaded when that stage finished before).
@@ -180,6 +218,7 @@ impl Pipeline {
             "pretrain": pre.path.file_name().map(|s| s.to_string_lossy().to_string()),
             "env": env,
             "l_max": self.preset.l_max,
+            "sparse_goal": self.preset.sparse_goal,
             "skyline": v.skyline,
             "semantics": crate::agents::learned::TRAINING_SEMANTICS,
             "intent_model": self.preset.intent_model,
@@ -187,7 +226,7 @@ impl Pipeline {
             "seed": self.preset.seed,
             "backend": self.backend.name(),
         });
-        let dir = RunDir::open(&self.runs, "train", &self.preset.name, cfg)?;
+        let dir = self.stage_dir("train", cfg)?;
         if !self.quiet {
             eprintln!("ψθ training ({}): {}", variant_name(v), dir.path.display());
         }
@@ -459,8 +498,15 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     }
     write_text(&out.join("table1_config.txt"), &notes)?;
     if !p.quiet {
-        print!("{}", table(&rows));
-        print!("{notes}");
+        println!(
+            "Table 1 (test success %, mean counts per episode; preset {}):",
+            p.preset.name
+        );
+        print!("{}", paper_table(&rows));
+        println!(
+            "preset, seed, thresholds and budgets: {}",
+            out.join("table1_config.txt").display()
+        );
     }
 
     // Figure 2a: requests per validation split; 2b: share of each request by time step.
@@ -546,6 +592,22 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     Ok(rows)
 }
 
+/// [`paper_shape`] as an aligned text table for the terminal.
+pub fn paper_table(rows: &[EvalRow]) -> String {
+    let mut out = format!(
+        "{:<28} {:>9} {:>9} {:>9} {:>5} {:>5} {:>5} {:>5}\n",
+        "agent", "UnseenStr", "UnseenObj", "UnseenEnv", "Cur", "Goal", "Sub", "Do"
+    );
+    for line in paper_shape(rows).lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        out.push_str(&format!(
+            "{:<28} {:>9} {:>9} {:>9} {:>5} {:>5} {:>5} {:>5}\n",
+            f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7]
+        ));
+    }
+    out
+}
+
 /// Rows in the layout of `../shared/paper/table1_test.csv`: one line per agent, success per test
 /// split, and the mean counts averaged over the three test splits.
 pub fn paper_shape(rows: &[EvalRow]) -> String {
@@ -627,7 +689,7 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
 }
 
 /// The costs of Figure 3.
-pub const COSTS: [f32; 5] = [0.0, 0.01, 0.05, 0.1, 0.2];
+pub const COSTS: [f32; 6] = [0.0, 0.01, 0.05, 0.1, 0.2, 0.5];
 
 /// Figure 3: one cost for Cur, Goal, Sub and Do, varied (validation).
 pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {

@@ -12,7 +12,7 @@ use hari::han::assistant::HanAssistant;
 use hari::han::description::*;
 use hari::han::house::{House, HouseSpec, Object, Room};
 use hari::han::source::{WorldSource, datasets, load_world};
-use hari::han::tasks::{Dataset, Split};
+use hari::han::tasks::{Dataset, SparseGoal, Split};
 use hari::han::world::{HanState, Tokens, World};
 use rand::SeedableRng;
 
@@ -178,6 +178,51 @@ fn at_most_twenty_objects_and_radius_is_exclusive() {
 }
 
 #[test]
+fn sparse_goal_options() {
+    let mut w = World::build(vec![line_house()]).unwrap();
+    let goal = |w: &World| {
+        let mut f = Vec::new();
+        // Target: the stove (object 0) from node 0, beside the lamp, the rug and a rare object.
+        w.features(
+            HanDesc {
+                house: 0,
+                node: 0,
+                kind: DescKind::GoalSparse,
+                extra: 0,
+            },
+            &mut f,
+        );
+        f
+    };
+    let name = |w: &World, n: &str| w.tokens.id(n).unwrap();
+    // Default, the appendix's: goal room's name and the target object, nothing else.
+    assert_eq!(w.sparse_goal, SparseGoal::TargetAndRoom);
+    let f = goal(&w);
+    assert_eq!(f.len(), 2, "{f:?}");
+    assert_eq!(f[0], room_feature(name(&w, "kitchen")));
+    assert_eq!(f[1].name, name(&w, "stove"));
+    // §5 literally: also the frequent objects within 3 m of the goal.
+    w.sparse_goal = SparseGoal::FrequentObjects;
+    let f = goal(&w);
+    assert_eq!(f[0], room_feature(name(&w, "kitchen")));
+    for o in ["stove", "lamp", "rug"] {
+        assert!(f.iter().any(|x| x.name == name(&w, o)), "{o} in {f:?}");
+    }
+    // The dense d^g holds at least as much as either sparse one.
+    let mut dense = Vec::new();
+    w.features(
+        HanDesc {
+            house: 0,
+            node: 0,
+            kind: DescKind::GoalDense,
+            extra: 0,
+        },
+        &mut dense,
+    );
+    assert!(dense.len() >= f.len());
+}
+
+#[test]
 fn world_tokens_and_sparse_goal_target() {
     let w = World::build(vec![line_house()]).unwrap();
     assert_eq!(w.tokens.name(Tokens::ACTION_GO), "ActionGo");
@@ -286,13 +331,16 @@ fn splits_are_disjoint_and_follow_their_rules() {
         assert!(!d.tasks.is_empty(), "{} is empty", d.header.split.name());
         let (lo, hi) = d.header.split.path_range(&preset.data);
         assert!(
-            d.tasks.iter().all(|t| t.path_len >= lo && t.path_len <= hi),
+            d.tasks
+                .iter()
+                .all(|t| t.path_nodes >= lo && t.path_nodes <= hi),
             "{} path lengths",
             d.header.split.name()
         );
         for t in &d.tasks {
             let h = w.world.house(w.world.house_index(&t.house).unwrap());
-            assert_eq!(h.dist(t.start, t.goal), t.path_len);
+            // Lengths count graph nodes, start and goal included (the appendix's unit).
+            assert_eq!(h.dist(t.start, t.goal) + 1, t.path_nodes);
             assert_eq!(h.spec.rooms[h.room_of(t.goal) as usize].name, t.goal_room);
             assert_eq!(h.spec.objects[t.target as usize].name, t.target_object);
         }
@@ -314,14 +362,36 @@ fn splits_are_disjoint_and_follow_their_rules() {
         .collect();
     assert!(houses(Split::Pretrain).is_subset(&pre));
     assert!(houses(Split::Train).is_subset(&seen));
+    // "Seen" means seen by π̂: UnseenStr and UnseenObj lie in the pre-training houses only,
+    // while ψθ also trains in the training-only houses.
     for s in [
         Split::ValUnseenStr,
         Split::ValUnseenObj,
         Split::TestUnseenStr,
         Split::TestUnseenObj,
     ] {
-        assert!(houses(s).is_subset(&seen));
+        assert!(houses(s).is_subset(&pre), "{} outside π̂'s houses", s.name());
     }
+    assert!(
+        houses(Split::Train).iter().any(|h| !pre.contains(h)),
+        "ψθ trains in training-only houses too"
+    );
+    // Evaluation paths: 5–10 nodes (4–9 moves); pre-training 1–10 nodes, start = goal included.
+    assert_eq!(Split::TestUnseenEnv.path_range(&preset.data), (5, 10));
+    assert_eq!(Split::Pretrain.path_range(&preset.data), (1, 10));
+    assert!(
+        get(Split::Pretrain)
+            .tasks
+            .iter()
+            .any(|t| t.start == t.goal && t.path_nodes == 1),
+        "pre-training holds start = goal tasks (π̂ learns to stop at once)"
+    );
+    assert!(
+        [Split::Train, Split::ValUnseenEnv, Split::TestUnseenStr]
+            .iter()
+            .all(|&s| get(s).tasks.iter().all(|t| t.hops() >= 4)),
+        "no training or evaluation task is shorter than 4 moves"
+    );
     for (s, env) in [
         (Split::ValUnseenEnv, &w.partition.val_env),
         (Split::TestUnseenEnv, &w.partition.test_env),
@@ -447,7 +517,7 @@ fn oracle_reaches_every_goal() {
         for (t, r) in d.tasks.iter().zip(&res) {
             assert_eq!(
                 r.counts[Intention::Do.index()],
-                u32::from(t.path_len),
+                u32::from(t.hops()),
                 "oracle takes the shortest path"
             );
         }

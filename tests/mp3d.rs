@@ -215,6 +215,17 @@ fn public_reconstruction_triangulates_and_infers_rooms() {
         "triangulated between the two viewpoints: {:?}",
         toilet.pos
     );
+    // An object seen from one viewpoint lies in the middle of distance bin 2 from it, never on
+    // a bin edge where float rounding would pick the bin.
+    for bed in h.objects.iter().filter(|o| o.name == "bed") {
+        let p = h.pos[2];
+        let d = (0..3)
+            .map(|k| (bed.pos[k] - p[k]).powi(2))
+            .sum::<f32>()
+            .sqrt();
+        assert!((d - 2.5).abs() < 1e-3, "single sighting at {d} m");
+        assert_eq!(hari::han::description::dist_bin(d), 2);
+    }
     let room_of = |v: usize| h.rooms[h.node_room[v] as usize].name.as_str();
     assert_eq!(room_of(0), "bathroom", "a toilet makes a bathroom");
     assert_eq!(room_of(2), "bedroom", "a bed makes a bedroom");

@@ -15,8 +15,8 @@ use hari::han::tasks::{HanTask, Split};
 use hari::model::{BackendKind, ExecutionPolicyConfig};
 use hari::train::a2c::{Exec, TrainSpec, cost_to_go, train};
 use hari::train::dagger::{
-    DaggerConfig, GoalVariant, PretrainSpec, dagger_step, drop_features, goal_variant,
-    oracle_index, pretrain,
+    DaggerConfig, GoalVariant, PretrainSpec, dagger_step, drop_features, goal_features,
+    goal_variant, oracle_index, pretrain,
 };
 use hari::train::run::RunDir;
 use rand::SeedableRng;
@@ -114,6 +114,30 @@ fn goal_variants_follow_the_appendix() {
         let n = near.iter().filter(|&&x| x == v).count();
         assert!((240..360).contains(&n), "{v:?}: {n}/900, expected a third");
     }
+    // "adjacent or equals": start = goal draws the same three variants.
+    let at: Vec<GoalVariant> = (0..300).map(|_| goal_variant(0, &mut rng)).collect();
+    assert!(at.contains(&GoalVariant::NextAction) && at.contains(&GoalVariant::Dense));
+}
+
+#[test]
+fn pretraining_goal_descriptions() {
+    let p = pipeline();
+    let w = &p.world.world;
+    let tasks = resolved(&p, Split::Pretrain);
+    let mut out = Vec::new();
+    // At the goal, the next ground-truth action is the stop.
+    let (house, t) = *tasks.iter().find(|(_, t)| t.start == t.goal).unwrap();
+    goal_features(w, house, t, GoalVariant::NextAction, &mut out);
+    assert_eq!(out.len(), 1);
+    assert_eq!(out[0].name, hari::han::world::Tokens::ACTION_STOP);
+    // The sparse variant is the goal room's name and the target object, as in deployment's
+    // default sparse d^g₁.
+    let (house, t) = *tasks.iter().find(|(_, t)| t.hops() >= 3).unwrap();
+    goal_features(w, house, t, GoalVariant::TargetAndRoom, &mut out);
+    let mut deployed = Vec::new();
+    w.features(t.to_task(house).goal_desc, &mut deployed);
+    assert_eq!(out, deployed);
+    assert_eq!(out.len(), 2);
 }
 
 #[test]
@@ -127,6 +151,10 @@ fn oracle_labels_are_shortest_path_moves() {
             node: t.start,
         };
         let k = oracle_index(w, s, t.goal);
+        if t.start == t.goal {
+            assert_eq!(k, h.neighbours(t.start).len(), "start = goal: stop at once");
+            continue;
+        }
         let next = h.neighbours(t.start)[k];
         assert_eq!(h.dist(next, t.goal) + 1, h.dist(t.start, t.goal));
         assert_eq!(

@@ -63,6 +63,13 @@ pub struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Finished stages to reuse instead of training them (default: `results/<preset>/stages`,
+    /// where `hari experiment` leaves the stages behind its tables, when that folder exists).
+    #[arg(long)]
+    pub stages: Option<PathBuf>,
+    /// Train every stage that `--runs` lacks, ignoring committed stages.
+    #[arg(long)]
+    pub retrain: bool,
 }
 
 #[derive(Args, Debug)]
@@ -146,7 +153,19 @@ fn pipeline(
 ) -> anyhow::Result<crate::experiment::Pipeline> {
     let backend: crate::model::BackendKind = run.backend.parse()?;
     let source = WorldSource::parse(&world.world, world.mp3d_dir.clone())?;
-    crate::experiment::Pipeline::new(preset, &source, run.runs.clone(), backend, run.quiet)
+    let default_stages =
+        crate::experiment::results_dir(Path::new("results"), &preset, &source).join("stages");
+    let mut p =
+        crate::experiment::Pipeline::new(preset, &source, run.runs.clone(), backend, run.quiet)?;
+    p.stages = match (&run.stages, run.retrain) {
+        (_, true) => None,
+        (Some(dir), _) => {
+            anyhow::ensure!(dir.is_dir(), "--stages {}: no such folder", dir.display());
+            Some(dir.clone())
+        }
+        (None, _) => default_stages.is_dir().then_some(default_stages),
+    };
+    Ok(p)
 }
 
 /// Options shared by every command that builds a world.
@@ -301,6 +320,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 };
                 println!("experiment {n}: results in {}", out.display());
             }
+            // The trained stages behind the tables, so that they can be re-evaluated (and
+            // checked) without retraining.
+            p.export_stages(&out.join("stages"))?;
             Ok(())
         }
         Command::World {

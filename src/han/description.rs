@@ -126,8 +126,10 @@ pub enum DescKind {
     StateSparse,
     /// Dense d^g: room name + ≤ 20 nearest objects closer than 3 m.
     GoalDense,
-    /// Sparse d^g: room name + frequent objects of the dense d^g + the task's target object
-    /// (object index in `extra`, `u32::MAX` for none).
+    /// Sparse d^g of a task request (object index of the target in `extra`, `u32::MAX` for
+    /// none): by default the appendix's room name + target object; with
+    /// [`crate::han::tasks::SparseGoal::FrequentObjects`] also the frequent objects of the
+    /// dense d^g.
     GoalSparse,
     /// The Action feature set of the move from `node` to the neighbour `extra` (the assistant's
     /// answer to `Sub` when the agent is adjacent to the subgoal).

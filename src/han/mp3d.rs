@@ -126,7 +126,9 @@ pub struct PublicOptions {
     /// them the other way (only to check the convention against the data).
     pub heading_sign: f64,
     /// Distance (m) along the ray at which an object seen from one viewpoint only is placed; also
-    /// the target of the weak prior that regularises triangulation.
+    /// the target of the weak prior that regularises triangulation. 2.5 m is the middle of
+    /// distance bin 2 ([2, 3) m): at a bin edge (2 m) float rounding picked the bin, so a
+    /// recomputation could move the object to bin 1.
     pub single_sighting_distance: f64,
     /// Rounds of neighbour majority voting on the labels.
     pub smoothing_rounds: usize,
@@ -136,7 +138,7 @@ impl Default for PublicOptions {
     fn default() -> Self {
         PublicOptions {
             heading_sign: 1.0,
-            single_sighting_distance: 2.0,
+            single_sighting_distance: 2.5,
             smoothing_rounds: 3,
         }
     }

@@ -60,7 +60,8 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
         WorldSource::Procedural => {
             let vocab = Vocabulary::builtin();
             let specs = generate_houses(&preset.generator, &vocab, n, preset.seed);
-            let world = World::build(specs).context("procedural world")?;
+            let mut world = World::build(specs).context("procedural world")?;
+            world.sparse_goal = preset.sparse_goal;
             let partition = HousePartition::in_order(&world, &preset.data)?;
             let stamp = serde_json::json!({"source": "procedural", "seed": preset.seed, "generator": preset.generator});
             Ok(LoadedWorld {
@@ -112,8 +113,9 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
                     )
                 }
             };
-            let world = World::build(specs)
+            let mut world = World::build(specs)
                 .with_context(|| format!("Matterport3D world from {}", dir.display()))?;
+            world.sparse_goal = preset.sparse_goal;
             let own = |v: &Vec<&str>| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
             let partition = HousePartition {
                 pretrain: own(&picked[0]),

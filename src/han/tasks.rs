@@ -83,11 +83,14 @@ impl Split {
             })
     }
 
-    /// Path lengths (in hops) of this split's tasks: 1–10 for pre-training, else 5–10.
+    /// Path lengths of this split's tasks in graph nodes (start and goal included, so hops + 1;
+    /// the appendix's unit): 1–10 for pre-training (1 node: start = goal), else 5–10.
     pub fn path_range(self, cfg: &DatasetConfig) -> (u8, u8) {
         match self {
-            Split::Pretrain | Split::PretrainVal => (cfg.pretrain_min_path, cfg.max_path),
-            _ => (cfg.min_path, cfg.max_path),
+            Split::Pretrain | Split::PretrainVal => {
+                (cfg.pretrain_min_path_nodes, cfg.max_path_nodes)
+            }
+            _ => (cfg.min_path_nodes, cfg.max_path_nodes),
         }
     }
 
@@ -148,15 +151,18 @@ pub struct DatasetConfig {
     /// Test UnseenEnv tasks.
     #[config(default = 1777)]
     pub test_unseen_env: usize,
-    /// Shortest path length (hops) of training and evaluation tasks, at least.
+    /// Nodes on the shortest path (start and goal included) of training and evaluation tasks,
+    /// at least (appendix: 5 graph nodes, i.e. 4 moves).
     #[config(default = 5)]
-    pub min_path: u8,
-    /// Shortest path length (hops) of pre-training tasks, at least.
+    pub min_path_nodes: u8,
+    /// Nodes on the shortest path of pre-training tasks, at least (appendix: 1, start = goal:
+    /// π̂ learns to stop at once).
     #[config(default = 1)]
-    pub pretrain_min_path: u8,
-    /// Shortest path length (hops) of every task, at most.
+    pub pretrain_min_path_nodes: u8,
+    /// Nodes on the shortest path of every task, at most (appendix: 10, i.e. 9 moves).
     #[config(default = 10)]
-    pub max_path: u8,
+    pub max_path_nodes: u8,
+
     /// Share of target object types held out for UnseenObj (half validation, half test).
     #[config(default = 0.15)]
     pub unseen_obj_share: f64,
@@ -170,15 +176,18 @@ impl DatasetConfig {
         if self.houses_pretrain == 0 || self.houses_val_env == 0 || self.houses_test_env == 0 {
             return Err("houses_pretrain, houses_val_env and houses_test_env must be ≥ 1".into());
         }
-        if self.min_path == 0 || self.pretrain_min_path == 0 {
-            return Err(
-                "min_path and pretrain_min_path must be ≥ 1 (a task must need a move)".into(),
-            );
-        }
-        if self.min_path > self.max_path || self.pretrain_min_path > self.max_path {
+        if self.min_path_nodes < 2 || self.pretrain_min_path_nodes == 0 {
             return Err(format!(
-                "path range: min_path {} / pretrain_min_path {} exceed max_path {}",
-                self.min_path, self.pretrain_min_path, self.max_path
+                "min_path_nodes = {} / pretrain_min_path_nodes = {}: expected ≥ 2 (a training task needs a move) / ≥ 1 (a path has its start node)",
+                self.min_path_nodes, self.pretrain_min_path_nodes
+            ));
+        }
+        if self.min_path_nodes > self.max_path_nodes
+            || self.pretrain_min_path_nodes > self.max_path_nodes
+        {
+            return Err(format!(
+                "path range: min_path_nodes {} / pretrain_min_path_nodes {} exceed max_path_nodes {}",
+                self.min_path_nodes, self.pretrain_min_path_nodes, self.max_path_nodes
             ));
         }
         for (name, v) in [
@@ -196,6 +205,19 @@ impl DatasetConfig {
     pub fn houses(&self) -> usize {
         self.houses_pretrain + self.houses_train_only + self.houses_val_env + self.houses_test_env
     }
+}
+
+/// The sparse goal description d^g₁ the agent reads from a task request.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SparseGoal {
+    /// The appendix's sparse d^g: the target object's feature set and the goal room's name (the
+    /// variant π̂ is pre-trained on). The default: it reproduces Table 1's dense-goal gain.
+    TargetAndRoom,
+    /// §5 read literally: the dense d^g (room + objects within 3 m) less the objects outside the
+    /// 100 most frequent categories, plus the target. It keeps most of the dense d^g (9.2 of its
+    /// 11.4 feature sets on average in `small`), so Goal adds little.
+    FrequentObjects,
 }
 
 /// The role of each house in the partition.
@@ -246,8 +268,15 @@ pub struct HanTask {
     pub target_object: String,
     /// Room type of the goal.
     pub goal_room: String,
-    /// Shortest-path length from start to goal, in hops.
-    pub path_len: u8,
+    /// Nodes on the shortest path from start to goal, both included (hops + 1).
+    pub path_nodes: u8,
+}
+
+impl HanTask {
+    /// Moves on the shortest path (path_nodes − 1).
+    pub fn hops(&self) -> u8 {
+        self.path_nodes - 1
+    }
 }
 
 impl HanTask {
@@ -278,6 +307,10 @@ pub struct Dataset {
     pub header: DatasetHeader,
     pub tasks: Vec<HanTask>,
 }
+
+/// Version of the dataset file format (2: `path_nodes`, seen-environment splits in pre-training
+/// houses only).
+pub const DATASET_FORMAT: u32 = 2;
 
 /// First line of a dataset file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -363,7 +396,6 @@ pub fn build_datasets(
     let train_only = index(&partition.train_only)?;
     let val_env = index(&partition.val_env)?;
     let test_env = index(&partition.test_env)?;
-    let seen: Vec<u16> = pre.iter().chain(&train_only).copied().collect();
     let goals: HashMap<u16, Vec<Goal>> = pre
         .iter()
         .chain(&train_only)
@@ -372,8 +404,9 @@ pub fn build_datasets(
         .map(|&h| (h, goal_candidates(world, h)))
         .collect();
 
-    // Target types held out for UnseenObj: a share of the categories that are targets in seen houses.
-    let mut cats: Vec<u32> = seen
+    // Target types held out for UnseenObj: a share of the categories that are targets in the
+    // pre-training houses (where the UnseenObj tasks lie).
+    let mut cats: Vec<u32> = pre
         .iter()
         .flat_map(|h| goals[h].iter().map(|g| g.category))
         .collect();
@@ -384,7 +417,7 @@ pub fn build_datasets(
     let val_obj: HashSet<u32> = cats[..n_held / 2].iter().copied().collect();
     let test_obj: HashSet<u32> = cats[n_held / 2..n_held].iter().copied().collect();
 
-    // UnseenStr: every (house, target type, start room) triple is train, val or test.
+    // UnseenStr: every (pre-training house, target type, start room) triple is train, val or test.
     let mut triple_role: HashMap<(u16, u32, u32), Split> = HashMap::new();
     let mut role_of = |key: (u16, u32, u32), rng: &mut Rng| -> Split {
         *triple_role.entry(key).or_insert_with(|| {
@@ -399,12 +432,20 @@ pub fn build_datasets(
         })
     };
 
+    // Task lengths are compared in hops (nodes − 1).
+    let (lo, hi) = (cfg.min_path_nodes - 1, cfg.max_path_nodes - 1);
+    let plo = cfg.pretrain_min_path_nodes - 1;
     let mut pools: HashMap<Split, Vec<Cand>> = HashMap::new();
-    let (lo, hi) = (cfg.min_path, cfg.max_path);
-    let (plo, _) = Split::Pretrain.path_range(cfg);
-    let pre_set: HashSet<u16> = pre.iter().copied().collect();
-    // Pairs are visited in a fixed order (house, goal, start) so the triple roles are reproducible.
-    for &h in seen.iter() {
+    // Seen-environment evaluation (UnseenStr, UnseenObj) lies in π̂'s pre-training houses only:
+    // "seen" means seen by π̂. Training-only houses give ψθ training tasks (§5: ψθ trains in
+    // houses "previously seen as well as unseen during the pre-training phase"), never
+    // evaluation tasks. Pairs are visited in a fixed order (house, goal, start) so the triple
+    // roles are reproducible.
+    for (&h, in_pre) in pre
+        .iter()
+        .map(|h| (h, true))
+        .chain(train_only.iter().map(|h| (h, false)))
+    {
         let house = world.house(h);
         for (gi, g) in goals[&h].iter().enumerate() {
             let held = if val_obj.contains(&g.category) {
@@ -424,23 +465,23 @@ pub fn build_datasets(
                     goal: gi as u32,
                     start: s,
                 };
-                if let Some(split) = held {
-                    if d >= lo {
-                        pools.entry(split).or_default().push(c);
-                    }
-                    continue;
-                }
-                match role_of((h, g.category, house.room_of(s)), &mut rng) {
-                    Split::Train => {
-                        if pre_set.contains(&h) {
-                            pools.entry(Split::Pretrain).or_default().push(c);
+                let mut push = |split: Split| pools.entry(split).or_default().push(c);
+                match (held, in_pre) {
+                    // A held-out type is never a pre-training or training target anywhere.
+                    (Some(split), true) if d >= lo => push(split),
+                    (Some(_), _) => {}
+                    (None, false) if d >= lo => push(Split::Train),
+                    (None, false) => {}
+                    (None, true) => match role_of((h, g.category, house.room_of(s)), &mut rng) {
+                        Split::Train => {
+                            push(Split::Pretrain);
+                            if d >= lo {
+                                push(Split::Train);
+                            }
                         }
-                        if d >= lo {
-                            pools.entry(Split::Train).or_default().push(c);
-                        }
-                    }
-                    split if d >= lo => pools.entry(split).or_default().push(c),
-                    _ => {}
+                        split if d >= lo => push(split),
+                        _ => {}
+                    },
                 }
             }
         }
@@ -513,12 +554,12 @@ pub fn build_datasets(
                     target: g.target,
                     target_object: house.spec.objects[g.target as usize].name.clone(),
                     goal_room: house.spec.rooms[room].name.clone(),
-                    path_len: house.dist(c.start, g.node),
+                    path_nodes: house.dist(c.start, g.node) + 1,
                 }
             })
             .collect();
         let header = DatasetHeader {
-            hari_dataset: 1,
+            hari_dataset: DATASET_FORMAT,
             split,
             seed,
             world: world_name.to_string(),
@@ -586,13 +627,13 @@ impl Dataset {
         let first = first.with_context(|| format!("{}:1: unreadable", path.display()))?;
         let header: DatasetHeader = serde_json::from_str(&first).with_context(|| {
             format!(
-                "{}:1: expected a dataset header {{\"hari_dataset\": 1, \"split\", \"seed\", ...}}",
+                "{}:1: expected a dataset header {{\"hari_dataset\": {DATASET_FORMAT}, \"split\", \"seed\", ...}}",
                 path.display()
             )
         })?;
-        if header.hari_dataset != 1 {
+        if header.hari_dataset != DATASET_FORMAT {
             bail!(
-                "{}:1: hari_dataset = {}: expected format version 1",
+                "{}:1: hari_dataset = {}: expected format version {DATASET_FORMAT} (version 1 counted path lengths in hops and drew seen-environment tasks from training-only houses too: regenerate it with `hari data`)",
                 path.display(),
                 header.hari_dataset
             );
@@ -604,7 +645,7 @@ impl Dataset {
                 continue;
             }
             let t: HanTask = serde_json::from_str(&line).with_context(|| {
-                format!("{}:{}: expected a task {{id, house, start, goal, target, target_object, goal_room, path_len}}", path.display(), i + 2)
+                format!("{}:{}: expected a task {{id, house, start, goal, target, target_object, goal_room, path_nodes}}", path.display(), i + 2)
             })?;
             tasks.push(t);
         }
@@ -648,12 +689,12 @@ impl Dataset {
                     house.spec.objects.len()
                 );
             }
-            if house.dist(t.start, t.goal) != t.path_len {
+            if house.dist(t.start, t.goal).saturating_add(1) != t.path_nodes {
                 bail!(
-                    "{}:{line}: path_len {} but the shortest path is {}",
+                    "{}:{line}: path_nodes {} but the shortest path has {} nodes",
                     path.display(),
-                    t.path_len,
-                    house.dist(t.start, t.goal)
+                    t.path_nodes,
+                    house.dist(t.start, t.goal).saturating_add(1)
                 );
             }
         }

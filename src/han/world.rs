@@ -7,8 +7,10 @@ use serde::{Deserialize, Serialize};
 
 use super::description::{
     DescKind, DescTokens, FeatureSet, FeatureType, HanDesc, HouseDescriptions, relative,
+    room_feature,
 };
 use super::house::{House, HouseSpec, UNREACHABLE};
+use super::tasks::SparseGoal;
 use crate::framework::{ExecutionEnv, Rng};
 
 /// Number of object categories that survive in sparse descriptions (§5).
@@ -77,6 +79,8 @@ pub struct World {
     pub object_tokens: Vec<Vec<u32>>,
     /// Token of every room, per house.
     pub room_tokens: Vec<Vec<u32>>,
+    /// What a sparse d^g holds ([`DescKind::GoalSparse`]); set from the dataset config.
+    pub sparse_goal: SparseGoal,
 }
 
 impl World {
@@ -160,6 +164,7 @@ impl World {
             descriptions,
             object_tokens,
             room_tokens,
+            sparse_goal: SparseGoal::TargetAndRoom,
         })
     }
 
@@ -190,6 +195,9 @@ impl World {
             DescKind::StateDense => out.extend_from_slice(descs.state_dense.row(node)),
             DescKind::StateSparse => out.extend_from_slice(descs.state_sparse.row(node)),
             DescKind::GoalDense => out.extend_from_slice(descs.goal_dense.row(node)),
+            DescKind::GoalSparse if self.sparse_goal == SparseGoal::TargetAndRoom => {
+                self.target_and_room(d.house, d.node, d.extra, out)
+            }
             DescKind::GoalSparse => {
                 let row = descs.goal_sparse.row(node);
                 out.extend_from_slice(&row[..1]);
@@ -210,6 +218,21 @@ impl World {
                 ));
             }
         }
+    }
+
+    /// The appendix's sparse d^g: the goal room's name and the target object `target` seen
+    /// from the goal viewpoint `goal`.
+    pub fn target_and_room(&self, house: u16, goal: u16, target: u32, out: &mut Vec<FeatureSet>) {
+        let h = self.house(house);
+        out.push(room_feature(
+            self.room_tokens[house as usize][h.room_of(goal) as usize],
+        ));
+        out.extend(self.target_feature(HanDesc {
+            house,
+            node: goal,
+            kind: DescKind::GoalSparse,
+            extra: target,
+        }));
     }
 
     /// The target object's feature set in a sparse d^g, seen from the goal viewpoint.

@@ -28,12 +28,18 @@ use super::run::{
 };
 use crate::agents::learned::LearnedExec;
 use crate::framework::{ExecInput, ExecView, ExecutionPolicy as _, Rng};
-use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative, room_feature};
+use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative};
 use crate::han::tasks::HanTask;
 use crate::han::world::{HanState, Tokens, World};
 use crate::model::{
     DescTensors, ExecutionPolicy, ExecutionPolicyConfig, action_cross_entropy_from, argmax_rows,
 };
+
+/// What DAgger's episodes and data are, beside its hyper-parameters. Part of every π̂ run's
+/// configuration, so that a π̂ trained under other rules is never reused (a config hash alone
+/// cannot see a change of code: stale stages reused under an unchanged hash are how committed
+/// tables once disagreed with a fresh run).
+pub const PRETRAIN_SEMANTICS: &str = "datasets v2 (node-counted paths, start = goal tasks); d^g: dense | target+room | next action (stop at the goal)";
 
 /// DAgger hyper-parameters (Table 4 at `paper`).
 #[derive(Config, Debug, PartialEq)]
@@ -74,9 +80,10 @@ pub enum GoalVariant {
     NextAction,
 }
 
-/// Draws the d^g variant of the appendix for a task whose start is `d` hops from its goal.
-pub fn goal_variant(d: u8, rng: &mut Rng) -> GoalVariant {
-    if d == 1 {
+/// Draws the d^g variant of the appendix for a task whose start is `hops` moves from its goal
+/// ("if g₁ is not adjacent or equals to s₁": one third each when it is).
+pub fn goal_variant(hops: u8, rng: &mut Rng) -> GoalVariant {
+    if hops <= 1 {
         [
             GoalVariant::Dense,
             GoalVariant::TargetAndRoom,
@@ -109,17 +116,17 @@ pub fn goal_features(
             },
             out,
         ),
-        GoalVariant::TargetAndRoom => {
-            let room = world.room_tokens[house as usize][h.room_of(task.goal) as usize];
-            out.push(room_feature(room));
-            let name = world.object_tokens[house as usize][task.target as usize];
-            out.push(relative(
-                name,
-                FeatureType::Object,
-                h.pos(task.goal),
-                h.spec.objects[task.target as usize].pos,
-            ));
-        }
+        GoalVariant::TargetAndRoom => world.target_and_room(house, task.goal, task.target, out),
+        // At the goal itself the next ground-truth action is the stop.
+        GoalVariant::NextAction if task.start == task.goal => out.push(
+            *world
+                .candidates(HanState {
+                    house,
+                    node: task.start,
+                })
+                .last()
+                .unwrap(),
+        ),
         GoalVariant::NextAction => {
             let next = h.next_hop(task.start, task.goal);
             out.push(relative(
@@ -185,7 +192,7 @@ pub fn dagger_step(
     let vocab = model.vocab_size;
     let mut goal_bufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
     for (buf, &(house, task)) in goal_bufs.iter_mut().zip(tasks) {
-        let v = goal_variant(task.path_len, rng);
+        let v = goal_variant(task.hops(), rng);
         goal_features(world, house, task, v, buf);
     }
     let refs: Vec<&[FeatureSet]> = goal_bufs.iter().map(Vec::as_slice).collect();

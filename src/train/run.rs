@@ -24,6 +24,10 @@ pub struct RunDir {
     pub config: serde_json::Value,
 }
 
+/// The files of a finished stage that reusing it needs (π̂: `model.bpk`; ψθ: `actor.bpk`),
+/// besides `progress.json`.
+const STAGE_FILES: [&str; 4] = ["config.json", "metrics.csv", "model.bpk", "actor.bpk"];
+
 /// Progress of a stage, written with every checkpoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
@@ -53,6 +57,52 @@ impl RunDir {
             })?;
         }
         Ok(RunDir { path, config })
+    }
+
+    /// Fills this directory from the finished stage of the same name under `stages` (committed
+    /// results ship their trained stages, so a fresh clone re-evaluates them instead of
+    /// retraining). Does nothing when this directory already finished or `stages` holds no
+    /// finished copy. Returns whether it copied.
+    pub fn seed_from(&self, stages: &Path) -> anyhow::Result<bool> {
+        let name = self.path.file_name().expect("a run directory has a name");
+        let src = stages.join(name);
+        let finished = |d: &Path| {
+            std::fs::read_to_string(d.join("progress.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<Progress>(&t).ok())
+                .is_some_and(|p| p.done)
+        };
+        if finished(&self.path) || !finished(&src) {
+            return Ok(false);
+        }
+        for f in STAGE_FILES {
+            let from = src.join(f);
+            if from.exists() {
+                let bytes = std::fs::read(&from)
+                    .with_context(|| format!("cannot read {}", from.display()))?;
+                write_atomic(&self.path.join(f), |w| w.write_all(&bytes))?;
+            }
+        }
+        // Progress last: a copy interrupted before it is an unfinished stage, not a broken one.
+        let bytes = std::fs::read(src.join("progress.json"))?;
+        write_atomic(&self.file("progress.json"), |w| w.write_all(&bytes))?;
+        Ok(true)
+    }
+
+    /// Copies what a finished stage needs to be reused (its final parameters, config, metrics
+    /// and progress; no checkpoints or optimiser state) to `stages/<name>/`.
+    pub fn export_to(&self, stages: &Path) -> anyhow::Result<()> {
+        let name = self.path.file_name().expect("a run directory has a name");
+        let dst = stages.join(name);
+        for f in STAGE_FILES.iter().chain(&["progress.json"]) {
+            let from = self.path.join(f);
+            if from.exists() {
+                let bytes = std::fs::read(&from)
+                    .with_context(|| format!("cannot read {}", from.display()))?;
+                write_atomic(&dst.join(f), |w| w.write_all(&bytes))?;
+            }
+        }
+        Ok(())
     }
 
     pub fn file(&self, name: &str) -> PathBuf {
