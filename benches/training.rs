@@ -60,13 +60,16 @@ fn main() {
         .collect();
     let mut rng = hari::framework::Rng::seed_from_u64(1);
     let dcfg = p.preset.dagger.clone();
+    let assistant = hari::han::assistant::HanAssistant::new(p.preset.l_max).unwrap();
     let (mut samples, mut secs) = (0usize, 0.0f64);
     for i in 0..iters {
         let batch: Vec<_> = (0..dcfg.batch_size)
             .map(|_| pre[rng.random_range(0..pre.len())])
             .collect();
         let t = Instant::now();
-        let (m, s) = dagger_step(model, &mut optim, &dcfg, world, &batch, 0.5, &ad, &mut rng);
+        let (m, s) = dagger_step(
+            model, &mut optim, &dcfg, world, &assistant, &batch, 0.5, &ad, &mut rng,
+        );
         model = m;
         if i > 0 {
             samples += s.states;

@@ -185,6 +185,7 @@ impl Pipeline {
         let dir = self.pretrain_dir()?;
         let spec = PretrainSpec {
             world: &self.world.world,
+            assistant: HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?,
             train: self.resolved(Split::Pretrain)?,
             val: self.resolved(Split::PretrainVal)?,
             model: self.exec_config(),
@@ -207,6 +208,7 @@ impl Pipeline {
             self.backend.device(),
             self.preset.intent_model.top_k,
         )
+        .with_stack_context(self.preset.intent_model.stack_context)
     }
 
     /// ψθ trained in `v` (or loaded).

@@ -9,6 +9,7 @@ use burn::optim::AdamConfig;
 use hari::config::Preset;
 use hari::experiment::{Pipeline, Variant};
 use hari::framework::Rng;
+use hari::han::assistant::HanAssistant;
 use hari::han::description::{DescKind, FeatureSet, HanDesc};
 use hari::han::source::WorldSource;
 use hari::han::tasks::{HanTask, Split};
@@ -141,6 +142,50 @@ fn pretraining_goal_descriptions() {
 }
 
 #[test]
+fn pretraining_events_add_labelled_steps_without_moves() {
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let device = BackendKind::Ndarray.device();
+    let ad = device.clone().autodiff();
+    ad.seed(3);
+    let assistant = HanAssistant::new(3).unwrap();
+    let batch: Vec<_> = resolved(&p, Split::Pretrain)
+        .into_iter()
+        .filter(|(_, t)| t.hops() >= 3)
+        .take(8)
+        .collect();
+    let moves: usize = batch.iter().map(|(_, t)| usize::from(t.hops()) + 1).sum();
+    let run = |event_prob: f64| {
+        let mut model = small_exec(w.tokens.len()).init(&ad);
+        let mut optim = AdamConfig::new().init();
+        let cfg = DaggerConfig::new()
+            .with_event_prob(event_prob)
+            .with_max_events(3);
+        let mut rng = Rng::seed_from_u64(7);
+        let (m, s) = dagger_step(
+            model, &mut optim, &cfg, w, &assistant, &batch, 1.0, &ad, &mut rng,
+        );
+        model = m;
+        let _ = model;
+        s
+    };
+    // Plain DAgger under π*: every labelled state is a move or the final stop.
+    assert_eq!(run(0.0).states, moves);
+    // Every step an event until three were spent: three more labelled states per episode, plus
+    // one stop per subgoal reached (π* reaches every subgoal, which then pops).
+    let s = run(1.0).states;
+    assert!(
+        (moves + 3 * batch.len()..=moves + 4 * batch.len()).contains(&s),
+        "{s} labelled states for {moves} moves"
+    );
+    assert!(
+        s > moves + 3 * batch.len(),
+        "some Sub events were drawn and popped"
+    );
+}
+
+#[test]
 fn oracle_labels_are_shortest_path_moves() {
     let p = pipeline();
     let w = &p.world.world;
@@ -185,13 +230,16 @@ fn dagger_loss_falls_on_a_fixed_batch() {
     let cfg = DaggerConfig::new()
         .with_learning_rate(3e-3)
         .with_max_steps(15);
+    let assistant = HanAssistant::new(3).unwrap();
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(8).collect();
     let mut losses = Vec::new();
     for it in 0..100 {
-        // β = 1: pure oracle roll-outs, so the batch's states are the same every time.
-        let _ = it;
-        let mut rng = Rng::seed_from_u64(7);
-        let (m, s) = dagger_step(model, &mut optim, &cfg, w, &batch, 1.0, &ad, &mut rng);
+        // β = 1: pure oracle roll-outs, so the batch's states are the same every time (the
+        // d^g variants and dropped d^s features vary, as in pre-training).
+        let mut rng = Rng::seed_from_u64(7 + it);
+        let (m, s) = dagger_step(
+            model, &mut optim, &cfg, w, &assistant, &batch, 1.0, &ad, &mut rng,
+        );
         model = m;
         losses.push(s.loss);
     }
@@ -248,6 +296,7 @@ fn n_step_cost_to_go_cuts_and_marks_bootstrapped_steps() {
 fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec<'a> {
     PretrainSpec {
         world: &p.world.world,
+        assistant: HanAssistant::new(p.preset.l_max).unwrap(),
         train: resolved(p, Split::Pretrain),
         val: resolved(p, Split::PretrainVal)
             .into_iter()
@@ -510,4 +559,69 @@ fn skyline_executor_is_certain_and_psi_sees_it() {
     let s2 = summary(2);
     assert!(s2[0] < 1.0 && s2[4] > 0.0, "π̂'s top-k and entropy: {s2:?}");
     assert!(s2[5] > 0.0 && s2[5] < 1.0, "π̂'s p(a_done): {s2:?}");
+}
+
+/// The optional stack context ψθ reads after π̂'s outputs: |G_t| − 1 and the kind of the top
+/// goal's d^g; the skyline's certain p_t summary leaves it alone.
+#[test]
+fn stack_context_follows_the_goal_stack() {
+    use hari::agents::learned::{LearnedExec, STACK_CONTEXT, SkylineExec, feature_width};
+    use hari::framework::{ExecInput, ExecView, ExecutionEnv, ExecutionPolicy};
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let device = BackendKind::Ndarray.device();
+    device.clone().autodiff().seed(12);
+    let hidden = 16;
+    let exec_model =
+        burn::module::Module::valid(&small_exec(w.tokens.len()).init(&device.clone().autodiff()));
+    let exec = LearnedExec::new(exec_model, device, 4).with_stack_context(true);
+    let mut sky = SkylineExec::learned(exec);
+    let feats = sky.inner.features.clone();
+    let task = p.tasks(Split::Train).unwrap()[0].clone();
+    let mut rng = Rng::seed_from_u64(1);
+    let desc = w.perceive(task.start, &mut rng);
+    let next = w
+        .house(task.start.house)
+        .next_hop(task.start.node, task.goal.node);
+    let goal_desc = |kind, extra| HanDesc {
+        kind,
+        extra,
+        ..task.goal_desc
+    };
+    let input = |episode, goal_desc, depth| ExecInput {
+        episode,
+        state_desc: desc,
+        goal_desc,
+        state: task.start,
+        goal: task.goal,
+        goal_changed: true,
+        depth,
+    };
+    // The request's sparse d^g on the main goal; a dense d^g (Goal answered); a next action
+    // on a subgoal (Sub answered next to it).
+    let inputs = [
+        input(0, task.goal_desc, 1),
+        input(1, goal_desc(DescKind::GoalDense, 0), 1),
+        input(2, goal_desc(DescKind::NextAction, u32::from(next)), 2),
+    ];
+    sky.reset(3);
+    let mut out = [ExecView::default(); 3];
+    sky.step(w, &inputs, &mut rng, &mut out);
+    let f = feats.borrow();
+    let width = feature_width(hidden, 4) + STACK_CONTEXT;
+    assert_eq!(f.width, width);
+    let context = |e: usize| f.rows[(e + 1) * width - STACK_CONTEXT..(e + 1) * width].to_vec();
+    assert_eq!(context(0), vec![0.0, 1.0, 0.0, 0.0]);
+    assert_eq!(context(1), vec![0.0, 0.0, 1.0, 0.0]);
+    assert_eq!(context(2), vec![1.0, 0.0, 0.0, 1.0]);
+    // The skyline's one-hot p_t summary sits before the context.
+    let summary = f.rows[2 * width + hidden..3 * width - STACK_CONTEXT].to_vec();
+    assert_eq!(summary, vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    // ψθ's input width follows the option.
+    let mut cfg = p.preset.intent_model.clone();
+    cfg.belief_size = hidden;
+    cfg.top_k = 4;
+    cfg.stack_context = true;
+    assert_eq!(cfg.feature_size(), width);
 }

@@ -14,7 +14,7 @@ use burn::tensor::{Device, Int, Tensor, TensorData, s};
 use crate::framework::{
     ExecInput, ExecView, ExecutionPolicy, Intention, IntentionObs, IntentionPolicy, Rng,
 };
-use crate::han::description::{FeatureSet, HanDesc};
+use crate::han::description::{DescKind, FeatureSet, HanDesc};
 use crate::han::world::World;
 use crate::model::{
     DescTensors, Encoded, ExecutionPolicy as ExecModel, IntentionActor, IntentionInput,
@@ -27,9 +27,25 @@ pub const TRAINING_SEMANTICS: &str =
     "rows: b^s_t, top-k p_t, H(p_t), p_t(a_done); skyline rows one-hot; Do: argmax incl. a_done";
 
 /// Row width of the features π̂ hands to ψθ: b^s_t, the sorted top-k of p_t, H(p_t) and
-/// p_t(a_done).
+/// p_t(a_done) (then [`STACK_CONTEXT`] entries when the stack context is on).
 pub fn feature_width(hidden: usize, top_k: usize) -> usize {
     hidden + top_k + 2
+}
+
+/// Entries of the optional stack context at the end of a feature row: |G_t| − 1, then a
+/// one-hot of the top goal's d^g kind (the request's sparse one, a dense one, a next action).
+pub const STACK_CONTEXT: usize = 4;
+
+/// The stack context of one π̂ input (see [`STACK_CONTEXT`]).
+fn stack_context(inp: &ExecInput<World>, out: &mut [f32]) {
+    out.fill(0.0);
+    out[0] = inp.depth.saturating_sub(1) as f32;
+    let kind = match inp.goal_desc.kind {
+        DescKind::GoalDense => 2,
+        DescKind::NextAction => 3,
+        _ => 1,
+    };
+    out[kind] = 1.0;
 }
 
 /// Per-episode outputs of the last π̂ step, shared with the intention policy.
@@ -39,15 +55,24 @@ pub struct ExecFeatures {
     pub width: usize,
     /// Width of the b^s_t part at the start of each row (π̂'s hidden size).
     pub belief: usize,
+    /// Width of the stack context at the end of each row (0 or [`STACK_CONTEXT`]).
+    pub context: usize,
     /// `[n * width]`, row = episode index.
     pub rows: Vec<f32>,
 }
 
 impl ExecFeatures {
-    /// Episode `e`'s row, split into its b^s_t part and its p_t summary.
+    /// Episode `e`'s row, split into its b^s_t part and its p_t summary (the stack context,
+    /// when on, is [`ExecFeatures::context_mut`]).
     pub fn row_mut(&mut self, e: usize) -> (&mut [f32], &mut [f32]) {
-        let w = self.width;
-        self.rows[e * w..(e + 1) * w].split_at_mut(self.belief)
+        let (w, c) = (self.width, self.context);
+        self.rows[e * w..(e + 1) * w - c].split_at_mut(self.belief)
+    }
+
+    /// Episode `e`'s stack context (empty when off).
+    pub fn context_mut(&mut self, e: usize) -> &mut [f32] {
+        let (w, c) = (self.width, self.context);
+        &mut self.rows[(e + 1) * w - c..(e + 1) * w]
     }
 }
 
@@ -146,12 +171,23 @@ impl LearnedExec {
             features: Rc::new(RefCell::new(ExecFeatures {
                 width,
                 belief,
+                context: 0,
                 rows: Vec::new(),
             })),
             scratch: Vec::new(),
             probs: Vec::new(),
             sorted: Vec::new(),
         }
+    }
+
+    /// Appends the stack context ([`STACK_CONTEXT`]) to every feature row ψθ reads.
+    pub fn with_stack_context(self, on: bool) -> Self {
+        {
+            let mut f = self.features.borrow_mut();
+            f.context = if on { STACK_CONTEXT } else { 0 };
+            f.width = feature_width(f.belief, self.top_k) + f.context;
+        }
+        self
     }
 
     /// The encoding of `d`, computed once. Each description is encoded alone (batch of one, no
@@ -262,6 +298,7 @@ impl ExecutionPolicy<World> for LearnedExec {
             let (b, summary) = feats.row_mut(inp.episode);
             b.copy_from_slice(&belief_rows[k * d..(k + 1) * d]);
             summarise(&self.probs, self.top_k, &mut self.sorted, summary);
+            stack_context(inp, feats.context_mut(inp.episode));
         }
         self.last_belief = Some(belief);
         debug_assert_eq!(m, inputs.len());

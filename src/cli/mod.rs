@@ -573,7 +573,8 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         Some((model, device, _)) => {
             let k = preset.intent_model.top_k;
             let exec = Exec::new(
-                LearnedExec::new(model.clone(), device.clone(), k),
+                LearnedExec::new(model.clone(), device.clone(), k)
+                    .with_stack_context(preset.intent_model.stack_context),
                 variant.skyline,
             );
             let features = exec.features();

@@ -54,12 +54,24 @@ pub struct IntentionPolicyConfig {
     /// Number of intentions (Cur, Goal, Sub, Do, Done).
     #[config(default = 5)]
     pub n_intentions: usize,
+    /// Also feed the stack context: |G_t| − 1 and the kind of the top goal's d^g (request,
+    /// dense, next action). Not in the paper, whose ψθ cannot see the stack although the
+    /// shaping potential Φ jumps on every push and pop (a deviation, see README).
+    #[config(default = false)]
+    pub stack_context: bool,
 }
 
 impl IntentionPolicyConfig {
-    /// Width of [`IntentionInput::features`]: `belief_size + top_k + 2`.
+    /// Width of [`IntentionInput::features`]: `belief_size + top_k + 2` (+ the stack context).
     pub fn feature_size(&self) -> usize {
-        self.belief_size + self.top_k + 2
+        self.belief_size
+            + self.top_k
+            + 2
+            + if self.stack_context {
+                crate::agents::learned::STACK_CONTEXT
+            } else {
+                0
+            }
     }
 
     fn init_core(&self, device: &Device) -> IntentionCore {
@@ -295,7 +307,7 @@ impl IntentionCore {
         let [batch, width] = input.features.dims();
         assert_eq!(
             width, self.feature_size,
-            "intention features must be belief_size + top_k + 2"
+            "intention features must be belief_size + top_k + 2 (+ the stack context)"
         );
         let prev = self
             .prev_embed

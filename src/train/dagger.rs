@@ -27,7 +27,8 @@ use super::run::{
     MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
 };
 use crate::agents::learned::LearnedExec;
-use crate::framework::{ExecInput, ExecView, ExecutionPolicy as _, Rng};
+use crate::framework::{Assistant as _, ExecInput, ExecView, ExecutionPolicy as _, Rng};
+use crate::han::assistant::HanAssistant;
 use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative};
 use crate::han::tasks::HanTask;
 use crate::han::world::{HanState, Tokens, World};
@@ -56,6 +57,16 @@ pub struct DaggerConfig {
     /// Max. time steps per episode H (Table 4: 15).
     #[config(default = 15)]
     pub max_steps: usize,
+    /// Probability per step that an intention-like [`Event`] (Cur, Goal or Sub, uniformly among
+    /// those that change something) happens instead of a move, so that π̂ meets in
+    /// pre-training what ψθ puts it through: belief updates without a move, a d^g replaced
+    /// mid-episode, subgoals pushed and popped. 0 is the appendix's plain DAgger. Not in the
+    /// paper (a deviation, see README).
+    #[config(default = 0.0)]
+    pub event_prob: f64,
+    /// Events per episode, at most (each adds one π̂ step beyond `max_steps` moves).
+    #[config(default = 3)]
+    pub max_events: usize,
     /// Share of the iterations over which β (probability of executing π*'s action) decays from 1 to 0.
     #[config(default = 0.5)]
     pub beta_decay: f64,
@@ -176,13 +187,73 @@ pub struct IterStats {
     pub agreement: f32,
 }
 
+/// The intention-like events of a pre-training episode (see [`DaggerConfig::event_prob`]).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// As after `Cur`: no move; the next d^s is the full dense description.
+    Cur,
+    /// As after `Goal`: no move; the top goal's d^g becomes its dense description.
+    Goal,
+    /// As after `Sub`: no move; the assistant's subgoal (dense d^g, or the next action when
+    /// adjacent) is pushed and π̂ is labelled toward it until it stops there (pop) or its Do
+    /// budget runs out.
+    Sub,
+}
+
+/// One DAgger episode's goal stack: the main goal and at most one subgoal, each with its d^g.
+struct EpisodeGoals {
+    main: (u16, Vec<FeatureSet>),
+    /// (node, d^g, moves left before the automatic pop).
+    sub: Option<(u16, Vec<FeatureSet>, u32)>,
+    /// The top goal's d^g is the dense one (a Goal event would change nothing).
+    top_dense: bool,
+}
+
+impl EpisodeGoals {
+    fn top(&self) -> (u16, &[FeatureSet]) {
+        match &self.sub {
+            Some((g, d, _)) => (*g, d),
+            None => (self.main.0, &self.main.1),
+        }
+    }
+}
+
+/// Draws the event of one step, or `None` for a move (`events_left` = 0 draws nothing).
+fn draw_event(
+    cfg: &DaggerConfig,
+    goals: &EpisodeGoals,
+    events_left: usize,
+    rng: &mut Rng,
+) -> Option<Event> {
+    if events_left == 0 || cfg.event_prob <= 0.0 || rng.random::<f64>() >= cfg.event_prob {
+        return None;
+    }
+    let mut legal = [Event::Cur; 3];
+    let mut n = 1;
+    if !goals.top_dense {
+        legal[n] = Event::Goal;
+        n += 1;
+    }
+    if goals.sub.is_none() {
+        legal[n] = Event::Sub;
+        n += 1;
+    }
+    Some(legal[rng.random_range(0..n)])
+}
+
 /// One DAgger iteration on `tasks` (house indices resolved). Returns the updated model.
+///
+/// Besides moves, an episode may meet the events π̂ meets under ψθ ([`Event`], with
+/// probability [`DaggerConfig::event_prob`] per step): belief updates without a move, a d^g
+/// replaced mid-episode, a subgoal pushed and popped. Every step, event or move, is labelled
+/// with π*'s action toward the top goal.
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_step(
     model: ExecutionPolicy,
     optim: &mut burn::optim::ModuleOptimizer,
     cfg: &DaggerConfig,
     world: &World,
+    assistant: &HanAssistant,
     tasks: &[(u16, &HanTask)],
     beta: f64,
     device: &Device,
@@ -190,13 +261,19 @@ pub fn dagger_step(
 ) -> (ExecutionPolicy, IterStats) {
     let b = tasks.len();
     let vocab = model.vocab_size;
-    let mut goal_bufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
-    for (buf, &(house, task)) in goal_bufs.iter_mut().zip(tasks) {
-        let v = goal_variant(task.hops(), rng);
-        goal_features(world, house, task, v, buf);
-    }
-    let refs: Vec<&[FeatureSet]> = goal_bufs.iter().map(Vec::as_slice).collect();
-    let enc_goal_all = model.encode(DescTensors::from_descs(&refs, vocab, device));
+    let mut goals: Vec<EpisodeGoals> = tasks
+        .iter()
+        .map(|&(house, task)| {
+            let v = goal_variant(task.hops(), rng);
+            let mut buf = Vec::new();
+            goal_features(world, house, task, v, &mut buf);
+            EpisodeGoals {
+                main: (task.goal, buf),
+                sub: None,
+                top_dense: v == GoalVariant::Dense,
+            }
+        })
+        .collect();
     let mut states: Vec<HanState> = tasks
         .iter()
         .map(|&(house, t)| HanState {
@@ -206,13 +283,16 @@ pub fn dagger_step(
         .collect();
     let mut live: Vec<usize> = (0..b).collect();
     let mut belief = model.initial_belief(b);
-    let mut enc_goal = enc_goal_all;
+    let mut enc_goal = None;
     let mut losses: Vec<Tensor<1>> = Vec::new();
     let mut weights: Vec<f32> = Vec::new();
     let (mut agree, mut moves) = (0usize, 0usize);
+    let mut moved = vec![0usize; b];
+    let mut events_left = vec![cfg.max_events; b];
+    let mut dense_next = vec![false; b];
     let mut sbufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
     let mut dense = Vec::new();
-    for _t in 0..cfg.max_steps {
+    for _t in 0..cfg.max_steps + cfg.max_events {
         if live.is_empty() {
             break;
         }
@@ -228,32 +308,83 @@ pub fn dagger_step(
                 },
                 &mut dense,
             );
-            drop_features(&dense, rng, &mut sbufs[k]);
+            if std::mem::take(&mut dense_next[i]) {
+                sbufs[k].clone_from(&dense);
+            } else {
+                drop_features(&dense, rng, &mut sbufs[k]);
+            }
         }
         let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
         let enc_s = model.encode(DescTensors::from_descs(&srefs, vocab, device));
+        // Goals are encoded again only after an event or a pop changed one (or the first step).
+        let eg = enc_goal.take().unwrap_or_else(|| {
+            let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| goals[i].top().1).collect();
+            model.encode(DescTensors::from_descs(&grefs, vocab, device))
+        });
         let cands: Vec<&[FeatureSet]> = live.iter().map(|&i| world.candidates(states[i])).collect();
         let (new_belief, logits) = model.step(
             belief,
             &enc_s,
-            &enc_goal,
+            &eg,
             DescTensors::from_descs(&cands, vocab, device),
         );
         let targets: Vec<usize> = live
             .iter()
-            .map(|&i| oracle_index(world, states[i], tasks[i].1.goal))
+            .map(|&i| oracle_index(world, states[i], goals[i].top().0))
             .collect();
         let learner = argmax_rows(&logits);
         losses.push(action_cross_entropy_from(logits, &targets, None));
         weights.push(live.len() as f32);
         let mut keep = Vec::with_capacity(live.len());
+        let mut goal_changed = false;
         for (k, &i) in live.iter().enumerate() {
+            let s = states[i];
+            let g = &mut goals[i];
+            if let Some(e) = draw_event(cfg, g, events_left[i], rng) {
+                events_left[i] -= 1;
+                match e {
+                    Event::Cur => dense_next[i] = true,
+                    Event::Goal => {
+                        let top = g.top().0;
+                        let d = match &mut g.sub {
+                            Some((_, d, _)) => d,
+                            None => &mut g.main.1,
+                        };
+                        d.clear();
+                        world.features(
+                            HanDesc {
+                                house: s.house,
+                                node: top,
+                                kind: DescKind::GoalDense,
+                                extra: 0,
+                            },
+                            d,
+                        );
+                        g.top_dense = true;
+                        goal_changed = true;
+                    }
+                    Event::Sub => {
+                        let main = HanState {
+                            house: s.house,
+                            node: g.main.0,
+                        };
+                        let (sub, desc) = assistant.propose_subgoal(world, s, main, rng);
+                        let mut d = Vec::new();
+                        world.features(desc, &mut d);
+                        let budget = 3 * u32::from(world.dist(s, sub).max(1));
+                        g.sub = Some((sub.node, d, budget));
+                        g.top_dense = desc.kind == DescKind::GoalDense;
+                        goal_changed = true;
+                    }
+                }
+                keep.push(k);
+                continue;
+            }
             let act = if rng.random::<f64>() < beta {
                 targets[k]
             } else {
                 learner[k]
             };
-            let s = states[i];
             let nb = world.house(s.house).neighbours(s.node);
             if targets[k] < nb.len() {
                 moves += 1;
@@ -264,8 +395,32 @@ pub fn dagger_step(
                     house: s.house,
                     node: nb[act],
                 };
+                moved[i] += 1;
+                // The subgoal's Do budget, as in the intention environment.
+                if let Some((_, _, left)) = &mut g.sub {
+                    *left -= 1;
+                    if *left == 0 {
+                        g.sub = None;
+                        g.top_dense = false;
+                        goal_changed = true;
+                    }
+                }
+                if moved[i] < cfg.max_steps {
+                    keep.push(k);
+                }
+            } else if g.sub.take().is_some() {
+                // Stopping on a subgoal pops it; the main goal's d^g is back on top.
+                g.top_dense = false;
+                goal_changed = true;
                 keep.push(k);
             }
+        }
+        if !goal_changed && !keep.is_empty() {
+            enc_goal = Some(if keep.len() < live.len() {
+                eg.select(&keep)
+            } else {
+                eg
+            });
         }
         if keep.len() < live.len() && !keep.is_empty() {
             let idx = Tensor::<1, Int>::from_data(
@@ -276,7 +431,6 @@ pub fn dagger_step(
                 device,
             );
             belief = new_belief.select(0, idx);
-            enc_goal = enc_goal.select(&keep);
         } else {
             belief = new_belief;
         }
@@ -405,6 +559,8 @@ pub fn exec_success(
 /// Everything `pretrain` needs.
 pub struct PretrainSpec<'a> {
     pub world: &'a World,
+    /// Answers the Sub events (the intention environment's assistant).
+    pub assistant: HanAssistant,
     pub train: Vec<(u16, &'a HanTask)>,
     pub val: Vec<(u16, &'a HanTask)>,
     pub model: ExecutionPolicyConfig,
@@ -465,7 +621,15 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPo
         let batch: Vec<(u16, &HanTask)> = order.iter().map(|&i| spec.train[i]).collect();
         let beta = (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0);
         let (m, stats) = dagger_step(
-            model, &mut optim, cfg, spec.world, &batch, beta, &ad, &mut rng,
+            model,
+            &mut optim,
+            cfg,
+            spec.world,
+            &spec.assistant,
+            &batch,
+            beta,
+            &ad,
+            &mut rng,
         );
         model = m;
         let done_it = it + 1;
