@@ -74,6 +74,9 @@ pub struct Pipeline {
     /// Finished stages to reuse before training anything (committed results ship theirs in
     /// `results/<preset>/stages/`); `None` trains whatever `runs` lacks.
     pub stages: Option<PathBuf>,
+    /// Refuse to train: every stage must already be finished in `runs` or `stages` (CI's
+    /// regression check re-evaluates committed stages and must never retrain one silently).
+    pub reuse_only: bool,
     /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
     used: std::cell::RefCell<Vec<RunDir>>,
 }
@@ -96,6 +99,7 @@ impl Pipeline {
             backend,
             quiet,
             stages: None,
+            reuse_only: false,
             used: Default::default(),
         })
     }
@@ -111,6 +115,17 @@ impl Pipeline {
             eprintln!(
                 "reusing the committed stage {}",
                 stages.join(dir.path.file_name().unwrap()).display()
+            );
+        }
+        if self.reuse_only && !dir.progress()?.done {
+            anyhow::bail!(
+                "--reuse-only: the {stage} stage {} is not finished in {} nor in {} (its config: {})",
+                dir.path.file_name().unwrap().to_string_lossy(),
+                self.runs.display(),
+                self.stages
+                    .as_ref()
+                    .map_or("(no --stages)".into(), |s| s.display().to_string()),
+                dir.file("config.json").display()
             );
         }
         let mut used = self.used.borrow_mut();

@@ -625,3 +625,50 @@ fn stack_context_follows_the_goal_stack() {
     cfg.stack_context = true;
     assert_eq!(cfg.feature_size(), width);
 }
+
+/// Committed stages: a finished stage exported to a stages folder fills an empty run folder of
+/// the same name (so a fresh clone re-evaluates instead of retraining); an unfinished one
+/// never does; `reuse_only` refuses to train what neither holds.
+#[test]
+fn finished_stages_travel_and_reuse_only_refuses_to_train() {
+    use hari::train::run::Progress;
+    let root = tempfile::tempdir().unwrap();
+    let cfg = serde_json::json!({"stage": "x"});
+    let a = RunDir::open(&root.path().join("a"), "train", "t", cfg.clone()).unwrap();
+    std::fs::write(a.file("actor.bpk"), b"weights").unwrap();
+    std::fs::write(a.file("checkpoint_actor.bpk"), b"not exported").unwrap();
+    std::fs::write(a.file("metrics.csv"), b"iteration\n1\n").unwrap();
+    let stages = root.path().join("stages");
+    let b = RunDir::open(&root.path().join("b"), "train", "t", cfg).unwrap();
+    a.set_progress(&Progress {
+        iteration: 1,
+        done: false,
+    })
+    .unwrap();
+    a.export_to(&stages).unwrap();
+    assert!(
+        !b.seed_from(&stages).unwrap(),
+        "an unfinished stage is not reused"
+    );
+    a.set_progress(&Progress {
+        iteration: 1,
+        done: true,
+    })
+    .unwrap();
+    a.export_to(&stages).unwrap();
+    let name = a.path.file_name().unwrap();
+    assert!(!stages.join(name).join("checkpoint_actor.bpk").exists());
+    assert!(b.seed_from(&stages).unwrap());
+    assert!(b.progress().unwrap().done);
+    assert_eq!(std::fs::read(b.file("actor.bpk")).unwrap(), b"weights");
+    assert!(
+        !b.seed_from(&stages).unwrap(),
+        "a finished run folder is left alone"
+    );
+
+    let mut p = pipeline();
+    p.runs = root.path().join("empty");
+    p.reuse_only = true;
+    let e = p.pretrained().unwrap_err().to_string();
+    assert!(e.contains("--reuse-only") && e.contains("pretrain"), "{e}");
+}

@@ -70,6 +70,9 @@ pub struct RunArgs {
     /// Train every stage that `--runs` lacks, ignoring committed stages.
     #[arg(long)]
     pub retrain: bool,
+    /// Never train: fail, naming the stage, when one is neither in `--runs` nor in the stages.
+    #[arg(long, conflicts_with = "retrain")]
+    pub reuse_only: bool,
 }
 
 #[derive(Args, Debug)]
@@ -165,6 +168,7 @@ fn pipeline(
         }
         (None, _) => default_stages.is_dir().then_some(default_stages),
     };
+    p.reuse_only = run.reuse_only;
     Ok(p)
 }
 
