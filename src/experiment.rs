@@ -18,7 +18,7 @@ use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention};
 use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
 use crate::agents::uncertainty::{Signal, ThresholdAgent};
 use crate::config::Preset;
-use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv};
+use crate::eval::{EvalRow, run_agent, table, write_csv};
 use crate::framework::{
     Costs, EpisodeResult, Intention, IntentionEnvConfig, IntentionPolicy, Rng, Task,
 };
@@ -706,34 +706,100 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
 }
 
 /// The costs of Figure 3.
-pub const COSTS: [f32; 6] = [0.0, 0.01, 0.05, 0.1, 0.2, 0.5];
+pub const COSTS: [f64; 6] = [0.0, 0.01, 0.05, 0.1, 0.2, 0.5];
+
+/// The time limits of §6 ("similar patterns are observed with various time limits").
+pub const HORIZONS: [usize; 3] = [10, 20, 30];
 
 /// Figure 3: one cost for Cur, Goal, Sub and Do, varied (validation).
 pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    sweep(
+        p,
+        out,
+        &Sweep {
+            name: "cost",
+            agent: "learned_rl_cost",
+            x_label: "cost of each Cur/Goal/Sub/Do",
+            files: [
+                "figure3a_cost_vs_success.png",
+                "figure3b_cost_vs_actions.png",
+                "figure3_cost.csv",
+                "figure3_config.txt",
+            ],
+        },
+        &COSTS,
+        |x| Variant {
+            costs: Costs::uniform(x as f32),
+            ..Variant::of(&p.preset)
+        },
+    )
+}
+
+/// The time-limit sweep of §6: H ∈ {10, 20, 30} at the preset's costs (validation).
+pub fn horizon_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    let xs: Vec<f64> = HORIZONS.iter().map(|&h| h as f64).collect();
+    sweep(
+        p,
+        out,
+        &Sweep {
+            name: "horizon",
+            agent: "learned_rl_horizon",
+            x_label: "time limit H",
+            files: [
+                "figure3c_horizon_vs_success.png",
+                "figure3d_horizon_vs_actions.png",
+                "figure3_horizon.csv",
+                "figure3_horizon_config.txt",
+            ],
+        },
+        &xs,
+        |x| Variant {
+            horizon: x as usize,
+            ..Variant::of(&p.preset)
+        },
+    )
+}
+
+/// What a one-parameter sweep writes.
+struct Sweep {
+    name: &'static str,
+    /// Row name prefix (the x value is appended).
+    agent: &'static str,
+    x_label: &'static str,
+    /// Success chart, counts chart, CSV, config stamp.
+    files: [&'static str; 4],
+}
+
+/// Trains and evaluates ψθ at every `x` (on validation) and draws success and mean counts
+/// against it.
+fn sweep(
+    p: &Pipeline,
+    out: &Path,
+    sw: &Sweep,
+    xs: &[f64],
+    variant: impl Fn(f64) -> Variant,
+) -> anyhow::Result<Vec<EvalRow>> {
     std::fs::create_dir_all(out)?;
     let exec = p.pretrained()?;
     let mut ev = Evaluator::new(p, &exec);
     let mut rows = Vec::new();
     let mut success = vec![Vec::new(); 3];
     let mut actions = vec![Vec::new(); 4];
-    let mut csv = String::from("cost,split,success,cur,goal,sub,do\n");
-    for &c in &COSTS {
-        let v = Variant {
-            costs: Costs::uniform(c),
-            ..Variant::of(&p.preset)
-        };
+    let mut csv = format!("{},split,success,cur,goal,sub,do\n", sw.name);
+    for &x in xs {
+        let v = variant(x);
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for (k, s) in Split::VAL.into_iter().enumerate() {
             let row = ev.row(
-                &format!("learned_rl_cost{c}"),
+                &format!("{}{x}", sw.agent),
                 &v,
                 s,
                 Agent::Learned(&actor, Decoding::Sample),
             )?;
             success[k].push(row.success);
             csv.push_str(&format!(
-                "{c},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n",
+                "{x},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n",
                 row.split, row.success, row.cur, row.goal, row.sub, row.r#do
             ));
             mine.push(row);
@@ -749,14 +815,13 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         }
         rows.extend(mine);
     }
-    let xs: Vec<f64> = COSTS.iter().map(|&c| f64::from(c)).collect();
     let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
     crate::plot::lines(
-        &out.join("figure3a_cost_vs_success.png"),
-        "Effect of cost on success (validation)",
-        "cost of each Cur/Goal/Sub/Do",
+        &out.join(sw.files[0]),
+        &format!("Effect of {} on success (validation)", sw.name),
+        sw.x_label,
         "success rate (%)",
-        &xs,
+        xs,
         &split_names,
         &success,
     )?;
@@ -765,18 +830,18 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         .map(|s| s.to_string())
         .collect();
     crate::plot::lines(
-        &out.join("figure3b_cost_vs_actions.png"),
-        "Effect of cost on actions (validation)",
-        "cost of each Cur/Goal/Sub/Do",
+        &out.join(sw.files[1]),
+        &format!("Effect of {} on actions (validation)", sw.name),
+        sw.x_label,
         "mean count per episode",
-        &xs,
+        xs,
         &names,
         &actions,
     )?;
-    write_text(&out.join("figure3_cost.csv"), &csv)?;
-    write_text(&out.join("figure3_config.txt"), &stamp(p, "cost"))?;
+    write_text(&out.join(sw.files[2]), &csv)?;
+    write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;
     if !p.quiet {
-        print!("{}", csv_string(&rows));
+        print!("{csv}");
     }
     Ok(rows)
 }

@@ -38,6 +38,9 @@ pub const STACK_CONTEXT: usize = 4;
 
 /// The stack context of one π̂ input (see [`STACK_CONTEXT`]).
 fn stack_context(inp: &ExecInput<World>, out: &mut [f32]) {
+    if out.is_empty() {
+        return;
+    }
     out.fill(0.0);
     out[0] = inp.depth.saturating_sub(1) as f32;
     let kind = match inp.goal_desc.kind {

@@ -47,7 +47,7 @@ pub enum Command {
     Pretrain(PretrainArgs),
     /// Train ψθ with critic pre-training + A2C on top of the pre-trained π̂.
     Train(TrainArgs),
-    /// Run an experiment of §6 end to end: main (Table 1, Figure 2), stack (Table 2), cost (Figure 3) or all.
+    /// Run an experiment of §6 end to end: main (Table 1, Figure 2), stack (Table 2), cost (Figure 3), horizon or all.
     Experiment(ExperimentArgs),
 }
 
@@ -138,7 +138,8 @@ pub struct TrainArgs {
 
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
-    /// main, stack, cost or all.
+    /// main (Table 1, Figure 2), stack / stack_size (Table 2), cost / cost_sweep (Figure 3),
+    /// horizon (the cost figure's time limits H = 10, 20, 30) or all.
     pub name: String,
     #[command(flatten)]
     pub world: WorldArgs,
@@ -310,9 +311,13 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Experiment(a) => {
             let preset = load_preset(&a.world.preset)?;
             let names: Vec<&str> = match a.name.as_str() {
-                "all" => vec!["main", "stack", "cost"],
-                n @ ("main" | "stack" | "cost") => vec![n],
-                n => bail!("unknown experiment '{n}': expected main, stack, cost or all"),
+                "all" => vec!["main", "stack", "cost", "horizon"],
+                "stack_size" => vec!["stack"],
+                "cost_sweep" => vec!["cost"],
+                n @ ("main" | "stack" | "cost" | "horizon") => vec![n],
+                n => bail!(
+                    "unknown experiment '{n}': expected main, stack (stack_size), cost (cost_sweep), horizon or all"
+                ),
             };
             let p = pipeline(&a.world, &a.run, preset)?;
             let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
@@ -320,7 +325,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 match n {
                     "main" => crate::experiment::main_experiment(&p, &out)?,
                     "stack" => crate::experiment::stack_experiment(&p, &out)?,
-                    _ => crate::experiment::cost_experiment(&p, &out)?,
+                    "cost" => crate::experiment::cost_experiment(&p, &out)?,
+                    _ => crate::experiment::horizon_experiment(&p, &out)?,
                 };
                 println!("experiment {n}: results in {}", out.display());
             }
