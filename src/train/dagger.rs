@@ -61,11 +61,12 @@ pub struct DaggerConfig {
     /// those that change something) happens instead of a move, so that π̂ meets in
     /// pre-training what ψθ puts it through: belief updates without a move, a d^g replaced
     /// mid-episode, subgoals pushed and popped. 0 is the appendix's plain DAgger. Not in the
-    /// paper (a deviation, see README).
-    #[config(default = 0.0)]
+    /// paper (a deviation, see README: at `small` it lifted validation success with a dense goal
+    /// and dense states from 43.7 / 40.7 / 5.7 % to 72.0 / 64.0 / 11.7 %).
+    #[config(default = 0.25)]
     pub event_prob: f64,
     /// Events per episode, at most (each adds one π̂ step beyond `max_steps` moves).
-    #[config(default = 3)]
+    #[config(default = 4)]
     pub max_events: usize,
     /// Share of the iterations over which β (probability of executing π*'s action) decays from 1 to 0.
     #[config(default = 0.5)]
