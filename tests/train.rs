@@ -157,17 +157,15 @@ fn pretraining_events_add_labelled_steps_without_moves() {
         .collect();
     let moves: usize = batch.iter().map(|(_, t)| usize::from(t.hops()) + 1).sum();
     let run = |event_prob: f64| {
-        let mut model = small_exec(w.tokens.len()).init(&ad);
+        let model = small_exec(w.tokens.len()).init(&ad);
         let mut optim = AdamConfig::new().init();
         let cfg = DaggerConfig::new()
             .with_event_prob(event_prob)
             .with_max_events(3);
         let mut rng = Rng::seed_from_u64(7);
-        let (m, s) = dagger_step(
+        let (_, s) = dagger_step(
             model, &mut optim, &cfg, w, &assistant, &batch, 1.0, &ad, &mut rng,
         );
-        model = m;
-        let _ = model;
         s
     };
     // Plain DAgger under π*: every labelled state is a move or the final stop.
@@ -500,23 +498,29 @@ fn a2c_learns_to_request_subgoals_when_they_pay() {
     assert!(s1 > s0, "Sub requests per episode {s0:.2} → {s1:.2}");
 }
 
+/// An untrained hidden-16 π̂ as a frozen executor with top-4 p_t summaries (take LOCK first).
+fn untrained_exec(p: &Pipeline) -> hari::agents::learned::LearnedExec {
+    let device = BackendKind::Ndarray.device();
+    device.clone().autodiff().seed(12);
+    let model = burn::module::Module::valid(
+        &small_exec(p.world.world.tokens.len()).init(&device.clone().autodiff()),
+    );
+    hari::agents::learned::LearnedExec::new(model, device, 4)
+}
+
 /// The skyline's executor is perfect on subgoals, and ψθ must see it so: while a subgoal is on
 /// top, the view moves along the shortest path and offers no move at the subgoal (only a_done),
 /// and the p_t part of ψθ's input is that certain executor's one-hot (p(a_done) = 1 exactly at
 /// the subgoal); rows of the main goal keep π̂'s own outputs.
 #[test]
 fn skyline_executor_is_certain_and_psi_sees_it() {
-    use hari::agents::learned::{LearnedExec, SkylineExec, feature_width};
+    use hari::agents::learned::{SkylineExec, feature_width};
     use hari::framework::{ExecInput, ExecView, ExecutionEnv, ExecutionPolicy};
     let _g = lock();
     let p = pipeline();
     let w = &p.world.world;
-    let device = BackendKind::Ndarray.device();
-    device.clone().autodiff().seed(12);
     let hidden = 16;
-    let exec_model =
-        burn::module::Module::valid(&small_exec(w.tokens.len()).init(&device.clone().autodiff()));
-    let mut sky = SkylineExec::learned(LearnedExec::new(exec_model, device, 4));
+    let mut sky = SkylineExec::learned(untrained_exec(&p));
     let feats = sky.inner.features.clone();
     let task = p.tasks(Split::Train).unwrap()[0].clone();
     let mut rng = Rng::seed_from_u64(1);
@@ -565,18 +569,13 @@ fn skyline_executor_is_certain_and_psi_sees_it() {
 /// goal's d^g; the skyline's certain p_t summary leaves it alone.
 #[test]
 fn stack_context_follows_the_goal_stack() {
-    use hari::agents::learned::{LearnedExec, STACK_CONTEXT, SkylineExec, feature_width};
+    use hari::agents::learned::{STACK_CONTEXT, SkylineExec, feature_width};
     use hari::framework::{ExecInput, ExecView, ExecutionEnv, ExecutionPolicy};
     let _g = lock();
     let p = pipeline();
     let w = &p.world.world;
-    let device = BackendKind::Ndarray.device();
-    device.clone().autodiff().seed(12);
     let hidden = 16;
-    let exec_model =
-        burn::module::Module::valid(&small_exec(w.tokens.len()).init(&device.clone().autodiff()));
-    let exec = LearnedExec::new(exec_model, device, 4).with_stack_context(true);
-    let mut sky = SkylineExec::learned(exec);
+    let mut sky = SkylineExec::learned(untrained_exec(&p).with_stack_context(true));
     let feats = sky.inner.features.clone();
     let task = p.tasks(Split::Train).unwrap()[0].clone();
     let mut rng = Rng::seed_from_u64(1);
