@@ -68,7 +68,16 @@ fn main() {
             .collect();
         let t = Instant::now();
         let (m, s) = dagger_step(
-            model, &mut optim, &dcfg, world, &assistant, &batch, 0.5, &ad, &mut rng,
+            model,
+            &mut optim,
+            &dcfg,
+            world,
+            &assistant,
+            &p.preset.env,
+            &batch,
+            0.5,
+            &ad,
+            &mut rng,
         );
         model = m;
         if i > 0 {

@@ -201,6 +201,7 @@ impl Pipeline {
         let spec = PretrainSpec {
             world: &self.world.world,
             assistant: HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?,
+            env: self.preset.env.clone(),
             train: self.resolved(Split::Pretrain)?,
             val: self.resolved(Split::PretrainVal)?,
             model: self.exec_config(),
@@ -212,7 +213,7 @@ impl Pipeline {
             stop_after: None,
         };
         if !self.quiet {
-            eprintln!("π̂ pre-training: {}", dir.path.display());
+            eprintln!("π̂ (trained here unless finished): {}", dir.path.display());
         }
         pretrain(&spec, &dir)
     }
@@ -245,7 +246,11 @@ impl Pipeline {
         });
         let dir = self.stage_dir("train", cfg)?;
         if !self.quiet {
-            eprintln!("ψθ training ({}): {}", variant_name(v), dir.path.display());
+            eprintln!(
+                "ψθ, {} (trained here unless finished): {}",
+                variant_name(v),
+                dir.path.display()
+            );
         }
         let spec = TrainSpec {
             world: &self.world.world,

@@ -150,6 +150,7 @@ fn pretraining_events_add_labelled_steps_without_moves() {
     let ad = device.clone().autodiff();
     ad.seed(3);
     let assistant = HanAssistant::new(3).unwrap();
+    let env = p.preset.env.clone();
     let batch: Vec<_> = resolved(&p, Split::Pretrain)
         .into_iter()
         .filter(|(_, t)| t.hops() >= 3)
@@ -164,7 +165,7 @@ fn pretraining_events_add_labelled_steps_without_moves() {
             .with_max_events(3);
         let mut rng = Rng::seed_from_u64(7);
         let (_, s) = dagger_step(
-            model, &mut optim, &cfg, w, &assistant, &batch, 1.0, &ad, &mut rng,
+            model, &mut optim, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng,
         );
         s
     };
@@ -229,6 +230,7 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         .with_learning_rate(3e-3)
         .with_max_steps(15);
     let assistant = HanAssistant::new(3).unwrap();
+    let env = p.preset.env.clone();
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(8).collect();
     let mut losses = Vec::new();
     for it in 0..100 {
@@ -236,7 +238,7 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         // d^g variants and dropped d^s features vary, as in pre-training).
         let mut rng = Rng::seed_from_u64(7 + it);
         let (m, s) = dagger_step(
-            model, &mut optim, &cfg, w, &assistant, &batch, 1.0, &ad, &mut rng,
+            model, &mut optim, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng,
         );
         model = m;
         losses.push(s.loss);
@@ -295,6 +297,7 @@ fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec
     PretrainSpec {
         world: &p.world.world,
         assistant: HanAssistant::new(p.preset.l_max).unwrap(),
+        env: p.preset.env.clone(),
         train: resolved(p, Split::Pretrain),
         val: resolved(p, Split::PretrainVal)
             .into_iter()

@@ -119,6 +119,12 @@ pub struct IntentionEnvConfig {
 }
 
 impl IntentionEnvConfig {
+    /// `Do` steps before a subgoal pushed at distance `d` is popped automatically:
+    /// ⌈factor × max(1, d)⌉.
+    pub fn subgoal_budget(&self, d: f32) -> u32 {
+        (self.subgoal_budget_factor * d.max(1.0)).ceil() as u32
+    }
+
     /// Checks every field, naming the first bad one.
     pub fn validate(&self) -> Result<(), String> {
         if self.stack_size == 0 {
@@ -323,8 +329,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             Intention::Sub => {
                 let g = self.stack.top().expect("running episode").goal;
                 let (sub, desc) = assistant.propose_subgoal(env, self.state, g, rng);
-                let budget = (cfg.subgoal_budget_factor * env.task_error(self.state, sub).max(1.0))
-                    .ceil() as u32;
+                let budget = cfg.subgoal_budget(env.task_error(self.state, sub));
                 self.stack.push(sub, desc, budget);
                 self.goal_changed = true;
             }

@@ -27,7 +27,9 @@ use super::run::{
     MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
 };
 use crate::agents::learned::LearnedExec;
-use crate::framework::{Assistant as _, ExecInput, ExecView, ExecutionPolicy as _, Rng};
+use crate::framework::{
+    Assistant as _, ExecInput, ExecView, ExecutionPolicy as _, IntentionEnvConfig, Rng,
+};
 use crate::han::assistant::HanAssistant;
 use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relative};
 use crate::han::tasks::HanTask;
@@ -255,6 +257,7 @@ pub fn dagger_step(
     cfg: &DaggerConfig,
     world: &World,
     assistant: &HanAssistant,
+    env: &IntentionEnvConfig,
     tasks: &[(u16, &HanTask)],
     beta: f64,
     device: &Device,
@@ -372,7 +375,7 @@ pub fn dagger_step(
                         let (sub, desc) = assistant.propose_subgoal(world, s, main, rng);
                         let mut d = Vec::new();
                         world.features(desc, &mut d);
-                        let budget = 3 * u32::from(world.dist(s, sub).max(1));
+                        let budget = env.subgoal_budget(f32::from(world.dist(s, sub)));
                         g.sub = Some((sub.node, d, budget));
                         g.top_dense = desc.kind == DescKind::GoalDense;
                         goal_changed = true;
@@ -562,6 +565,8 @@ pub struct PretrainSpec<'a> {
     pub world: &'a World,
     /// Answers the Sub events (the intention environment's assistant).
     pub assistant: HanAssistant,
+    /// The intention environment π̂ will serve (its subgoal budget rule, for the Sub events).
+    pub env: IntentionEnvConfig,
     pub train: Vec<(u16, &'a HanTask)>,
     pub val: Vec<(u16, &'a HanTask)>,
     pub model: ExecutionPolicyConfig,
@@ -627,6 +632,7 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPo
             cfg,
             spec.world,
             &spec.assistant,
+            &spec.env,
             &batch,
             beta,
             &ad,

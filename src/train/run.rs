@@ -28,6 +28,19 @@ pub struct RunDir {
 /// besides `progress.json`.
 const STAGE_FILES: [&str; 4] = ["config.json", "metrics.csv", "model.bpk", "actor.bpk"];
 
+/// Copies the files `names` that exist in `from` to `to`, each atomically.
+fn copy_files(from: &Path, to: &Path, names: &[&str]) -> anyhow::Result<()> {
+    for f in names {
+        let src = from.join(f);
+        if src.exists() {
+            let bytes =
+                std::fs::read(&src).with_context(|| format!("cannot read {}", src.display()))?;
+            write_atomic(&to.join(f), |w| w.write_all(&bytes))?;
+        }
+    }
+    Ok(())
+}
+
 /// Progress of a stage, written with every checkpoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
@@ -75,17 +88,9 @@ impl RunDir {
         if finished(&self.path) || !finished(&src) {
             return Ok(false);
         }
-        for f in STAGE_FILES {
-            let from = src.join(f);
-            if from.exists() {
-                let bytes = std::fs::read(&from)
-                    .with_context(|| format!("cannot read {}", from.display()))?;
-                write_atomic(&self.path.join(f), |w| w.write_all(&bytes))?;
-            }
-        }
         // Progress last: a copy interrupted before it is an unfinished stage, not a broken one.
-        let bytes = std::fs::read(src.join("progress.json"))?;
-        write_atomic(&self.file("progress.json"), |w| w.write_all(&bytes))?;
+        copy_files(&src, &self.path, &STAGE_FILES)?;
+        copy_files(&src, &self.path, &["progress.json"])?;
         Ok(true)
     }
 
@@ -94,15 +99,8 @@ impl RunDir {
     pub fn export_to(&self, stages: &Path) -> anyhow::Result<()> {
         let name = self.path.file_name().expect("a run directory has a name");
         let dst = stages.join(name);
-        for f in STAGE_FILES.iter().chain(&["progress.json"]) {
-            let from = self.path.join(f);
-            if from.exists() {
-                let bytes = std::fs::read(&from)
-                    .with_context(|| format!("cannot read {}", from.display()))?;
-                write_atomic(&dst.join(f), |w| w.write_all(&bytes))?;
-            }
-        }
-        Ok(())
+        copy_files(&self.path, &dst, &STAGE_FILES)?;
+        copy_files(&self.path, &dst, &["progress.json"])
     }
 
     pub fn file(&self, name: &str) -> PathBuf {
