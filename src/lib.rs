@@ -11,5 +11,6 @@ pub mod experiment;
 pub mod framework;
 pub mod han;
 pub mod model;
+pub mod play;
 pub mod plot;
 pub mod train;

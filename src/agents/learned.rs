@@ -44,7 +44,7 @@ fn stack_context(inp: &ExecInput<World>, out: &mut [f32]) {
     out.fill(0.0);
     out[0] = inp.depth.saturating_sub(1) as f32;
     let kind = match inp.goal_desc.kind {
-        DescKind::GoalDense => 2,
+        DescKind::GoalDense | DescKind::Edited => 2,
         DescKind::NextAction => 3,
         _ => 1,
     };

@@ -47,6 +47,8 @@ pub enum Command {
     Pretrain(PretrainArgs),
     /// Train ψθ with critic pre-training + A2C on top of the pre-trained π̂.
     Train(TrainArgs),
+    /// Serve a local web page where a person assists the trained agent or plays the agent.
+    Play(PlayArgs),
     /// Run an experiment of §6 end to end: main (Table 1, Figure 2), stack (Table 2), cost (Figure 3), horizon or all.
     Experiment(ExperimentArgs),
 }
@@ -243,6 +245,31 @@ pub struct DataArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct PlayArgs {
+    #[command(flatten)]
+    pub world: WorldArgs,
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Port on 127.0.0.1 (0: any free port); the address is printed once the server listens.
+    #[arg(long, default_value_t = 8765)]
+    pub port: u16,
+    /// The agent a person assists: learned_rl (the trained π̂ + ψθ, sampled), learned_rl_greedy
+    /// or a rule-based agent of `hari eval`.
+    #[arg(long, default_value = "learned_rl")]
+    pub agent: String,
+    /// Its execution policy: learned (the pre-trained π̂), oracle or noisy:p.
+    #[arg(long, default_value = "learned")]
+    pub exec: String,
+    /// Exchange log, JSON lines: appended and synced per exchange, replayed on restart
+    /// (default runs/play/<preset>-<world>/exchanges.jsonl).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Finished episodes in `hari eval --trace` format (default: trace.jsonl beside the log).
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
 pub struct EvalArgs {
     #[command(flatten)]
     pub world: WorldArgs,
@@ -276,6 +303,7 @@ pub struct EvalArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval(a),
+        Command::Play(a) => play(a),
         Command::Pretrain(a) => {
             let preset = load_preset(&a.world.preset)?;
             let p = pipeline(&a.world, &a.run, preset)?;
@@ -648,6 +676,120 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         write_atomic(&path, |f| f.write_all(&buf))?;
     }
     Ok(())
+}
+
+fn play(a: PlayArgs) -> anyhow::Result<()> {
+    let preset = load_preset(&a.world.preset)?;
+    let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
+    let decoding = learned_decoding(&a.agent);
+    if decoding.is_none() {
+        make_agent(&a.agent, &preset)?;
+    }
+    let log = a.log.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/play/{}-{}/exchanges.jsonl",
+            preset.name,
+            source.name()
+        ))
+    });
+    let trace = a
+        .trace
+        .clone()
+        .unwrap_or_else(|| log.with_file_name("trace.jsonl"));
+    let (world, datasets, make) = play_agent(&a, &preset, &source, decoding)?;
+    let served: Vec<Split> = Split::VAL.iter().chain(&Split::TEST).copied().collect();
+    let setup = crate::play::PlaySetup {
+        world,
+        datasets: datasets
+            .into_iter()
+            .filter(|d| served.contains(&d.header.split))
+            .collect(),
+        env: preset.env.clone(),
+        assistant: HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?,
+        seed: preset.seed,
+        l_max: preset.l_max,
+        agent_name: a.agent.clone(),
+        signature: format!(
+            "preset {} · world {} · agent {} · exec {}",
+            preset.name,
+            source.name(),
+            a.agent,
+            a.exec
+        ),
+        log,
+        trace,
+        make_agent: make,
+    };
+    let play = crate::play::Play::new(setup)?;
+    let resumed = play.running();
+    crate::play::serve(play, a.port, |addr| {
+        println!(
+            "hari play: serving http://{addr}/ ({resumed} unfinished episodes resumed from the log)"
+        );
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+    })
+}
+
+/// The world, its datasets and the factory of the agent `hari play` lets a person assist.
+fn play_agent(
+    a: &PlayArgs,
+    preset: &Preset,
+    source: &WorldSource,
+    decoding: Option<Decoding>,
+) -> anyhow::Result<(World, Vec<Dataset>, crate::play::MakeAgent)> {
+    use crate::play::episode::AgentPair;
+    Ok(if a.exec == "learned" {
+        let p = pipeline(&a.world, &a.run, preset.clone())?;
+        let model = p.pretrained()?;
+        let actor = match decoding {
+            Some(_) => Some(p.trained(&model, &crate::experiment::Variant::of(preset))?),
+            None => None,
+        };
+        let (device, k, ctx) = (
+            p.backend.device(),
+            preset.intent_model.top_k,
+            preset.intent_model.stack_context,
+        );
+        let (name, rules) = (a.agent.clone(), preset.clone());
+        let make = move || {
+            let exec = Exec::new(
+                LearnedExec::new(model.clone(), device.clone(), k).with_stack_context(ctx),
+                false,
+            );
+            let policy: Box<dyn IntentionPolicy> = match (&actor, decoding) {
+                (Some(actor), Some(d)) => Box::new(LearnedIntention::new(
+                    actor.clone(),
+                    device.clone(),
+                    exec.features(),
+                    d,
+                )),
+                _ => make_agent(&name, &rules)?,
+            };
+            Ok(AgentPair {
+                exec: Box::new(exec),
+                policy,
+            })
+        };
+        (p.world.world, p.datasets, Box::new(make))
+    } else {
+        anyhow::ensure!(
+            decoding.is_none(),
+            "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned",
+            a.agent
+        );
+        parse_exec(&a.exec)?;
+        let w = load_world(preset, source)?;
+        let ds = datasets(preset, &w)?;
+        let (name, rules, exec) = (a.agent.clone(), preset.clone(), a.exec.clone());
+        let make = move || {
+            Ok(AgentPair {
+                exec: parse_exec(&exec)?,
+                policy: make_agent(&name, &rules)?,
+            })
+        };
+        (w.world, ds, Box::new(make))
+    })
 }
 
 /// Loads a preset and sizes the CPU thread pool as it says.

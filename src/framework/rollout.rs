@@ -29,6 +29,28 @@ pub struct IntentionObs {
     pub counts: [u32; 5],
 }
 
+impl IntentionObs {
+    /// What ψθ observes of episode `ep` (index `episode` in its batch) given π̂'s view of it.
+    pub fn new<E: ExecutionEnv>(
+        episode: usize,
+        ep: &IntentionEpisode<E>,
+        v: &ExecView<E::Action>,
+    ) -> Self {
+        IntentionObs {
+            episode,
+            t: ep.t,
+            mask: ep.mask(),
+            wants_stop: v.wants_stop,
+            top_prob: v.top_prob,
+            entropy: v.entropy,
+            stack_len: ep.stack.len(),
+            stack_capacity: ep.stack.capacity(),
+            prev: ep.prev,
+            counts: ep.counts,
+        }
+    }
+}
+
 /// The intention policy ψθ: B̄ → Δ(Ā), run over the live episodes of a batch.
 pub trait IntentionPolicy {
     /// Prepares for `n` new episodes (indices 0..n).
@@ -141,20 +163,8 @@ impl<E: ExecutionEnv> Rollout<E> {
             exec.step(env, &self.inputs, rng, &mut self.views[..m]);
             self.obs.clear();
             for (k, &i) in self.live.iter().enumerate() {
-                let ep = &self.episodes[i];
-                let v = &self.views[k];
-                self.obs.push(IntentionObs {
-                    episode: i,
-                    t: ep.t,
-                    mask: ep.mask(),
-                    wants_stop: v.wants_stop,
-                    top_prob: v.top_prob,
-                    entropy: v.entropy,
-                    stack_len: ep.stack.len(),
-                    stack_capacity: ep.stack.capacity(),
-                    prev: ep.prev,
-                    counts: ep.counts,
-                });
+                self.obs
+                    .push(IntentionObs::new(i, &self.episodes[i], &self.views[k]));
             }
             self.chosen.resize(m, Intention::Done);
             policy.act(&self.obs, rng, &mut self.chosen[..m]);

@@ -40,6 +40,28 @@ impl HanAssistant {
     }
 }
 
+impl HanAssistant {
+    /// ρ_A(· | g', ∅) for a subgoal g' given to an agent at `s`: the dense d^g of g', or the
+    /// Action feature set of the move there when `s` is adjacent to it.
+    pub fn subgoal_desc(w: &World, s: HanState, sub: HanState) -> HanDesc {
+        if w.dist(s, sub) == 1 {
+            HanDesc {
+                house: s.house,
+                node: s.node,
+                kind: DescKind::NextAction,
+                extra: sub.node as u32,
+            }
+        } else {
+            HanDesc {
+                house: sub.house,
+                node: sub.node,
+                kind: DescKind::GoalDense,
+                extra: 0,
+            }
+        }
+    }
+}
+
 impl Assistant<World> for HanAssistant {
     #[inline]
     fn describe_state(
@@ -76,21 +98,6 @@ impl Assistant<World> for HanAssistant {
         _rng: &mut Rng,
     ) -> (HanState, HanDesc) {
         let sub = self.subgoal(w, s, g);
-        let desc = if w.dist(s, sub) == 1 {
-            HanDesc {
-                house: s.house,
-                node: s.node,
-                kind: DescKind::NextAction,
-                extra: sub.node as u32,
-            }
-        } else {
-            HanDesc {
-                house: sub.house,
-                node: sub.node,
-                kind: DescKind::GoalDense,
-                extra: 0,
-            }
-        };
-        (sub, desc)
+        (sub, Self::subgoal_desc(w, s, sub))
     }
 }

@@ -134,7 +134,16 @@ pub enum DescKind {
     /// The Action feature set of the move from `node` to the neighbour `extra` (the assistant's
     /// answer to `Sub` when the agent is adjacent to the subgoal).
     NextAction,
+    /// A person's edit of a description of `node` (`hari play`): the feature sets of
+    /// [`crate::han::world::World::edit_candidates`] whose bit is set in `extra` (bit 0 the
+    /// room's name, bit k the k-th nearest object), in candidate order.
+    Edited,
 }
+
+/// Objects a person may pick from when editing a description: the nearest [`EDIT_OBJECTS`] of
+/// the house, which include every object of the dense d^s and d^g (≤ [`MAX_OBJECTS`], nearest
+/// first).
+pub const EDIT_OBJECTS: usize = 31;
 
 /// A description handle: which precomputed description of which viewpoint. Expanding it into
 /// feature sets is [`crate::han::world::World::features`].

@@ -6,8 +6,8 @@ use std::collections::HashMap;
 use serde::{Deserialize, Serialize};
 
 use super::description::{
-    DescKind, DescTokens, FeatureSet, FeatureType, HanDesc, HouseDescriptions, relative,
-    room_feature,
+    DescKind, DescTokens, EDIT_OBJECTS, FeatureSet, FeatureType, GOAL_RADIUS, HanDesc,
+    HouseDescriptions, MAX_OBJECTS, STATE_RADIUS, relative, room_feature,
 };
 use super::house::{House, HouseSpec, UNREACHABLE};
 use super::tasks::SparseGoal;
@@ -58,6 +58,16 @@ impl Tokens {
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
     }
+}
+
+/// One feature set a person may keep when editing a description ([`World::edit_candidates`]).
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct EditCandidate {
+    /// The object's index in the house (`None` for the room's name).
+    pub object: Option<usize>,
+    /// Its distance from the described viewpoint in metres (0 for the room).
+    pub metres: f32,
+    pub feature: FeatureSet,
 }
 
 /// A state of the HAN execution environment: a viewpoint of a house.
@@ -208,6 +218,16 @@ impl World {
                 }
                 out.extend_from_slice(&row[1..]);
             }
+            DescKind::Edited => {
+                let mut all = Vec::new();
+                self.edit_candidates(d.house, d.node, &mut all);
+                out.extend(
+                    all.iter()
+                        .enumerate()
+                        .filter(|&(k, _)| k < 32 && d.extra & (1 << k) != 0)
+                        .map(|(_, c)| c.feature),
+                );
+            }
             DescKind::NextAction => {
                 let h = self.house(d.house);
                 out.push(relative(
@@ -218,6 +238,63 @@ impl World {
                 ));
             }
         }
+    }
+
+    /// What a person may keep in a description of `node` (`hari play`): the room's name, then
+    /// the [`EDIT_OBJECTS`] nearest objects, nearest first, ties by object index — the order of
+    /// the dense descriptions, so that a dense d^s or d^g is a prefix-closed selection of them.
+    pub fn edit_candidates(&self, house: u16, node: u16, out: &mut Vec<EditCandidate>) {
+        let h = self.house(house);
+        let p = h.pos(node);
+        out.clear();
+        out.push(EditCandidate {
+            object: None,
+            metres: 0.0,
+            feature: room_feature(self.room_tokens[house as usize][h.room_of(node) as usize]),
+        });
+        let mut near: Vec<(f32, usize)> = h
+            .spec
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let (dx, dy, dz) = (o.pos[0] - p[0], o.pos[1] - p[1], o.pos[2] - p[2]);
+                ((dx * dx + dy * dy + dz * dz).sqrt(), i)
+            })
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        out.extend(
+            near.iter()
+                .take(EDIT_OBJECTS)
+                .map(|&(metres, i)| EditCandidate {
+                    object: Some(i),
+                    metres,
+                    feature: relative(
+                        self.object_tokens[house as usize][i],
+                        FeatureType::Object,
+                        p,
+                        h.spec.objects[i].pos,
+                    ),
+                }),
+        );
+    }
+
+    /// The [`DescKind::Edited`] mask that keeps exactly the feature sets of `d`, a dense d^s or
+    /// d^g; `None` for other kinds.
+    pub fn dense_mask(&self, d: HanDesc) -> Option<u32> {
+        let radius = match d.kind {
+            DescKind::StateDense => STATE_RADIUS,
+            DescKind::GoalDense => GOAL_RADIUS,
+            _ => return None,
+        };
+        let mut all = Vec::new();
+        self.edit_candidates(d.house, d.node, &mut all);
+        let objects = all[1..]
+            .iter()
+            .take(MAX_OBJECTS)
+            .take_while(|c| c.metres < radius)
+            .count();
+        Some((1u32 << (objects + 1)) - 1)
     }
 
     /// The appendix's sparse d^g: the goal room's name and the target object `target` seen
