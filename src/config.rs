@@ -97,6 +97,14 @@ impl Preset {
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
         let value: toml::Table =
             toml::from_str(text).with_context(|| format!("{origin}: not valid TOML"))?;
+        // Every field defaults to the paper's (Table 4) value, so an empty or nameless file would
+        // silently mean the full paper run: a preset must say its name.
+        anyhow::ensure!(
+            value.get("name").is_some_and(|n| n.is_str()),
+            "{origin}: no `name = \"...\"` line; a preset names itself (fields it leaves out \
+             take the paper's Table 4 values: `name = \"paper\"` alone is the full paper run, \
+             hundreds of CPU hours)"
+        );
         let reference = toml::Table::try_from(Preset::new("reference".into()))
             .expect("presets serialise to TOML");
         check_keys(&value, &reference, "", origin)?;
@@ -200,4 +208,27 @@ fn check_keys(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Preset;
+
+    fn err(text: &str) -> String {
+        format!("{:#}", Preset::parse(text, "my.toml").unwrap_err())
+    }
+
+    #[test]
+    fn bad_presets_are_refused_naming_the_file_and_field() {
+        let e = err("");
+        assert!(e.contains("my.toml") && e.contains("name = "), "{e}");
+        assert!(err("seed = 3").contains("no `name"));
+        let e = err("name = \"x\"\nhorizn = 3");
+        assert!(e.contains("unknown field 'horizn'"), "{e}");
+        let e = err("name = \"x\"\n[env]\nhorizon = \"long\"");
+        assert!(e.contains("my.toml") && e.contains("wrong type"), "{e}");
+        let e = err("name = \"x\"\n[env.costs]\ndo_ = -1.0");
+        assert!(e.contains("costs.do_ = -1"), "{e}");
+        assert!(Preset::parse("name = \"x\"", "my.toml").is_ok());
+    }
 }

@@ -1,5 +1,6 @@
-//! Agents that do not learn: the shortest-path oracle π* and a noisy oracle standing in for π̂
-//! ([`oracle`]), and the rule-based intention policies of Table 1 ([`rules`]).
+//! The agents of Table 1: the trained π̂ and ψθ as framework agents ([`learned`]), the
+//! shortest-path oracle π* and a noisy oracle standing in for π̂ ([`oracle`]), the rule-based
+//! intention policies ([`rules`]) and the uncertainty-based ones ([`uncertainty`]).
 
 pub mod learned;
 pub mod oracle;

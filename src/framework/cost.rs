@@ -36,7 +36,7 @@ impl Costs {
             ("cur", self.cur),
             ("goal", self.goal),
             ("sub", self.sub),
-            ("do", self.do_),
+            ("do_", self.do_),
         ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(format!("costs.{name} = {v}: expected a finite cost ≥ 0"));
