@@ -4,9 +4,9 @@
 //!
 //! Needs `bash tests/browser/install.sh` once (README "Set-up"); `.ci/run` runs it.
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 
 use serde_json::Value;
 
@@ -43,31 +43,22 @@ fn require_browser() {
     );
 }
 
-#[test]
-fn a_person_plays_one_episode_in_each_mode_in_a_real_browser() {
-    require_browser();
-    let dir = tempfile::tempdir().unwrap();
-    let (log, trace, shots) = (
-        dir.path().join("ex.jsonl"),
-        dir.path().join("trace.jsonl"),
-        dir.path().join("shots"),
-    );
-    std::fs::create_dir_all(&shots).unwrap();
-    // The trained tiny π̂ and ψθ, from the committed stages (never trained here).
+/// `hari play` on tiny with the trained agent from the committed stages (never trained here).
+fn serve(dir: &Path, port: u16) -> (Child, String) {
     let mut server = Command::new(env!("CARGO_BIN_EXE_hari"))
         .args([
             "play",
             "--preset",
             "tiny",
-            "--port",
-            "0",
             "--quiet",
             "--reuse-only",
+            "--port",
         ])
+        .arg(port.to_string())
         .arg("--runs")
-        .arg(dir.path().join("runs"))
+        .arg(dir.join("runs"))
         .arg("--log")
-        .arg(&log)
+        .arg(dir.join("ex.jsonl"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdout(Stdio::piped())
         .spawn()
@@ -81,13 +72,29 @@ fn a_person_plays_one_episode_in_each_mode_in_a_real_browser() {
         .find(|w| w.starts_with("http://"))
         .unwrap_or_else(|| panic!("no address in {line:?}"))
         .to_string();
-    let out = Command::new("node")
-        .arg("play.mjs")
-        .arg(&url)
-        .arg(&shots)
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser"))
-        .output()
-        .unwrap();
+    (server, url)
+}
+
+fn node(script_args: &[&str]) -> Command {
+    let mut c = Command::new("node");
+    c.arg("play.mjs")
+        .args(script_args)
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser"));
+    c
+}
+
+#[test]
+fn a_person_plays_one_episode_in_each_mode_in_a_real_browser() {
+    require_browser();
+    let dir = tempfile::tempdir().unwrap();
+    let (log, trace, shots) = (
+        dir.path().join("ex.jsonl"),
+        dir.path().join("trace.jsonl"),
+        dir.path().join("shots"),
+    );
+    std::fs::create_dir_all(&shots).unwrap();
+    let (mut server, url) = serve(dir.path(), 0);
+    let out = node(&[&url, shots.to_str().unwrap()]).output().unwrap();
     let _ = server.kill();
     let _ = server.wait();
     assert!(
@@ -193,4 +200,63 @@ fn a_person_plays_one_episode_in_each_mode_in_a_real_browser() {
             std::fs::copy(shots.join(f), Path::new(&keep).join(f)).unwrap();
         }
     }
+}
+
+/// The server stops in the middle of an episode: the page says so (and how to go on), and once
+/// the server is back a reload continues the episode where the log left it.
+#[test]
+fn the_page_survives_a_server_stopped_mid_episode() {
+    require_browser();
+    let dir = tempfile::tempdir().unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let (mut server, url) = serve(dir.path(), port);
+    let mut script = node(&[&url, dir.path().to_str().unwrap(), "restart"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut to_script = script.stdin.take().unwrap();
+    let mut summary = None;
+    for line in BufReader::new(script.stdout.take().unwrap()).lines() {
+        let line = line.unwrap();
+        match line.as_str() {
+            "STOP-SERVER" => {
+                server.kill().unwrap();
+                server.wait().unwrap();
+                writeln!(to_script, "stopped").unwrap();
+            }
+            "START-SERVER" => {
+                let (s, again) = serve(dir.path(), port);
+                assert_eq!(again, url);
+                server = s;
+                writeln!(to_script, "started").unwrap();
+            }
+            json => summary = Some(serde_json::from_str::<Value>(json).unwrap()),
+        }
+    }
+    assert!(script.wait().unwrap().success(), "play.mjs restart failed");
+    let _ = server.kill();
+    let _ = server.wait();
+    let r = &summary.expect("play.mjs printed its summary")["restart"];
+    let offline = r["offline"].as_str().unwrap();
+    assert!(
+        offline.contains("not answering") && offline.contains("reload"),
+        "{offline}"
+    );
+    assert_eq!(r["resumed"], 1, "the step before the stop is still there");
+    assert_eq!(
+        r["steps"], 2,
+        "the request sent while stopped never happened"
+    );
+    let acts: Vec<String> = lines(&dir.path().join("ex.jsonl"))
+        .iter()
+        .filter(|x| x["type"] == "act")
+        .map(|x| x["intention"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(acts, ["goal", "done"]);
 }

@@ -4,9 +4,9 @@
 import { chromium } from "playwright-core";
 import path from "node:path";
 
-const [url, shots] = process.argv.slice(2);
+const [url, shots, scenario = "modes"] = process.argv.slice(2);
 if (!url || !shots) {
-  console.error("usage: node play.mjs <server url> <screenshot folder>");
+  console.error("usage: node play.mjs <server url> <screenshot folder> [modes|restart]");
   process.exit(2);
 }
 const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
@@ -17,13 +17,52 @@ const browser = await chromium.launch({
 });
 const summary = {};
 try {
-  summary.agent = await playAgent(await newPage());
-  summary.assist = await playAssist(await newPage());
-  summary.second_tab = await secondTab(summary.assist.episode);
+  if (scenario === "restart") {
+    summary.restart = await restart(await newPage());
+  } else {
+    summary.agent = await playAgent(await newPage());
+    summary.assist = await playAssist(await newPage());
+    summary.second_tab = await secondTab(summary.assist.episode);
+  }
 } finally {
   await browser.close();
 }
 console.log(JSON.stringify(summary));
+
+// The server stops mid-episode and comes back: the page says what happened, and a reload goes
+// on where the episode was. The test on the other end of stdin/stdout stops and restarts it.
+async function restart(page) {
+  const lines = readLines();
+  const episode = await start(page, "agent");
+  await page.click("[data-testid=ask-goal]");
+  await page.waitForFunction(() => document.querySelectorAll("#history li").length === 1);
+  console.log("STOP-SERVER");
+  if ((await lines.next()).value !== "stopped") throw new Error("expected 'stopped'");
+  await page.click("[data-testid=ask-cur]");
+  await page.waitForSelector("#error:not([hidden])");
+  const offline = await page.locator("#error").textContent();
+  console.log("START-SERVER");
+  if ((await lines.next()).value !== "started") throw new Error("expected 'started'");
+  process.stdin.destroy(); // nothing more to read: let node exit once the browser closes
+  await page.reload();
+  await page.waitForSelector("#episode:not([hidden])");
+  const resumed = await steps(page);
+  await page.click("[data-testid=done]");
+  await page.waitForSelector("#result:not([hidden])");
+  return { episode, offline, resumed, steps: await steps(page) };
+}
+
+async function* readLines() {
+  let buf = "";
+  for await (const chunk of process.stdin) {
+    buf += chunk;
+    let k;
+    while ((k = buf.indexOf("\n")) >= 0) {
+      yield buf.slice(0, k).trim();
+      buf = buf.slice(k + 1);
+    }
+  }
+}
 
 async function newPage() {
   const context = await browser.newContext({ viewport: { width: 1400, height: 900 } });
