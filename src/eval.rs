@@ -54,6 +54,21 @@ impl EvalRow {
             total_cost: mean(&|r| f64::from(r.total_cost)),
         }
     }
+
+    /// One standard error of [`EvalRow::success`], in percentage points.
+    pub fn success_se(&self) -> f64 {
+        100.0 * binomial_se(self.success / 100.0, self.episodes)
+    }
+}
+
+/// One standard error of a success rate `p` (a fraction in [0, 1]) measured on `n` independent
+/// tasks: sqrt(p (1 − p) / n), the binomial standard error; 0 when `n` is 0.
+pub fn binomial_se(p: f64, n: usize) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    let p = p.clamp(0.0, 1.0);
+    (p * (1.0 - p) / n as f64).sqrt()
 }
 
 /// Runs one agent (π̂ and ψ) on `tasks` in batches of `batch` episodes.
@@ -229,4 +244,34 @@ pub fn csv_string(rows: &[EvalRow]) -> String {
         c.serialize(r).expect("in-memory CSV");
     }
     String::from_utf8(c.into_inner().expect("in-memory CSV")).expect("CSV is UTF-8")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn binomial_standard_error() {
+        assert_eq!(binomial_se(0.5, 100), 0.05);
+        assert_eq!(binomial_se(0.0, 300), 0.0);
+        assert_eq!(binomial_se(1.0, 300), 0.0);
+        assert_eq!(binomial_se(0.3, 0), 0.0);
+        assert!((binomial_se(0.1, 500) - (0.09f64 / 500.0).sqrt()).abs() < 1e-15);
+        // README: about 2.2 points at 50 % on 500 tasks, 1.7 at 10 % on 300.
+        let row = |success: f64, episodes: usize| EvalRow {
+            agent: "a".into(),
+            split: "s".into(),
+            episodes,
+            success,
+            cur: 0.0,
+            goal: 0.0,
+            sub: 0.0,
+            r#do: 0.0,
+            done: 0.0,
+            task_error: 0.0,
+            total_cost: 0.0,
+        };
+        assert!((row(50.0, 500).success_se() - 2.236).abs() < 1e-3);
+        assert!((row(10.0, 300).success_se() - 1.732).abs() < 1e-3);
+    }
 }

@@ -548,6 +548,7 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         &groups,
         &series,
         &values,
+        None,
     )?;
     let env = base.env(&p.preset);
     let h = env.horizon;
@@ -596,6 +597,7 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         &xs,
         &groups,
         &ys,
+        None,
     )?;
     let mut csv = String::from("t,cur,goal,sub,do,live_episodes\n");
     for t in 0..last {
@@ -680,6 +682,9 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     let mut text = String::from(
         "stack_size,success_unseen_str,success_unseen_obj,success_unseen_env,cur,goal,sub,do\n",
     );
+    // Success per split (series) and L (group), with one standard error.
+    let mut success = vec![Vec::new(); Split::VAL.len()];
+    let mut se = vec![Vec::new(); Split::VAL.len()];
     for l in 1..=3 {
         let v = Variant {
             stack_size: l,
@@ -699,9 +704,25 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
             "{l},{}\n",
             paper_columns(&mine.iter().collect::<Vec<_>>())
         ));
+        for (k, r) in mine.iter().enumerate() {
+            success[k].push(r.success);
+            se[k].push(r.success_se());
+        }
         rows.extend(mine);
     }
     write_text(&out.join("table2_val_stack_size.csv"), &text)?;
+    crate::plot::grouped_bars(
+        &out.join("table2_val_stack_size.png"),
+        "Table 2: success by goal-stack size L (validation, ±1 s.e.)",
+        "success rate (%)",
+        &["L = 1".to_string(), "L = 2".into(), "L = 3".into()],
+        &Split::VAL
+            .iter()
+            .map(|s| s.name().to_string())
+            .collect::<Vec<_>>(),
+        &success,
+        Some(&se),
+    )?;
     write_csv(&out.join("table2_val_stack_size_long.csv"), &rows)?;
     write_text(&out.join("table2_config.txt"), &stamp(p, "stack"))?;
     if !p.quiet {
@@ -789,6 +810,7 @@ fn sweep(
     let mut ev = Evaluator::new(p, &exec);
     let mut rows = Vec::new();
     let mut success = vec![Vec::new(); 3];
+    let mut success_se = vec![Vec::new(); 3];
     let mut actions = vec![Vec::new(); 4];
     let mut csv = format!("{},split,success,cur,goal,sub,do\n", sw.name);
     for &x in xs {
@@ -803,6 +825,7 @@ fn sweep(
                 Agent::Learned(&actor, Decoding::Sample),
             )?;
             success[k].push(row.success);
+            success_se[k].push(row.success_se());
             csv.push_str(&format!(
                 "{x},{},{:.1},{:.2},{:.2},{:.2},{:.2}\n",
                 row.split, row.success, row.cur, row.goal, row.sub, row.r#do
@@ -823,12 +846,13 @@ fn sweep(
     let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
     crate::plot::lines(
         &out.join(sw.files[0]),
-        &format!("Effect of {} on success (validation)", sw.name),
+        &format!("Effect of {} on success (validation, ±1 s.e.)", sw.name),
         sw.x_label,
         "success rate (%)",
         xs,
         &split_names,
         &success,
+        Some(&success_se),
     )?;
     let names: Vec<String> = ["Cur", "Goal", "Sub", "Do"]
         .iter()
@@ -842,6 +866,7 @@ fn sweep(
         xs,
         &names,
         &actions,
+        None,
     )?;
     write_text(&out.join(sw.files[2]), &csv)?;
     write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;

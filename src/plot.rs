@@ -22,7 +22,7 @@ fn font() {
     });
 }
 
-const COLORS: [RGBColor; 6] = [
+pub(crate) const COLORS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -31,7 +31,7 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> anyhow::Error + '_ {
+pub(crate) fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> anyhow::Error + '_ {
     move |e| anyhow::anyhow!("drawing {}: {e:?}", path.display())
 }
 
@@ -40,10 +40,19 @@ fn render(
     path: &Path,
     draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
+    render_sized(path, (800, 480), draw)
+}
+
+/// [`render`] at `size` (width, height) pixels.
+pub(crate) fn render_sized(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
     font();
     let tmp = path.with_extension("tmp.png");
     {
-        let root = BitMapBackend::new(&tmp, (800, 480)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err(path))?;
         draw(&root)?;
         root.present().map_err(draw_err(path))?;
@@ -51,18 +60,39 @@ fn render(
     std::fs::rename(&tmp, path).with_context(|| format!("renaming {} into place", tmp.display()))
 }
 
-/// Upper end of the y axis: room above the data for the legend box (upper right).
-fn y_top(values: &[Vec<f64>]) -> f64 {
-    values
-        .iter()
-        .flatten()
-        .copied()
-        .fold(0.0f64, f64::max)
-        .max(1e-6)
-        * 1.35
+/// Upper end of the y axis: room above the data (and its error bars) for the legend box (upper
+/// right).
+fn y_top(values: &[Vec<f64>], errs: Option<&[Vec<f64>]>) -> f64 {
+    let mut top = 0.0f64;
+    for (s, row) in values.iter().enumerate() {
+        for (i, &v) in row.iter().enumerate() {
+            top = top.max(v + err_at(errs, s, i));
+        }
+    }
+    top.max(1e-6) * 1.35
 }
 
-/// Grouped bars: one group per `groups` entry, one bar per series (`values[series][group]`).
+/// `errs[series][i]`, 0 where there are none.
+fn err_at(errs: Option<&[Vec<f64>]>, s: usize, i: usize) -> f64 {
+    errs.and_then(|e| e.get(s))
+        .and_then(|r| r.get(i))
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// A vertical error bar ±`e` around (`x`, `y`) with caps `cap` data units wide.
+fn error_bar(x: f64, y: f64, e: f64, cap: f64, color: RGBColor) -> [PathElement<(f64, f64)>; 3] {
+    let style = ShapeStyle::from(color).stroke_width(2);
+    let (lo, hi) = ((y - e).max(0.0), y + e);
+    [
+        PathElement::new(vec![(x, lo), (x, hi)], style),
+        PathElement::new(vec![(x - cap, lo), (x + cap, lo)], style),
+        PathElement::new(vec![(x - cap, hi), (x + cap, hi)], style),
+    ]
+}
+
+/// Grouped bars: one group per `groups` entry, one bar per series (`values[series][group]`),
+/// with error bars ±`errs[series][group]` when given.
 pub fn grouped_bars(
     path: &Path,
     title: &str,
@@ -70,9 +100,10 @@ pub fn grouped_bars(
     groups: &[String],
     series: &[String],
     values: &[Vec<f64>],
+    errs: Option<&[Vec<f64>]>,
 ) -> anyhow::Result<()> {
     render(path, |root| {
-        let ymax = y_top(values);
+        let ymax = y_top(values, errs);
         let ng = groups.len().max(1);
         let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
@@ -112,6 +143,15 @@ pub fn grouped_bars(
                 .legend(move |(x, y)| {
                     Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
                 });
+            if errs.is_some() {
+                let dark = RGBColor(40, 40, 40);
+                chart
+                    .draw_series(values[s].iter().enumerate().flat_map(|(g, &v)| {
+                        let xc = g as f64 + 0.1 + s as f64 * w + w * 0.475;
+                        error_bar(xc, v, err_at(errs, s, g), w * 0.2, dark)
+                    }))
+                    .map_err(draw_err(path))?;
+            }
         }
         chart
             .configure_series_labels()
@@ -125,7 +165,9 @@ pub fn grouped_bars(
     })
 }
 
-/// Lines over a shared x axis: `ys[series][i]` at `xs[i]`.
+/// Lines over a shared x axis: `ys[series][i]` at `xs[i]`, with error bars ±`errs[series][i]`
+/// when given (each series' bars shifted a little sideways, so that they do not hide each other).
+#[allow(clippy::too_many_arguments)]
 pub fn lines(
     path: &Path,
     title: &str,
@@ -134,6 +176,7 @@ pub fn lines(
     xs: &[f64],
     series: &[String],
     ys: &[Vec<f64>],
+    errs: Option<&[Vec<f64>]>,
 ) -> anyhow::Result<()> {
     render(path, |root| {
         let (x0, x1) = (
@@ -145,7 +188,10 @@ pub fn lines(
         } else {
             (x0 - 1.0, x0 + 1.0)
         };
-        let ymax = y_top(ys);
+        // Room at both ends for the outer error bars.
+        let pad = if errs.is_some() { 0.03 * (x1 - x0) } else { 0.0 };
+        let (x0, x1) = (x0 - pad, x1 + pad);
+        let ymax = y_top(ys, errs);
         let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
@@ -171,8 +217,17 @@ pub fn lines(
                     PathElement::new(vec![(x, y), (x + 14, y)], color.stroke_width(2))
                 });
             chart
-                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
                 .map_err(draw_err(path))?;
+            if errs.is_some() {
+                let span = x1 - x0;
+                let shift = span * 0.01 * (s as f64 - (series.len() as f64 - 1.0) / 2.0);
+                chart
+                    .draw_series(pts.iter().enumerate().flat_map(|(i, &(x, y))| {
+                        error_bar(x + shift, y, err_at(errs, s, i), span * 0.007, color)
+                    }))
+                    .map_err(draw_err(path))?;
+            }
         }
         chart
             .configure_series_labels()
