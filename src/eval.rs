@@ -4,7 +4,8 @@
 use std::io::Write;
 use std::path::Path;
 
-use serde::Serialize;
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
 
 use crate::framework::{
     EpisodeEnd, EpisodeResult, ExecutionPolicy, Intention, IntentionEnvConfig, IntentionPolicy,
@@ -36,22 +37,29 @@ pub struct EvalRow {
 
 impl EvalRow {
     pub fn from_results(agent: &str, split: Split, results: &[EpisodeResult<World>]) -> Self {
-        let n = results.len().max(1) as f64;
-        let mean =
-            |f: &dyn Fn(&EpisodeResult<World>) -> f64| results.iter().map(f).sum::<f64>() / n;
-        let count = |i: Intention| mean(&|r| r.counts[i.index()] as f64);
+        let summaries: Vec<EpisodeSummary> = results.iter().map(EpisodeSummary::of).collect();
+        EvalRow::from_summaries(agent, split.name(), &summaries)
+    }
+
+    /// The one place where episodes become a row: `hari eval` (through
+    /// [`EvalRow::from_results`]) and `hari score` (from a trace) both aggregate here, in
+    /// episode order, so their rows are equal to the last bit.
+    pub fn from_summaries(agent: &str, split: &str, episodes: &[EpisodeSummary]) -> Self {
+        let n = episodes.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&EpisodeSummary) -> f64| episodes.iter().map(f).sum::<f64>() / n;
+        let count = |i: Intention| mean(&|e| e.counts[i.index()] as f64);
         EvalRow {
             agent: agent.to_string(),
-            split: split.name().to_string(),
-            episodes: results.len(),
-            success: 100.0 * mean(&|r| f64::from(u8::from(r.success))),
+            split: split.to_string(),
+            episodes: episodes.len(),
+            success: 100.0 * mean(&|e| f64::from(u8::from(e.success))),
             cur: count(Intention::Cur),
             goal: count(Intention::Goal),
             sub: count(Intention::Sub),
             r#do: count(Intention::Do),
             done: count(Intention::Done),
-            task_error: mean(&|r| f64::from(r.task_error)),
-            total_cost: mean(&|r| f64::from(r.total_cost)),
+            task_error: mean(&|e| f64::from(e.task_error)),
+            total_cost: mean(&|e| f64::from(e.total_cost)),
         }
     }
 
@@ -69,6 +77,28 @@ pub fn binomial_se(p: f64, n: usize) -> f64 {
     }
     let p = p.clamp(0.0, 1.0);
     (p * (1.0 - p) / n as f64).sqrt()
+}
+
+/// What an [`EvalRow`] reads of one episode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeSummary {
+    pub success: bool,
+    /// Intentions asked, by [`Intention::index`].
+    pub counts: [u32; 5],
+    pub task_error: f32,
+    /// Σ c̄_t, summed in f32 in step order (as the rollout does).
+    pub total_cost: f32,
+}
+
+impl EpisodeSummary {
+    pub fn of(r: &EpisodeResult<World>) -> Self {
+        EpisodeSummary {
+            success: r.success,
+            counts: r.counts,
+            task_error: r.task_error,
+            total_cost: r.total_cost,
+        }
+    }
 }
 
 /// Runs one agent (π̂ and ψ) on `tasks` in batches of `batch` episodes.
@@ -102,85 +132,111 @@ pub fn run_agent<P: ExecutionPolicy<World> + ?Sized, Q: IntentionPolicy + ?Sized
     out
 }
 
-#[derive(Serialize)]
-struct TraceCosts {
-    cur: f32,
-    goal: f32,
-    sub: f32,
-    r#do: f32,
+/// The request costs of a trace's episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceCosts {
+    pub cur: f32,
+    pub goal: f32,
+    pub sub: f32,
+    pub r#do: f32,
 }
 
-#[derive(Serialize)]
-struct TraceStep {
-    t: u32,
-    asked: &'static str,
-    intention: &'static str,
-    node: u16,
-    next_node: u16,
-    stack: Vec<u16>,
-    next_stack: Vec<u16>,
-    cost: f32,
-    shaped_cost: f32,
-    auto_pop: bool,
+/// One step of a trace (the `--trace` format in README).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceStep {
+    pub t: u32,
+    /// The intention the agent chose ([`Intention::name`]).
+    pub asked: String,
+    /// The intention carried out (differs from `asked` only with the uncooperative assistant).
+    pub intention: String,
+    pub node: u16,
+    pub next_node: u16,
+    /// Goal viewpoints bottom → top, before and after the step.
+    pub stack: Vec<u16>,
+    pub next_stack: Vec<u16>,
+    pub cost: f32,
+    pub shaped_cost: f32,
+    /// A subgoal was popped because its `Do` budget ran out.
+    pub auto_pop: bool,
 }
 
-#[derive(Serialize)]
-struct TraceEpisode<'a> {
-    agent: &'a str,
-    house: &'a str,
-    split: &'a str,
-    task_id: u32,
-    start: u16,
-    goal: u16,
-    target_object: &'a str,
-    goal_room: &'a str,
-    stack_size: usize,
-    horizon: usize,
-    l_max: u32,
-    costs: TraceCosts,
-    steps: Vec<TraceStep>,
-    end: EpisodeEnd,
-    final_node: u16,
-    task_error: f32,
-    success: bool,
+/// One episode of a trace: one JSON line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceEpisode {
+    pub agent: String,
+    pub house: String,
+    pub split: String,
+    pub task_id: u32,
+    pub start: u16,
+    pub goal: u16,
+    pub target_object: String,
+    /// Index of the target instance among the house's objects (absent in older traces).
+    #[serde(default)]
+    pub target: Option<u32>,
+    pub goal_room: String,
+    pub stack_size: usize,
+    pub horizon: usize,
+    pub l_max: u32,
+    pub costs: TraceCosts,
+    pub steps: Vec<TraceStep>,
+    pub end: EpisodeEnd,
+    pub final_node: u16,
+    pub task_error: f32,
+    pub success: bool,
 }
 
-/// Appends one JSON line per episode to `w` (the `--trace` format in README).
-#[allow(clippy::too_many_arguments)]
-pub fn write_trace(
-    w: &mut dyn Write,
+/// An intention by its trace name ([`Intention::name`]).
+pub fn intention_named(name: &str) -> Option<Intention> {
+    Intention::ALL.into_iter().find(|i| i.name() == name)
+}
+
+impl TraceEpisode {
+    /// What an [`EvalRow`] reads of this episode: the counts of the intentions asked and Σ c̄_t
+    /// summed in f32 in step order, as the rollout sums them, so that the row equals eval's.
+    pub fn summary(&self) -> anyhow::Result<EpisodeSummary> {
+        let mut counts = [0u32; 5];
+        let mut total_cost = 0.0f32;
+        for s in &self.steps {
+            let i = intention_named(&s.asked).with_context(|| {
+                format!(
+                    "step {}: unknown intention '{}' (expected cur, goal, sub, do or done)",
+                    s.t, s.asked
+                )
+            })?;
+            counts[i.index()] += 1;
+            total_cost += s.cost;
+        }
+        Ok(EpisodeSummary {
+            success: self.success,
+            counts,
+            task_error: self.task_error,
+            total_cost,
+        })
+    }
+}
+
+/// The episodes of `results` (run on `dataset`'s tasks, in order) in the trace format.
+pub fn trace_episodes(
     agent: &str,
     dataset: &Dataset,
     results: &[EpisodeResult<World>],
     cfg: &IntentionEnvConfig,
     l_max: u32,
-) -> std::io::Result<()> {
-    for (task, r) in dataset.tasks.iter().zip(results) {
-        let steps = r
-            .steps
-            .iter()
-            .map(|s| TraceStep {
-                t: s.t,
-                asked: s.outcome.asked.name(),
-                intention: s.outcome.intention.name(),
-                node: s.state.node,
-                next_node: s.next_state.node,
-                stack: s.stack.iter().map(|g| g.node).collect(),
-                next_stack: s.next_stack.iter().map(|g| g.node).collect(),
-                cost: s.outcome.cost,
-                shaped_cost: s.outcome.shaped_cost,
-                auto_pop: s.outcome.auto_pop,
-            })
-            .collect();
-        let ep = TraceEpisode {
-            agent,
-            house: &task.house,
-            split: dataset.header.split.name(),
+) -> Vec<TraceEpisode> {
+    dataset
+        .tasks
+        .iter()
+        .zip(results)
+        .map(|(task, r)| TraceEpisode {
+            agent: agent.to_string(),
+            house: task.house.clone(),
+            split: dataset.header.split.name().to_string(),
             task_id: task.id,
             start: task.start,
             goal: task.goal,
-            target_object: &task.target_object,
-            goal_room: &task.goal_room,
+            target_object: task.target_object.clone(),
+            target: Some(task.target),
+            goal_room: task.goal_room.clone(),
             stack_size: cfg.stack_size,
             horizon: cfg.horizon,
             l_max,
@@ -190,16 +246,91 @@ pub fn write_trace(
                 sub: cfg.costs.sub,
                 r#do: cfg.costs.do_,
             },
-            steps,
+            steps: r
+                .steps
+                .iter()
+                .map(|s| TraceStep {
+                    t: s.t,
+                    asked: s.outcome.asked.name().to_string(),
+                    intention: s.outcome.intention.name().to_string(),
+                    node: s.state.node,
+                    next_node: s.next_state.node,
+                    stack: s.stack.iter().map(|g| g.node).collect(),
+                    next_stack: s.next_stack.iter().map(|g| g.node).collect(),
+                    cost: s.outcome.cost,
+                    shaped_cost: s.outcome.shaped_cost,
+                    auto_pop: s.outcome.auto_pop,
+                })
+                .collect(),
             end: r.end,
             final_node: r.final_state.node,
             task_error: r.task_error,
             success: r.success,
-        };
-        serde_json::to_writer(&mut *w, &ep)?;
+        })
+        .collect()
+}
+
+/// Appends one JSON line per episode to `w` (the `--trace` format in README).
+pub fn write_trace(w: &mut dyn Write, episodes: &[TraceEpisode]) -> std::io::Result<()> {
+    for ep in episodes {
+        serde_json::to_writer(&mut *w, ep)?;
         w.write_all(b"\n")?;
     }
     Ok(())
+}
+
+/// Reads a trace written by `hari eval --trace`: one episode per non-empty line. Errors name the
+/// file and the line.
+pub fn read_trace(path: &Path) -> anyhow::Result<Vec<TraceEpisode>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the trace {}", path.display()))?;
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let at = || format!("{}:{}", path.display(), k + 1);
+        let ep: TraceEpisode = serde_json::from_str(line)
+            .with_context(|| format!("{}: not a trace episode (one JSON object per line)", at()))?;
+        for s in &ep.steps {
+            for name in [&s.asked, &s.intention] {
+                if intention_named(name).is_none() {
+                    bail!(
+                        "{}: step {}: unknown intention '{name}' (expected cur, goal, sub, do or done)",
+                        at(),
+                        s.t
+                    );
+                }
+            }
+        }
+        out.push(ep);
+    }
+    anyhow::ensure!(
+        !out.is_empty(),
+        "{}: the trace holds no episodes",
+        path.display()
+    );
+    Ok(out)
+}
+
+/// [`EvalRow`]s of a trace: one per (agent, split), in order of first appearance (the order in
+/// which `hari eval` runs and writes them), each aggregated by [`EvalRow::from_summaries`].
+pub fn score(episodes: &[TraceEpisode]) -> anyhow::Result<Vec<EvalRow>> {
+    let mut groups: Vec<((&str, &str), Vec<EpisodeSummary>)> = Vec::new();
+    for ep in episodes {
+        let key = (ep.agent.as_str(), ep.split.as_str());
+        let summary = ep
+            .summary()
+            .with_context(|| format!("{} task {} on {}", ep.agent, ep.task_id, ep.split))?;
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(summary),
+            None => groups.push((key, vec![summary])),
+        }
+    }
+    Ok(groups
+        .iter()
+        .map(|((agent, split), v)| EvalRow::from_summaries(agent, split, v))
+        .collect())
 }
 
 /// The rows as an aligned text table.

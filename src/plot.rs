@@ -1,4 +1,7 @@
-//! PNG figures (plotters, bitmap backend, embedded DejaVu Sans so that no system font is needed).
+//! PNG figures (plotters, bitmap backend, embedded DejaVu Sans so that no system font is needed):
+//! the experiments' charts here, the map of one episode in [`episode`].
+
+pub mod episode;
 
 use std::path::Path;
 use std::sync::Once;
@@ -189,7 +192,11 @@ pub fn lines(
             (x0 - 1.0, x0 + 1.0)
         };
         // Room at both ends for the outer error bars.
-        let pad = if errs.is_some() { 0.03 * (x1 - x0) } else { 0.0 };
+        let pad = if errs.is_some() {
+            0.03 * (x1 - x0)
+        } else {
+            0.0
+        };
         let (x0, x1) = (x0 - pad, x1 + pad);
         let ymax = y_top(ys, errs);
         let mut chart = ChartBuilder::on(root)

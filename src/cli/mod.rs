@@ -1,5 +1,7 @@
 //! The `hari` command line: one subcommand per verb, each a thin call into the library.
 
+pub mod trace;
+
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -9,7 +11,7 @@ use rand::SeedableRng;
 use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
 use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use crate::config::Preset;
-use crate::eval::{EvalRow, csv_string, run_agent, table, write_csv, write_trace};
+use crate::eval::{EvalRow, csv_string, run_agent, table, trace_episodes, write_csv, write_trace};
 use crate::framework::{ExecutionPolicy, IntentionPolicy, Rng};
 use crate::han::assistant::HanAssistant;
 use crate::han::description::{DescKind, HanDesc};
@@ -49,6 +51,10 @@ pub enum Command {
     Train(TrainArgs),
     /// Run an experiment of §6 end to end: main (Table 1, Figure 2), stack (Table 2), cost (Figure 3), horizon or all.
     Experiment(ExperimentArgs),
+    /// Draw one episode of a trace (`hari eval --trace`) as a top-down map of its house (PNG).
+    Render(trace::RenderArgs),
+    /// Score a trace: eval's table (success %, mean counts, task error, cost) per agent and split.
+    Score(trace::ScoreArgs),
 }
 
 /// Where runs go and which backend runs the models.
@@ -266,6 +272,13 @@ pub struct EvalArgs {
     /// Write the table as CSV here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Draw the first --render-count episodes of every (agent, split) into this folder as
+    /// PNG maps (as `hari render` does).
+    #[arg(long)]
+    pub render: Option<PathBuf>,
+    /// Episodes per (agent, split) that --render draws.
+    #[arg(long, default_value_t = 3, requires = "render")]
+    pub render_count: usize,
     /// Read datasets from this folder (written by `hari data`) instead of building them.
     #[arg(long)]
     pub data: Option<PathBuf>,
@@ -276,6 +289,8 @@ pub struct EvalArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval(a),
+        Command::Render(a) => trace::render(a),
+        Command::Score(a) => trace::score_cmd(a),
         Command::Pretrain(a) => {
             let preset = load_preset(&a.world.preset)?;
             let p = pipeline(&a.world, &a.run, preset)?;
@@ -619,10 +634,18 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 &mut *policy,
                 &mut rng,
                 preset.eval_batch,
-                trace.is_some(),
+                trace.is_some() || a.render.is_some(),
             );
-            if let Some((_, buf)) = trace.as_mut() {
-                write_trace(buf, name, d, &results, &preset.env, preset.l_max)?;
+            if trace.is_some() || a.render.is_some() {
+                let eps = trace_episodes(name, d, &results, &preset.env, preset.l_max);
+                if let Some((_, buf)) = trace.as_mut() {
+                    write_trace(buf, &eps)?;
+                }
+                if let Some(dir) = &a.render {
+                    for (path, _) in trace::render_first(dir, a.render_count, &w.world, &eps)? {
+                        eprintln!("drew {}", path.display());
+                    }
+                }
             }
             rows.push(EvalRow::from_results(name, d.header.split, &results));
         }
