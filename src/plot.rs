@@ -46,13 +46,16 @@ fn render(
     render_sized(path, (800, 480), draw)
 }
 
-/// [`render`] at `size` (width, height) pixels.
+/// [`render`] at `size` (width, height) pixels; creates the folder if needed.
 pub(crate) fn render_sized(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
     font();
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let tmp = path.with_extension("tmp.png");
     {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();

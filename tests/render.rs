@@ -93,7 +93,8 @@ fn render_draws_a_map_with_the_path() {
         .iter()
         .position(|e| e.steps.iter().any(|s| s.node != s.next_node))
         .unwrap();
-    let out = dir.path().join("map.png");
+    // Into a folder that does not exist yet.
+    let out = dir.path().join("new").join("map.png");
     hari(&[
         "render",
         "--preset",
@@ -129,7 +130,7 @@ fn render_draws_a_map_with_the_path() {
     let (w2, _, px2) = read_png(&out2);
     assert_eq!(count_in_map(w2, &px2, path_color), 0);
     // Written atomically: no temporary file left behind.
-    let left: Vec<_> = std::fs::read_dir(dir.path())
+    let left: Vec<_> = std::fs::read_dir(dir.path().join("new"))
         .unwrap()
         .filter_map(|e| e.ok())
         .filter(|e| e.file_name().to_string_lossy().contains("tmp"))
