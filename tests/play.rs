@@ -374,6 +374,17 @@ fn a_killed_server_resumes_every_unfinished_episode_from_its_log() {
     assert_eq!(traces[0]["steps"].as_array().unwrap().len(), 4);
     let log_text = std::fs::read_to_string(&log).unwrap();
     assert_eq!(log_text.matches(r#""type":"end""#).count(), 2);
+    // The played episodes are scored like any agent's: one row each, beside Table 1's.
+    let out = Command::new(env!("CARGO_BIN_EXE_hari"))
+        .arg("score")
+        .arg(&trace)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = table.lines().filter(|l| l.contains("val_unseen_str")).collect();
+    assert!(rows.iter().any(|l| l.starts_with("person ")), "{table}");
+    assert!(rows.iter().any(|l| l.starts_with("random_matched+person")), "{table}");
     drop(s);
 
     // Another server configuration refuses an unfinished episode of this log, naming the line.

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde_json::{Value, json};
 
-use crate::eval::write_trace;
+use crate::eval::{trace_episodes, write_trace};
 use crate::framework::{Intention, IntentionEnvConfig};
 use crate::han::assistant::HanAssistant;
 use crate::han::tasks::{Dataset, Split};
@@ -266,14 +266,8 @@ impl Play {
             Mode::Assist => format!("{}+person", self.s.agent_name),
         };
         let mut line = Vec::new();
-        write_trace(
-            &mut line,
-            &agent,
-            &one,
-            std::slice::from_ref(r),
-            &self.s.env,
-            self.s.l_max,
-        )?;
+        let episodes = trace_episodes(&agent, &one, std::slice::from_ref(r), &self.s.env, self.s.l_max);
+        write_trace(&mut line, &episodes)?;
         append_line(&self.s.trace, &line)?;
         let end = Record::End {
             episode: id,
