@@ -380,11 +380,21 @@ fn a_killed_server_resumes_every_unfinished_episode_from_its_log() {
         .arg(&trace)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let table = String::from_utf8_lossy(&out.stdout);
-    let rows: Vec<&str> = table.lines().filter(|l| l.contains("val_unseen_str")).collect();
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| l.contains("val_unseen_str"))
+        .collect();
     assert!(rows.iter().any(|l| l.starts_with("person ")), "{table}");
-    assert!(rows.iter().any(|l| l.starts_with("random_matched+person")), "{table}");
+    assert!(
+        rows.iter().any(|l| l.starts_with("random_matched+person")),
+        "{table}"
+    );
     drop(s);
 
     // Another server configuration refuses an unfinished episode of this log, naming the line.

@@ -266,7 +266,13 @@ impl Play {
             Mode::Assist => format!("{}+person", self.s.agent_name),
         };
         let mut line = Vec::new();
-        let episodes = trace_episodes(&agent, &one, std::slice::from_ref(r), &self.s.env, self.s.l_max);
+        let episodes = trace_episodes(
+            &agent,
+            &one,
+            std::slice::from_ref(r),
+            &self.s.env,
+            self.s.l_max,
+        );
         write_trace(&mut line, &episodes)?;
         append_line(&self.s.trace, &line)?;
         let end = Record::End {

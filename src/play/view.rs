@@ -7,7 +7,6 @@ use super::episode::{Mode, PlayEpisode, Proposal};
 use crate::framework::Intention;
 use crate::han::assistant::HanAssistant;
 use crate::han::description::{FeatureSet, FeatureType, HanDesc};
-use crate::han::house::House;
 use crate::han::world::{HanState, Tokens, World};
 
 /// A feature set as a person reads it: name, clock direction (12 o'clock = +y; descriptions are
@@ -151,31 +150,16 @@ fn pending_view(world: &World, assistant: &HanAssistant, p: &PlayEpisode) -> Val
     }
 }
 
-/// Floor of every viewpoint: viewpoints sorted by height, a new floor wherever two consecutive
-/// heights differ by more than 1.5 m (a storey is about 3 m; stairs climb in smaller steps).
-pub fn floors(house: &House) -> Vec<u8> {
-    let n = house.len();
-    let mut order: Vec<u16> = (0..n as u16).collect();
-    order.sort_by(|&a, &b| house.pos(a)[2].total_cmp(&house.pos(b)[2]));
-    let mut floor = vec![0u8; n];
-    let mut f = 0u8;
-    for w in 0..n {
-        if w > 0 && house.pos(order[w])[2] - house.pos(order[w - 1])[2] > 1.5 {
-            f = f.saturating_add(1);
-        }
-        floor[order[w] as usize] = f;
-    }
-    floor
-}
-
 /// A house as the page draws it.
 pub fn map_view(world: &World, p: &PlayEpisode) -> Value {
     let h = world.house(p.task.start.house);
-    let floor = floors(h);
+    let z: Vec<f32> = (0..h.len() as u16).map(|i| h.pos(i)[2]).collect();
+    // The floors `hari render` draws as panels.
+    let (levels, floor) = crate::plot::episode::floors(&z);
     let target = h.spec.objects.get(p.han.target as usize);
     json!({
         "house": h.id(),
-        "floors": floor.iter().copied().max().map_or(1, |f| f as usize + 1),
+        "floors": levels.len().max(1),
         "nodes": (0..h.len() as u16).map(|i| {
             let q = h.pos(i);
             json!({"id": i, "x": q[0], "y": q[1], "z": q[2], "floor": floor[i as usize], "room": h.room_of(i)})
