@@ -12,7 +12,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use rand::SeedableRng;
 
 use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention};
 use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
@@ -20,7 +19,7 @@ use crate::agents::uncertainty::{Signal, ThresholdAgent};
 use crate::config::Preset;
 use crate::eval::{EvalRow, run_agent, table, write_csv};
 use crate::framework::{
-    Costs, EpisodeResult, Intention, IntentionEnvConfig, IntentionPolicy, Rng, Task,
+    Costs, EpisodeResult, Intention, IntentionEnvConfig, IntentionPolicy, Task,
 };
 use crate::han::assistant::HanAssistant;
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
@@ -324,8 +323,7 @@ impl<'p> Evaluator<'p> {
                 decoding,
             )),
         };
-        // Every (agent, split) pair draws from its own stream.
-        let mut rng = Rng::seed_from_u64(p.preset.seed ^ ((s as u64) << 8));
+        let mut rng = crate::eval::split_rng(p.preset.seed, s);
         Ok(run_agent(
             &p.world.world,
             &assistant,

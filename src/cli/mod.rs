@@ -1,25 +1,21 @@
 //! The `hari` command line: one subcommand per verb, each a thin call into the library.
 
+mod agents;
+mod eval;
+mod play;
 pub mod trace;
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
-use rand::SeedableRng;
 
-use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
-use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use crate::config::Preset;
-use crate::eval::{EvalRow, csv_string, run_agent, table, trace_episodes, write_csv, write_trace};
-use crate::framework::{ExecutionPolicy, IntentionPolicy, Rng};
-use crate::han::assistant::HanAssistant;
+use crate::eval::table;
 use crate::han::description::{DescKind, HanDesc};
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::stats::world_stats;
-use crate::han::tasks::{Dataset, Split, write_atomic};
-use crate::han::world::World;
-use crate::train::a2c::Exec;
+use crate::han::tasks::{Split, write_atomic};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -315,8 +311,8 @@ pub struct EvalArgs {
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Eval(a) => eval(a),
-        Command::Play(a) => play(a),
+        Command::Eval(a) => eval::eval(a),
+        Command::Play(a) => play::play(a),
         Command::Render(a) => trace::render(a),
         Command::Score(a) => trace::score_cmd(a),
         Command::Pretrain(a) => {
@@ -335,10 +331,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let mut ev = crate::experiment::Evaluator::new(&p, &exec);
             let mut rows = Vec::new();
             for s in Split::VAL {
-                for (name, decoding) in [
-                    ("learned_rl", Decoding::Sample),
-                    ("learned_rl_greedy", Decoding::Greedy),
-                ] {
+                for (name, decoding) in agents::LEARNED {
                     rows.push(ev.row(
                         name,
                         &v,
@@ -511,308 +504,6 @@ fn describe(a: DescribeArgs) -> anyhow::Result<()> {
         .collect();
     println!("{}", serde_json::to_string_pretty(&json)?);
     Ok(())
-}
-
-/// The rule-based agents of Table 1 by name.
-const AGENTS: [&str; 5] = [
-    "no_assistance",
-    "dense_goal",
-    "dense_state",
-    "dense_goal_and_state",
-    "random_matched",
-];
-
-fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
-    if s == "oracle" {
-        return Ok(Box::new(Oracle));
-    }
-    if let Some(p) = s.strip_prefix("noisy:") {
-        let p: f32 = p
-            .parse()
-            .with_context(|| format!("--exec {s}: p must be a number in [0, 1]"))?;
-        return Ok(Box::new(NoisyOracle::new(p).map_err(anyhow::Error::msg)?));
-    }
-    bail!("--exec {s}: expected learned, oracle or noisy:p")
-}
-
-/// The learned ψθ's names in `hari eval`, with their decoding.
-const LEARNED: [(&str, Decoding); 2] = [
-    ("learned_rl", Decoding::Sample),
-    ("learned_rl_greedy", Decoding::Greedy),
-];
-
-fn learned_decoding(name: &str) -> Option<Decoding> {
-    LEARNED.iter().find(|(n, _)| *n == name).map(|&(_, d)| d)
-}
-
-fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
-    if let Some(k) = RuleKind::ALL.into_iter().find(|k| k.name() == name) {
-        return Ok(Box::new(RuleAgent { kind: k }));
-    }
-    if name == "random_matched" {
-        return Ok(Box::new(
-            RandomBudgets::new(preset.random_budgets).map_err(anyhow::Error::msg)?,
-        ));
-    }
-    bail!(
-        "unknown agent '{name}': expected one of {}, learned_rl, learned_rl_greedy or all",
-        AGENTS.join(", ")
-    )
-}
-
-fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let splits: Vec<Split> = match a.split.as_str() {
-        "test" => Split::TEST.to_vec(),
-        "val" => Split::VAL.to_vec(),
-        "all" => Split::VAL.iter().chain(&Split::TEST).copied().collect(),
-        s => vec![Split::parse(s).map_err(anyhow::Error::msg)?],
-    };
-    let agents: Vec<String> = if a.agent == "all" {
-        AGENTS.iter().map(|s| s.to_string()).collect()
-    } else {
-        vec![a.agent.clone()]
-    };
-    let mut preset = load_preset(&a.world.preset)?;
-    let variant = a.variant.apply(&mut preset)?;
-    let wants_psi = agents.iter().any(|n| learned_decoding(n).is_some());
-    for name in &agents {
-        if learned_decoding(name).is_none() {
-            make_agent(name, &preset)?;
-        }
-    }
-    if wants_psi && a.exec != "learned" {
-        bail!(
-            "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {})",
-            a.agent,
-            a.exec
-        );
-    }
-    let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
-    // π̂ (and ψθ, when asked for) for this preset, pre-trained / trained first if needed.
-    let learned = if a.exec == "learned" {
-        let p = pipeline(&a.world, &a.run, preset.clone())?;
-        let model = p.pretrained()?;
-        let actor = if wants_psi {
-            Some(p.trained(&model, &variant)?)
-        } else {
-            None
-        };
-        Some((model, p.backend.device(), actor))
-    } else {
-        parse_exec(&a.exec)?;
-        None
-    };
-    let w = load_world(&preset, &source)?;
-    let all: Vec<Dataset> = match &a.data {
-        Some(dir) => splits
-            .iter()
-            .map(|s| {
-                let path = dir.join(format!("{}.jsonl", s.name()));
-                let d = Dataset::load(&path)?;
-                d.check(&w.world, &path)?;
-                Ok(d)
-            })
-            .collect::<anyhow::Result<_>>()?,
-        None => datasets(&preset, &w)?
-            .into_iter()
-            .filter(|d| splits.contains(&d.header.split))
-            .collect(),
-    };
-    let assistant = HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?;
-    let mut trace = a.trace.as_ref().map(|p| (p.clone(), Vec::<u8>::new()));
-    // One executor for every (agent, split) run, so π̂ encodes each fixed description once; with
-    // π̂, also the outputs it shares with ψθ.
-    let (mut exec, features): (Box<dyn ExecutionPolicy<World>>, _) = match &learned {
-        Some((model, device, _)) => {
-            let k = preset.intent_model.top_k;
-            let exec = Exec::new(
-                LearnedExec::new(model.clone(), device.clone(), k)
-                    .with_stack_context(preset.intent_model.stack_context),
-                variant.skyline,
-            );
-            let features = exec.features();
-            (Box::new(exec), Some(features))
-        }
-        None if variant.skyline => (Box::new(SkylineExec::new(parse_exec(&a.exec)?)), None),
-        None => (parse_exec(&a.exec)?, None),
-    };
-    let mut rows: Vec<EvalRow> = Vec::new();
-    for name in &agents {
-        for d in &all {
-            let tasks = d.framework_tasks(&w.world)?;
-            let mut policy: Box<dyn IntentionPolicy> = match (learned_decoding(name), &learned) {
-                (Some(decoding), Some((_, device, Some(actor)))) => {
-                    Box::new(LearnedIntention::new(
-                        actor.clone(),
-                        device.clone(),
-                        features.clone().expect("π̂ shares its outputs"),
-                        decoding,
-                    ))
-                }
-                _ => make_agent(name, &preset)?,
-            };
-            // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
-            let mut rng = Rng::seed_from_u64(preset.seed ^ (d.header.split as u64) << 8);
-            let results = run_agent(
-                &w.world,
-                &assistant,
-                &preset.env,
-                &tasks,
-                &mut exec,
-                &mut *policy,
-                &mut rng,
-                preset.eval_batch,
-                trace.is_some() || a.render.is_some(),
-            );
-            if trace.is_some() || a.render.is_some() {
-                let eps = trace_episodes(name, d, &results, &preset.env, preset.l_max);
-                if let Some((_, buf)) = trace.as_mut() {
-                    write_trace(buf, &eps)?;
-                }
-                if let Some(dir) = &a.render {
-                    for (path, _) in trace::render_first(dir, a.render_count, &w.world, &eps)? {
-                        eprintln!("drew {}", path.display());
-                    }
-                }
-            }
-            rows.push(EvalRow::from_results(name, d.header.split, &results));
-        }
-    }
-    println!(
-        "preset {} · world {} · seed {} · exec {} · L = {} · H = {} · assistant {} · costs {:?}",
-        preset.name,
-        w.source.name(),
-        preset.seed,
-        a.exec,
-        preset.env.stack_size,
-        preset.env.horizon,
-        a.variant.assistant,
-        preset.env.costs
-    );
-    print!("{}", table(&rows));
-    println!();
-    print!("{}", csv_string(&rows));
-    if let Some(path) = &a.csv {
-        write_csv(path, &rows)?;
-    }
-    if let Some((path, buf)) = trace {
-        write_atomic(&path, |f| f.write_all(&buf))?;
-    }
-    Ok(())
-}
-
-fn play(a: PlayArgs) -> anyhow::Result<()> {
-    let preset = load_preset(&a.world.preset)?;
-    let source = WorldSource::parse(&a.world.world, a.world.mp3d_dir.clone())?;
-    let decoding = learned_decoding(&a.agent);
-    if decoding.is_none() {
-        make_agent(&a.agent, &preset)?;
-    }
-    let log = a.log.clone().unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "runs/play/{}-{}/exchanges.jsonl",
-            preset.name,
-            source.name()
-        ))
-    });
-    let trace = a
-        .trace
-        .clone()
-        .unwrap_or_else(|| log.with_file_name("trace.jsonl"));
-    let (world, datasets, make) = play_agent(&a, &preset, &source, decoding)?;
-    let served: Vec<Split> = Split::VAL.iter().chain(&Split::TEST).copied().collect();
-    let setup = crate::play::PlaySetup {
-        world,
-        datasets: datasets
-            .into_iter()
-            .filter(|d| served.contains(&d.header.split))
-            .collect(),
-        env: preset.env.clone(),
-        assistant: HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?,
-        seed: preset.seed,
-        l_max: preset.l_max,
-        agent_name: a.agent.clone(),
-        signature: format!(
-            "preset {} · world {} · agent {} · exec {}",
-            preset.name,
-            source.name(),
-            a.agent,
-            a.exec
-        ),
-        log,
-        trace,
-        make_agent: make,
-    };
-    let play = crate::play::Play::new(setup)?;
-    let resumed = play.running();
-    crate::play::serve(play, a.port, |addr| {
-        println!(
-            "hari play: serving http://{addr}/ ({resumed} unfinished episodes resumed from the log)"
-        );
-        use std::io::Write;
-        let _ = std::io::stdout().flush();
-    })
-}
-
-/// The world, its datasets and the factory of the agent `hari play` lets a person assist.
-fn play_agent(
-    a: &PlayArgs,
-    preset: &Preset,
-    source: &WorldSource,
-    decoding: Option<Decoding>,
-) -> anyhow::Result<(World, Vec<Dataset>, crate::play::MakeAgent)> {
-    use crate::play::episode::AgentPair;
-    Ok(if a.exec == "learned" {
-        let p = pipeline(&a.world, &a.run, preset.clone())?;
-        let model = p.pretrained()?;
-        let actor = match decoding {
-            Some(_) => Some(p.trained(&model, &crate::experiment::Variant::of(preset))?),
-            None => None,
-        };
-        let (device, k, ctx) = (
-            p.backend.device(),
-            preset.intent_model.top_k,
-            preset.intent_model.stack_context,
-        );
-        let (name, rules) = (a.agent.clone(), preset.clone());
-        let make = move || {
-            let exec = Exec::new(
-                LearnedExec::new(model.clone(), device.clone(), k).with_stack_context(ctx),
-                false,
-            );
-            let policy: Box<dyn IntentionPolicy> = match (&actor, decoding) {
-                (Some(actor), Some(d)) => Box::new(LearnedIntention::new(
-                    actor.clone(),
-                    device.clone(),
-                    exec.features(),
-                    d,
-                )),
-                _ => make_agent(&name, &rules)?,
-            };
-            Ok(AgentPair {
-                exec: Box::new(exec),
-                policy,
-            })
-        };
-        (p.world.world, p.datasets, Box::new(make))
-    } else {
-        anyhow::ensure!(
-            decoding.is_none(),
-            "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned",
-            a.agent
-        );
-        parse_exec(&a.exec)?;
-        let w = load_world(preset, source)?;
-        let ds = datasets(preset, &w)?;
-        let (name, rules, exec) = (a.agent.clone(), preset.clone(), a.exec.clone());
-        let make = move || {
-            Ok(AgentPair {
-                exec: parse_exec(&exec)?,
-                policy: make_agent(&name, &rules)?,
-            })
-        };
-        (w.world, ds, Box::new(make))
-    })
 }
 
 /// Loads a preset and sizes the CPU thread pool as it says.

@@ -1,0 +1,163 @@
+//! The agents the command line runs by name, and the world, datasets and trained models a
+//! command needs, built once.
+
+use anyhow::bail;
+use burn::tensor::Device;
+
+use super::{RunArgs, WorldArgs, pipeline};
+use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
+use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
+use crate::config::Preset;
+use crate::experiment::Variant;
+use crate::framework::{ExecutionPolicy, IntentionPolicy};
+use crate::han::source::{WorldSource, datasets, load_world};
+use crate::han::tasks::Dataset;
+use crate::han::world::World;
+use crate::model::{ExecutionPolicy as ExecModel, IntentionActor};
+use crate::train::a2c::Exec;
+
+/// The rule-based agents of Table 1 by name (`all` in `hari eval`).
+pub const AGENTS: [&str; 5] = [
+    "no_assistance",
+    "dense_goal",
+    "dense_state",
+    "dense_goal_and_state",
+    "random_matched",
+];
+
+/// The learned ψθ's names, with their decoding.
+pub const LEARNED: [(&str, Decoding); 2] = [
+    ("learned_rl", Decoding::Sample),
+    ("learned_rl_greedy", Decoding::Greedy),
+];
+
+pub fn learned_decoding(name: &str) -> Option<Decoding> {
+    LEARNED.iter().find(|(n, _)| *n == name).map(|&(_, d)| d)
+}
+
+/// A privileged executor by name: `oracle` or `noisy:p`.
+pub fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
+    if s == "oracle" {
+        return Ok(Box::new(Oracle));
+    }
+    if let Some(p) = s.strip_prefix("noisy:") {
+        let p: f32 = p
+            .parse()
+            .map_err(|_| anyhow::anyhow!("--exec {s}: p must be a number in [0, 1]"))?;
+        return Ok(Box::new(NoisyOracle::new(p).map_err(anyhow::Error::msg)?));
+    }
+    bail!("--exec {s}: expected learned, oracle or noisy:p")
+}
+
+/// A ψ that needs no training, by name.
+pub fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
+    if let Some(k) = RuleKind::ALL.into_iter().find(|k| k.name() == name) {
+        return Ok(Box::new(RuleAgent { kind: k }));
+    }
+    if name == "random_matched" {
+        return Ok(Box::new(
+            RandomBudgets::new(preset.random_budgets).map_err(anyhow::Error::msg)?,
+        ));
+    }
+    bail!(
+        "unknown agent '{name}': expected one of {}, learned_rl, learned_rl_greedy or all \
+         (the skyline is `--skyline` with any of them; the uncertainty baselines need thresholds \
+         tuned on validation and run in `hari experiment main`)",
+        AGENTS.join(", ")
+    )
+}
+
+/// The trained models a command runs.
+pub struct Learned {
+    pub model: ExecModel,
+    pub device: Device,
+    /// ψθ of the variant, when the command asked for it.
+    pub actor: Option<IntentionActor>,
+}
+
+/// A command's world and datasets, with the trained models when its executor is `learned`.
+pub struct Loaded {
+    pub world: World,
+    pub source: WorldSource,
+    pub datasets: Vec<Dataset>,
+    pub learned: Option<Learned>,
+}
+
+/// Builds the world once: from the pipeline that loads (or trains) π̂ — and ψθ of `psi`, when
+/// given — for `exec = learned`, else directly.
+pub fn load(
+    world: &WorldArgs,
+    run: &RunArgs,
+    preset: &Preset,
+    exec: &str,
+    psi: Option<&Variant>,
+) -> anyhow::Result<Loaded> {
+    let source = WorldSource::parse(&world.world, world.mp3d_dir.clone())?;
+    if exec != "learned" {
+        if psi.is_some() {
+            bail!(
+                "ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {exec})"
+            );
+        }
+        parse_exec(exec)?;
+        let w = load_world(preset, &source)?;
+        let datasets = datasets(preset, &w)?;
+        return Ok(Loaded {
+            world: w.world,
+            source,
+            datasets,
+            learned: None,
+        });
+    }
+    let p = pipeline(world, run, preset.clone())?;
+    let model = p.pretrained()?;
+    let actor = psi.map(|v| p.trained(&model, v)).transpose()?;
+    Ok(Loaded {
+        learned: Some(Learned {
+            model,
+            device: p.backend.device(),
+            actor,
+        }),
+        world: p.world.world,
+        source,
+        datasets: p.datasets,
+    })
+}
+
+impl Learned {
+    /// π̂ as an executor (the skyline's when `skyline`), sharing its outputs with ψθ.
+    pub fn exec(&self, preset: &Preset, skyline: bool) -> Exec {
+        Exec::new(
+            LearnedExec::new(
+                self.model.clone(),
+                self.device.clone(),
+                preset.intent_model.top_k,
+            )
+            .with_stack_context(preset.intent_model.stack_context),
+            skyline,
+        )
+    }
+
+    /// ψθ reading `exec`'s outputs.
+    pub fn policy(&self, exec: &Exec, decoding: Decoding) -> Option<LearnedIntention> {
+        let actor = self.actor.as_ref()?;
+        Some(LearnedIntention::new(
+            actor.clone(),
+            self.device.clone(),
+            exec.features(),
+            decoding,
+        ))
+    }
+}
+
+/// A privileged executor by name, wrapped as the skyline's when `skyline`.
+pub fn privileged_exec(
+    exec: &str,
+    skyline: bool,
+) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
+    Ok(if skyline {
+        Box::new(SkylineExec::new(parse_exec(exec)?))
+    } else {
+        parse_exec(exec)?
+    })
+}

@@ -1,0 +1,203 @@
+//! `hari eval`: agents by name on splits, through the library's evaluation (one executor for
+//! every run, each (agent, split) on its own random stream).
+
+use anyhow::Context;
+
+use super::agents::{AGENTS, Learned, Loaded, learned_decoding, load, make_agent, privileged_exec};
+use super::{EvalArgs, load_preset, trace};
+use crate::config::Preset;
+use crate::eval::{
+    EvalRow, csv_string, run_agent, split_rng, table, trace_episodes, write_csv, write_trace,
+};
+use crate::experiment::Variant;
+use crate::framework::{ExecutionPolicy, IntentionPolicy};
+use crate::han::assistant::HanAssistant;
+use crate::han::tasks::{Dataset, Split, write_atomic};
+use crate::han::world::World;
+use crate::train::a2c::Exec;
+
+pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
+    let splits = parse_splits(&a.split)?;
+    let agents: Vec<String> = if a.agent == "all" {
+        AGENTS.iter().map(|s| s.to_string()).collect()
+    } else {
+        vec![a.agent.clone()]
+    };
+    let mut preset = load_preset(&a.world.preset)?;
+    let variant = a.variant.apply(&mut preset)?;
+    for name in agents.iter().filter(|n| learned_decoding(n).is_none()) {
+        make_agent(name, &preset)?;
+    }
+    let wants_psi = agents.iter().any(|n| learned_decoding(n).is_some());
+    if wants_psi && a.exec != "learned" {
+        anyhow::bail!(
+            "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {})",
+            a.agent,
+            a.exec
+        );
+    }
+    // π̂ (and ψθ, when asked for) for this preset, pre-trained / trained first if needed.
+    let loaded = load(
+        &a.world,
+        &a.run,
+        &preset,
+        &a.exec,
+        wants_psi.then_some(&variant),
+    )?;
+    let all = eval_datasets(&a, &loaded, &splits)?;
+    let mut runner = Runner::new(&a, &preset, &variant, &loaded)?;
+    let mut rows = Vec::new();
+    for name in &agents {
+        for d in &all {
+            rows.push(runner.run(name, d)?);
+        }
+    }
+    println!(
+        "preset {} · world {} · seed {} · exec {} · L = {} · H = {} · assistant {} · costs {:?}",
+        preset.name,
+        loaded.source.name(),
+        preset.seed,
+        a.exec,
+        preset.env.stack_size,
+        preset.env.horizon,
+        a.variant.assistant,
+        preset.env.costs
+    );
+    print!("{}", table(&rows));
+    println!();
+    print!("{}", csv_string(&rows));
+    if let Some(path) = &a.csv {
+        write_csv(path, &rows)?;
+    }
+    if let Some(path) = &a.trace {
+        write_atomic(path, |f| f.write_all(&runner.trace))?;
+    }
+    Ok(())
+}
+
+fn parse_splits(s: &str) -> anyhow::Result<Vec<Split>> {
+    Ok(match s {
+        "test" => Split::TEST.to_vec(),
+        "val" => Split::VAL.to_vec(),
+        "all" => Split::VAL.iter().chain(&Split::TEST).copied().collect(),
+        s => vec![Split::parse(s).map_err(anyhow::Error::msg)?],
+    })
+}
+
+/// The splits to run: built with the world, or read from `--data` (checked against it).
+fn eval_datasets(a: &EvalArgs, loaded: &Loaded, splits: &[Split]) -> anyhow::Result<Vec<Dataset>> {
+    match &a.data {
+        Some(dir) => splits
+            .iter()
+            .map(|s| {
+                let path = dir.join(format!("{}.jsonl", s.name()));
+                let d = Dataset::load(&path)?;
+                d.check(&loaded.world, &path)?;
+                Ok(d)
+            })
+            .collect(),
+        None => Ok(loaded
+            .datasets
+            .iter()
+            .filter(|d| splits.contains(&d.header.split))
+            .cloned()
+            .collect()),
+    }
+}
+
+/// One executor for every (agent, split) run, so π̂ encodes each fixed description once; with
+/// π̂, also the outputs it shares with ψθ.
+struct Runner<'a> {
+    a: &'a EvalArgs,
+    preset: &'a Preset,
+    world: &'a World,
+    learned: Option<&'a Learned>,
+    exec: Executor,
+    assistant: HanAssistant,
+    /// The `--trace` lines so far.
+    trace: Vec<u8>,
+}
+
+enum Executor {
+    Learned(Box<Exec>),
+    Privileged(Box<dyn ExecutionPolicy<World>>),
+}
+
+impl<'a> Runner<'a> {
+    fn new(
+        a: &'a EvalArgs,
+        preset: &'a Preset,
+        variant: &Variant,
+        loaded: &'a Loaded,
+    ) -> anyhow::Result<Self> {
+        let exec = match &loaded.learned {
+            Some(l) => Executor::Learned(Box::new(l.exec(preset, variant.skyline))),
+            None => Executor::Privileged(privileged_exec(&a.exec, variant.skyline)?),
+        };
+        Ok(Runner {
+            a,
+            preset,
+            world: &loaded.world,
+            learned: loaded.learned.as_ref(),
+            exec,
+            assistant: HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?,
+            trace: Vec::new(),
+        })
+    }
+
+    /// Agent `name` on dataset `d`: its row, and its trace lines and pictures when asked for.
+    fn run(&mut self, name: &str, d: &Dataset) -> anyhow::Result<EvalRow> {
+        let (a, preset) = (self.a, self.preset);
+        let tasks = d.framework_tasks(self.world)?;
+        let record = a.trace.is_some() || a.render.is_some();
+        // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
+        let mut rng = split_rng(preset.seed, d.header.split);
+        let results = match &mut self.exec {
+            Executor::Learned(exec) => {
+                let mut policy: Box<dyn IntentionPolicy> =
+                    match (learned_decoding(name), self.learned) {
+                        (Some(decoding), Some(l)) => {
+                            Box::new(l.policy(exec, decoding).context("ψθ was loaded with π̂")?)
+                        }
+                        _ => make_agent(name, preset)?,
+                    };
+                let (world, assistant) = (self.world, &self.assistant);
+                run_agent(
+                    world,
+                    assistant,
+                    &preset.env,
+                    &tasks,
+                    exec,
+                    &mut *policy,
+                    &mut rng,
+                    preset.eval_batch,
+                    record,
+                )
+            }
+            Executor::Privileged(exec) => {
+                let mut policy = make_agent(name, preset)?;
+                run_agent(
+                    self.world,
+                    &self.assistant,
+                    &preset.env,
+                    &tasks,
+                    exec,
+                    &mut *policy,
+                    &mut rng,
+                    preset.eval_batch,
+                    record,
+                )
+            }
+        };
+        if record {
+            let eps = trace_episodes(name, d, &results, &preset.env, preset.l_max);
+            write_trace(&mut self.trace, &eps)?;
+            if let Some(dir) = &a.render {
+                for (path, _) in trace::render_first(dir, a.render_count, self.world, &eps)? {
+                    eprintln!("drew {}", path.display());
+                }
+            }
+        }
+        Ok(EvalRow::from_results(name, d.header.split, &results))
+    }
+}
