@@ -92,7 +92,7 @@ pub fn load(
     exec: &str,
     psi: Option<&Variant>,
 ) -> anyhow::Result<Loaded> {
-    let source = WorldSource::parse(&world.world, world.mp3d_dir.clone())?;
+    let source = world.source()?;
     if exec != "learned" {
         if psi.is_some() {
             bail!(

@@ -17,7 +17,7 @@ use crate::han::world::World;
 use crate::train::a2c::Exec;
 
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let splits = parse_splits(&a.split)?;
+    let splits = a.split.splits();
     let agents: Vec<String> = if a.agent == "all" {
         AGENTS.iter().map(|s| s.to_string()).collect()
     } else {
@@ -29,7 +29,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         make_agent(name, &preset)?;
     }
     let wants_psi = agents.iter().any(|n| learned_decoding(n).is_some());
-    if wants_psi && a.exec != "learned" {
+    if wants_psi && !a.exec.is_learned() {
         anyhow::bail!(
             "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {})",
             a.agent,
@@ -41,7 +41,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         &a.world,
         &a.run,
         &preset,
-        &a.exec,
+        a.exec.as_str(),
         wants_psi.then_some(&variant),
     )?;
     let all = eval_datasets(&a, &loaded, &splits)?;
@@ -60,7 +60,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         a.exec,
         preset.env.stack_size,
         preset.env.horizon,
-        a.variant.assistant,
+        super::choices::name(&a.variant.assistant),
         preset.env.costs
     );
     print!("{}", table(&rows));
@@ -73,15 +73,6 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         write_atomic(path, |f| f.write_all(&runner.trace))?;
     }
     Ok(())
-}
-
-fn parse_splits(s: &str) -> anyhow::Result<Vec<Split>> {
-    Ok(match s {
-        "test" => Split::TEST.to_vec(),
-        "val" => Split::VAL.to_vec(),
-        "all" => Split::VAL.iter().chain(&Split::TEST).copied().collect(),
-        s => vec![Split::parse(s).map_err(anyhow::Error::msg)?],
-    })
 }
 
 /// The splits to run: built with the world, or read from `--data` (checked against it).
@@ -132,7 +123,7 @@ impl<'a> Runner<'a> {
     ) -> anyhow::Result<Self> {
         let exec = match &loaded.learned {
             Some(l) => Executor::Learned(Box::new(l.exec(preset, variant.skyline))),
-            None => Executor::Privileged(privileged_exec(&a.exec, variant.skyline)?),
+            None => Executor::Privileged(privileged_exec(a.exec.as_str(), variant.skyline)?),
         };
         Ok(Runner {
             a,

@@ -1,6 +1,7 @@
 //! The `hari` command line: one subcommand per verb, each a thin call into the library.
 
 mod agents;
+pub mod choices;
 mod eval;
 mod play;
 pub mod trace;
@@ -9,6 +10,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
+
+use choices::{
+    AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
+};
 
 use crate::config::Preset;
 use crate::eval::table;
@@ -58,9 +63,9 @@ pub enum Command {
 /// Where runs go and which backend runs the models.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Backend: flex (default) or ndarray; wgpu / cuda in a build with that cargo feature.
-    #[arg(long, default_value = "flex")]
-    pub backend: String,
+    /// burn backend: wgpu / cuda only in a build with that cargo feature.
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
     /// Folder of run directories (checkpoints, metrics).
     #[arg(long, default_value = "runs")]
     pub runs: PathBuf,
@@ -90,9 +95,9 @@ pub struct PretrainArgs {
 /// Overrides of the intention environment that define a training variant.
 #[derive(Args, Debug, Clone)]
 pub struct VariantArgs {
-    /// cooperative or uncooperative (answers a random request instead of the one asked).
-    #[arg(long, default_value = "cooperative")]
-    pub assistant: String,
+    /// The uncooperative assistant answers a random request instead of the one asked.
+    #[arg(long, value_enum, default_value_t = AssistantKind::Cooperative)]
+    pub assistant: AssistantKind,
     /// π̂ fulfils subgoals perfectly (the skyline of Table 1).
     #[arg(long)]
     pub skyline: bool,
@@ -118,11 +123,7 @@ impl VariantArgs {
         if let Some(c) = self.cost {
             preset.env.costs = crate::framework::Costs::uniform(c);
         }
-        preset.env.uncooperative = match self.assistant.as_str() {
-            "cooperative" => false,
-            "uncooperative" => true,
-            s => bail!("--assistant {s}: expected cooperative or uncooperative"),
-        };
+        preset.env.uncooperative = self.assistant == AssistantKind::Uncooperative;
         preset.validate().context("command-line overrides")?;
         let mut v = crate::experiment::Variant::of(preset);
         v.skyline = self.skyline;
@@ -142,9 +143,9 @@ pub struct TrainArgs {
 
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
-    /// main (Table 1, Figure 2), stack / stack_size (Table 2), cost / cost_sweep (Figure 3),
-    /// horizon (the cost figure's time limits H = 10, 20, 30) or all.
-    pub name: String,
+    /// Which experiment.
+    #[arg(value_enum)]
+    pub name: ExperimentName,
     #[command(flatten)]
     pub world: WorldArgs,
     #[command(flatten)]
@@ -159,8 +160,8 @@ fn pipeline(
     run: &RunArgs,
     preset: Preset,
 ) -> anyhow::Result<crate::experiment::Pipeline> {
-    let backend: crate::model::BackendKind = run.backend.parse()?;
-    let source = WorldSource::parse(&world.world, world.mp3d_dir.clone())?;
+    let backend = run.backend.kind()?;
+    let source = world.source()?;
     let default_stages =
         crate::experiment::results_dir(Path::new("results"), &preset, &source).join("stages");
     let mut p =
@@ -183,18 +184,22 @@ pub struct WorldArgs {
     /// Preset name (tiny, small, paper) or a path to a preset TOML file.
     #[arg(long, default_value = "tiny")]
     pub preset: String,
-    /// Where houses come from: procedural, mp3d or mp3d-public.
-    #[arg(long, default_value = "procedural")]
-    pub world: String,
+    /// Where houses come from.
+    #[arg(long, value_enum, default_value_t = WorldKind::Procedural)]
+    pub world: WorldKind,
     /// Matterport3D folder (for --world mp3d / mp3d-public).
     #[arg(long)]
     pub mp3d_dir: Option<PathBuf>,
 }
 
 impl WorldArgs {
+    fn source(&self) -> anyhow::Result<WorldSource> {
+        WorldSource::parse(&choices::name(&self.world), self.mp3d_dir.clone())
+    }
+
     fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
         let preset = load_preset(&self.preset)?;
-        let source = WorldSource::parse(&self.world, self.mp3d_dir.clone())?;
+        let source = self.source()?;
         let world = load_world(&preset, &source)?;
         Ok((preset, world))
     }
@@ -229,12 +234,11 @@ pub struct DescribeArgs {
     /// Viewpoint index.
     #[arg(long)]
     pub node: u16,
-    /// state (d^s, 5 m) or goal (d^g, 3 m).
-    #[arg(long, default_value = "state")]
-    pub view: String,
-    /// dense or sparse.
-    #[arg(long, default_value = "dense")]
-    pub density: String,
+    /// The agent's viewpoint (d^s, 5 m) or a goal (d^g, 3 m).
+    #[arg(long, value_enum, default_value_t = View::State)]
+    pub view: View,
+    #[arg(long, value_enum, default_value_t = Density::Dense)]
+    pub density: Density,
 }
 
 #[derive(Args, Debug)]
@@ -260,8 +264,8 @@ pub struct PlayArgs {
     #[arg(long, default_value = "learned_rl")]
     pub agent: String,
     /// Its execution policy: learned (the pre-trained π̂), oracle or noisy:p.
-    #[arg(long, default_value = "learned")]
-    pub exec: String,
+    #[arg(long, default_value = "learned", value_parser = choices::parse_exec_choice)]
+    pub exec: ExecChoice,
     /// Exchange log, JSON lines: appended and synced per exchange, replayed on restart
     /// (default runs/play/<preset>-<world>/exchanges.jsonl).
     #[arg(long)]
@@ -275,9 +279,9 @@ pub struct PlayArgs {
 pub struct EvalArgs {
     #[command(flatten)]
     pub world: WorldArgs,
-    /// A split name, `val`, `test` (default) or `all`.
-    #[arg(long, default_value = "test")]
-    pub split: String,
+    /// The three test splits, the three validation ones, all six, or one split by name.
+    #[arg(long, value_enum, default_value = "test")]
+    pub split: SplitChoice,
     /// An agent (no_assistance, dense_goal, dense_state, dense_goal_and_state, random_matched;
     /// learned_rl or learned_rl_greedy: the trained ψθ, sampled or greedy, trained first if
     /// needed) or `all` (the rule-based agents).
@@ -285,8 +289,8 @@ pub struct EvalArgs {
     pub agent: String,
     /// Execution policy: learned (π̂ pre-trained with DAgger for this preset; trained first if
     /// needed), oracle, or noisy:p (optimal move with probability p).
-    #[arg(long, default_value = "learned")]
-    pub exec: String,
+    #[arg(long, default_value = "learned", value_parser = choices::parse_exec_choice)]
+    pub exec: ExecChoice,
     #[command(flatten)]
     pub variant: VariantArgs,
     /// Write every episode as a JSON line here.
@@ -346,25 +350,25 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Experiment(a) => {
             let preset = load_preset(&a.world.preset)?;
-            let names: Vec<&str> = match a.name.as_str() {
-                "all" => vec!["main", "stack", "cost", "horizon"],
-                "stack_size" => vec!["stack"],
-                "cost_sweep" => vec!["cost"],
-                n @ ("main" | "stack" | "cost" | "horizon") => vec![n],
-                n => bail!(
-                    "unknown experiment '{n}': expected main, stack (stack_size), cost (cost_sweep), horizon or all"
-                ),
+            use ExperimentName::*;
+            let names = match a.name {
+                All => vec![Main, Stack, Cost, Horizon],
+                n => vec![n],
             };
             let p = pipeline(&a.world, &a.run, preset)?;
             let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
             for n in names {
                 match n {
-                    "main" => crate::experiment::main_experiment(&p, &out)?,
-                    "stack" => crate::experiment::stack_experiment(&p, &out)?,
-                    "cost" => crate::experiment::cost_experiment(&p, &out)?,
-                    _ => crate::experiment::horizon_experiment(&p, &out)?,
+                    Main => crate::experiment::main_experiment(&p, &out)?,
+                    Stack => crate::experiment::stack_experiment(&p, &out)?,
+                    Cost => crate::experiment::cost_experiment(&p, &out)?,
+                    Horizon | All => crate::experiment::horizon_experiment(&p, &out)?,
                 };
-                println!("experiment {n}: results in {}", out.display());
+                println!(
+                    "experiment {}: results in {}",
+                    choices::name(&n),
+                    out.display()
+                );
             }
             // The trained stages behind the tables, so that they can be re-evaluated (and
             // checked) without retraining.
@@ -478,13 +482,11 @@ fn describe(a: DescribeArgs) -> anyhow::Result<()> {
             n
         );
     }
-    let kind = match (a.view.as_str(), a.density.as_str()) {
-        ("state", "dense") => DescKind::StateDense,
-        ("state", "sparse") => DescKind::StateSparse,
-        ("goal", "dense") => DescKind::GoalDense,
-        ("goal", "sparse") => DescKind::GoalSparse,
-        ("state" | "goal", d) => bail!("--density {d}: expected dense or sparse"),
-        (v, _) => bail!("--view {v}: expected state or goal"),
+    let kind = match (a.view, a.density) {
+        (View::State, Density::Dense) => DescKind::StateDense,
+        (View::State, Density::Sparse) => DescKind::StateSparse,
+        (View::Goal, Density::Dense) => DescKind::GoalDense,
+        (View::Goal, Density::Sparse) => DescKind::GoalSparse,
     };
     let mut feats = Vec::new();
     world.features(

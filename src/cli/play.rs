@@ -17,7 +17,7 @@ pub fn play(a: PlayArgs) -> anyhow::Result<()> {
     let decoding = learned_decoding(&a.agent);
     if decoding.is_none() {
         make_agent(&a.agent, &preset)?;
-    } else if a.exec != "learned" {
+    } else if !a.exec.is_learned() {
         anyhow::bail!(
             "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned",
             a.agent
@@ -28,7 +28,7 @@ pub fn play(a: PlayArgs) -> anyhow::Result<()> {
         &a.world,
         &a.run,
         &preset,
-        &a.exec,
+        a.exec.as_str(),
         decoding.is_some().then_some(&variant),
     )?;
     let source = loaded.source.name();
@@ -84,7 +84,7 @@ fn agent_factory(
     decoding: Option<Decoding>,
     learned: Option<super::agents::Learned>,
 ) -> anyhow::Result<MakeAgent> {
-    let (name, rules, exec_name) = (a.agent.clone(), preset.clone(), a.exec.clone());
+    let (name, rules, exec_name) = (a.agent.clone(), preset.clone(), a.exec.to_string());
     Ok(match learned {
         Some(l) => Box::new(move || {
             let exec = l.exec(&rules, false);

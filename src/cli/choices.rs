@@ -1,0 +1,163 @@
+//! The command line's closed sets of choices, typed, so that `--help` and every error list them.
+
+use clap::ValueEnum;
+use clap::builder::PossibleValue;
+
+use crate::han::tasks::Split;
+
+/// The name clap shows for a choice.
+pub fn name<T: ValueEnum>(v: &T) -> String {
+    v.to_possible_value()
+        .map(|p| p.get_name().to_string())
+        .unwrap_or_default()
+}
+
+/// `hari experiment NAME`.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExperimentName {
+    /// Table 1 and Figure 2.
+    Main,
+    /// Table 2 (goal-stack sizes L = 1, 2, 3).
+    #[value(alias = "stack_size")]
+    Stack,
+    /// Figure 3 (one cost for every request).
+    #[value(alias = "cost_sweep")]
+    Cost,
+    /// The time limits H = 10, 20, 30.
+    Horizon,
+    /// The four above.
+    All,
+}
+
+/// Which assistant answers requests (Table 1's uncooperative row answers a random request).
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AssistantKind {
+    Cooperative,
+    Uncooperative,
+}
+
+/// Where houses come from.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WorldKind {
+    /// Our generator, deterministic by seed (no download).
+    Procedural,
+    /// Matterport3D `.house` files (`--mp3d-dir`).
+    Mp3d,
+    /// The public Matterport3D-derived files (`--mp3d-dir`).
+    #[value(name = "mp3d-public")]
+    Mp3dPublic,
+}
+
+/// A description's view: of the agent's viewpoint (d^s, 5 m) or of a goal (d^g, 3 m).
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum View {
+    State,
+    Goal,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Density {
+    Dense,
+    Sparse,
+}
+
+/// burn backend (wgpu / cuda only in a build with that cargo feature; the error says so).
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    Flex,
+    Ndarray,
+    Wgpu,
+    Cuda,
+}
+
+impl Backend {
+    pub fn kind(self) -> anyhow::Result<crate::model::BackendKind> {
+        Ok(name(&self).parse()?)
+    }
+}
+
+/// `hari eval --split`: the test or validation splits, all six, or one by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SplitChoice {
+    Test,
+    Val,
+    All,
+    One(Split),
+}
+
+impl SplitChoice {
+    const VARIANTS: [SplitChoice; 12] = [
+        SplitChoice::Test,
+        SplitChoice::Val,
+        SplitChoice::All,
+        SplitChoice::One(Split::Pretrain),
+        SplitChoice::One(Split::PretrainVal),
+        SplitChoice::One(Split::Train),
+        SplitChoice::One(Split::ValUnseenStr),
+        SplitChoice::One(Split::ValUnseenObj),
+        SplitChoice::One(Split::ValUnseenEnv),
+        SplitChoice::One(Split::TestUnseenStr),
+        SplitChoice::One(Split::TestUnseenObj),
+        SplitChoice::One(Split::TestUnseenEnv),
+    ];
+
+    pub fn splits(self) -> Vec<Split> {
+        match self {
+            SplitChoice::Test => Split::TEST.to_vec(),
+            SplitChoice::Val => Split::VAL.to_vec(),
+            SplitChoice::All => Split::VAL.iter().chain(&Split::TEST).copied().collect(),
+            SplitChoice::One(s) => vec![s],
+        }
+    }
+}
+
+impl ValueEnum for SplitChoice {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::VARIANTS
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(match self {
+            SplitChoice::Test => "test",
+            SplitChoice::Val => "val",
+            SplitChoice::All => "all",
+            SplitChoice::One(s) => s.name(),
+        }))
+    }
+}
+
+/// `--exec`: the pre-trained π̂ (`learned`), the shortest-path oracle, or `noisy:p` (the optimal
+/// move with probability p).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExecChoice(String);
+
+impl ExecChoice {
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    pub fn is_learned(&self) -> bool {
+        self.0 == "learned"
+    }
+}
+
+impl std::fmt::Display for ExecChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// clap's parser for [`ExecChoice`].
+pub fn parse_exec_choice(s: &str) -> Result<ExecChoice, String> {
+    let ok = match s.strip_prefix("noisy:") {
+        Some(p) => p.parse::<f32>().is_ok_and(|p| (0.0..=1.0).contains(&p)),
+        None => s == "learned" || s == "oracle",
+    };
+    if ok {
+        Ok(ExecChoice(s.to_string()))
+    } else {
+        Err(format!(
+            "'{s}': expected learned, oracle or noisy:p with p a number in [0, 1]"
+        ))
+    }
+}
