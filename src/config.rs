@@ -210,6 +210,17 @@ fn check_keys(
     Ok(())
 }
 
+impl<'a> From<&'a Preset> for crate::han::source::WorldSpec<'a> {
+    fn from(p: &'a Preset) -> Self {
+        crate::han::source::WorldSpec {
+            data: &p.data,
+            generator: &p.generator,
+            seed: p.seed,
+            sparse_goal: p.sparse_goal,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::Preset;

@@ -84,7 +84,7 @@ pub fn binomial_se(p: f64, n: usize) -> f64 {
 pub struct EpisodeSummary {
     pub success: bool,
     /// Intentions asked, by [`Intention::index`].
-    pub counts: [u32; 5],
+    pub counts: [u32; Intention::COUNT],
     pub task_error: f32,
     /// Σ c̄_t, summed in f32 in step order (as the rollout does).
     pub total_cost: f32,
@@ -201,7 +201,7 @@ impl TraceEpisode {
     /// What an [`EvalRow`] reads of this episode: the counts of the intentions asked and Σ c̄_t
     /// summed in f32 in step order, as the rollout sums them, so that the row equals eval's.
     pub fn summary(&self) -> anyhow::Result<EpisodeSummary> {
-        let mut counts = [0u32; 5];
+        let mut counts = [0u32; Intention::COUNT];
         let mut total_cost = 0.0f32;
         for s in &self.steps {
             let i = intention_named(&s.asked).with_context(|| {

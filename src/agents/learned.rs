@@ -450,7 +450,7 @@ impl IntentionPolicy for LearnedIntention {
         let mut step = StepInputs {
             features: vec![0.0; n * w],
             prev: vec![NO_PREV; n],
-            legal: vec![true; n * 5],
+            legal: vec![true; n * Intention::COUNT],
             action: vec![Intention::Do.index(); n],
             alive: vec![false; n],
         };

@@ -30,7 +30,9 @@ pub enum Intention {
 }
 
 impl Intention {
-    pub const ALL: [Intention; 5] = [
+    /// |Ā|: the number of intentions (the width of every per-intention count and logit row).
+    pub const COUNT: usize = 5;
+    pub const ALL: [Intention; Intention::COUNT] = [
         Intention::Cur,
         Intention::Goal,
         Intention::Sub,
@@ -191,7 +193,7 @@ pub struct IntentionEpisode<E: ExecutionEnv> {
     /// The previous intention carried out (ā_{t−1}); `None` at t = 1.
     pub prev: Option<Intention>,
     /// How many times each intention was asked.
-    pub counts: [u32; 5],
+    pub counts: [u32; Intention::COUNT],
     goal_changed: bool,
 }
 
@@ -206,7 +208,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             t: 0,
             end: None,
             prev: None,
-            counts: [0; 5],
+            counts: [0; Intention::COUNT],
             goal_changed: true,
         }
     }
@@ -220,7 +222,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         self.t = 0;
         self.end = None;
         self.prev = None;
-        self.counts = [0; 5];
+        self.counts = [0; Intention::COUNT];
         self.goal_changed = true;
     }
 

@@ -26,7 +26,7 @@ pub struct IntentionObs {
     /// ā_{t−1}.
     pub prev: Option<Intention>,
     /// Intentions asked so far, by [`Intention::index`].
-    pub counts: [u32; 5],
+    pub counts: [u32; Intention::COUNT],
 }
 
 impl IntentionObs {
@@ -81,7 +81,7 @@ pub struct EpisodeResult<E: ExecutionEnv> {
     /// The agent ended exactly at g₁ (task error 0).
     pub success: bool,
     /// Intentions asked, by [`Intention::index`].
-    pub counts: [u32; 5],
+    pub counts: [u32; Intention::COUNT],
     /// Σ c̄_t and Σ c̃_t.
     pub total_cost: f32,
     pub total_shaped_cost: f32,

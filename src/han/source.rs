@@ -5,12 +5,21 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-use super::generator::generate_houses;
+use super::generator::{GeneratorConfig, generate_houses};
 use super::mp3d::{load_official_with_report, load_public, paper_partition};
-use super::tasks::{Dataset, HousePartition, build_datasets};
+use super::tasks::{Dataset, DatasetConfig, HousePartition, SparseGoal, build_datasets};
 use super::vocabulary::Vocabulary;
 use super::world::World;
-use crate::config::Preset;
+
+/// What a world and its datasets depend on: the part of a preset that concerns them (a
+/// `&Preset` converts into it, so `han` needs nothing from `config`).
+#[derive(Clone, Copy, Debug)]
+pub struct WorldSpec<'a> {
+    pub data: &'a DatasetConfig,
+    pub generator: &'a GeneratorConfig,
+    pub seed: u64,
+    pub sparse_goal: SparseGoal,
+}
 
 /// The `--world` choice.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -54,15 +63,19 @@ pub struct LoadedWorld {
 }
 
 /// Builds the world of `preset` from `source`.
-pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<LoadedWorld> {
+pub fn load_world<'a>(
+    preset: impl Into<WorldSpec<'a>>,
+    source: &WorldSource,
+) -> anyhow::Result<LoadedWorld> {
+    let preset: WorldSpec = preset.into();
     let n = preset.data.houses();
     match source {
         WorldSource::Procedural => {
             let vocab = Vocabulary::builtin();
-            let specs = generate_houses(&preset.generator, &vocab, n, preset.seed);
+            let specs = generate_houses(preset.generator, &vocab, n, preset.seed);
             let mut world = World::build(specs).context("procedural world")?;
             world.sparse_goal = preset.sparse_goal;
-            let partition = HousePartition::in_order(&world, &preset.data)?;
+            let partition = HousePartition::in_order(&world, preset.data)?;
             let stamp = serde_json::json!({"source": "procedural", "seed": preset.seed, "generator": preset.generator});
             Ok(LoadedWorld {
                 world,
@@ -72,7 +85,7 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
             })
         }
         WorldSource::Mp3d(dir) | WorldSource::Mp3dPublic(dir) => {
-            let cfg = &preset.data;
+            let cfg = preset.data;
             let paper = paper_partition();
             // A preset smaller than the paper's 36/18/7/11 takes the first houses of each group,
             // so `tiny` and `small` run on real houses too.
@@ -135,11 +148,15 @@ pub fn load_world(preset: &Preset, source: &WorldSource) -> anyhow::Result<Loade
 }
 
 /// The nine datasets of `preset` on `world`.
-pub fn datasets(preset: &Preset, w: &LoadedWorld) -> anyhow::Result<Vec<Dataset>> {
+pub fn datasets<'a>(
+    preset: impl Into<WorldSpec<'a>>,
+    w: &LoadedWorld,
+) -> anyhow::Result<Vec<Dataset>> {
+    let preset: WorldSpec = preset.into();
     build_datasets(
         &w.world,
         &w.partition,
-        &preset.data,
+        preset.data,
         preset.seed,
         w.source.name(),
         w.stamp.clone(),

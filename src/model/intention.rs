@@ -18,20 +18,22 @@ use rand::Rng;
 
 use super::execution::NEG_LOGIT;
 
-/// Number of intentions.
-pub const N_INTENTIONS: usize = 5;
-/// Index of Cur (ask for a description of the current state).
-pub const CUR: usize = 0;
-/// Index of Goal (ask for a description of the goal).
-pub const GOAL: usize = 1;
-/// Index of Sub (ask for a subgoal).
-pub const SUB: usize = 2;
-/// Index of Do (let π̂ move).
-pub const DO: usize = 3;
-/// Index of Done (pop the goal stack).
-pub const DONE: usize = 4;
+use crate::framework::Intention;
+
+/// Number of intentions (the framework's |Ā|; the model's columns follow [`Intention::index`]).
+pub const N_INTENTIONS: usize = Intention::COUNT;
+/// Column of Cur (ask for a description of the current state).
+pub const CUR: usize = Intention::Cur as usize;
+/// Column of Goal (ask for a description of the goal).
+pub const GOAL: usize = Intention::Goal as usize;
+/// Column of Sub (ask for a subgoal).
+pub const SUB: usize = Intention::Sub as usize;
+/// Column of Do (let π̂ move).
+pub const DO: usize = Intention::Do as usize;
+/// Column of Done (pop the goal stack).
+pub const DONE: usize = Intention::Done as usize;
 /// "Previous intention" id at t = 1.
-pub const START: usize = 5;
+pub const START: usize = N_INTENTIONS;
 
 /// Configuration of [`IntentionActor`] and [`IntentionCritic`]; defaults are Table 4.
 #[derive(Config, Debug)]
