@@ -122,15 +122,10 @@ impl Preset {
 
     /// Checks every value that has a valid range.
     pub fn validate(&self) -> anyhow::Result<()> {
-        self.env
-            .validate()
-            .map_err(|e| anyhow::anyhow!("env.{e}"))?;
-        self.data
-            .validate()
-            .map_err(|e| anyhow::anyhow!("data: {e}"))?;
-        if self.l_max == 0 {
-            bail!("l_max = 0: expected l_max ≥ 1 (a subgoal must be a step ahead)");
-        }
+        self.env.validate().map_err(|e| e.within("env"))?;
+        self.data.validate().map_err(|e| e.within("data"))?;
+        crate::han::assistant::HanAssistant::new(self.l_max)?;
+        crate::agents::RandomBudgets::new(self.random_budgets)?;
         if self.intent_model.belief_size != self.exec_model.hidden {
             bail!(
                 "intent_model.belief_size = {} but exec_model.hidden = {}: ψθ reads π̂'s belief, so they must be equal",
@@ -240,6 +235,31 @@ mod tests {
         assert!(e.contains("my.toml") && e.contains("wrong type"), "{e}");
         let e = err("name = \"x\"\n[env.costs]\ndo_ = -1.0");
         assert!(e.contains("costs.do_ = -1"), "{e}");
+        for (text, want) in [
+            (
+                "[env]\nstack_size = 0",
+                "env.stack_size = 0: expected L ≥ 1",
+            ),
+            (
+                "[data]\nmin_path_nodes = 1",
+                "data.min_path_nodes = 1: expected ≥ 2",
+            ),
+            (
+                "[data]\nmax_path_nodes = 3",
+                "data.min_path_nodes = 5: expected ≤ max_path_nodes (3)",
+            ),
+            ("l_max = 0", "l_max = 0: expected l_max ≥ 1"),
+            (
+                "[random_budgets]\ncur = -2.0",
+                "random_budgets.cur = -2: expected a count ≥ 0",
+            ),
+        ] {
+            let e = err(&format!("name = \"x\"\n{text}"));
+            assert!(
+                e.contains("my.toml: invalid value") && e.contains(want),
+                "{e}"
+            );
+        }
         assert!(Preset::parse("name = \"x\"", "my.toml").is_ok());
     }
 }

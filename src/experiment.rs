@@ -199,7 +199,7 @@ impl Pipeline {
         let dir = self.pretrain_dir()?;
         let spec = PretrainSpec {
             world: &self.world.world,
-            assistant: HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?,
+            assistant: HanAssistant::new(self.preset.l_max)?,
             env: self.preset.env.clone(),
             train: self.resolved(Split::Pretrain)?,
             val: self.resolved(Split::PretrainVal)?,
@@ -253,7 +253,7 @@ impl Pipeline {
         }
         let spec = TrainSpec {
             world: &self.world.world,
-            assistant: HanAssistant::new(self.preset.l_max).map_err(anyhow::Error::msg)?,
+            assistant: HanAssistant::new(self.preset.l_max)?,
             env,
             train: self.tasks(Split::Train)?,
             val: Split::VAL
@@ -307,7 +307,7 @@ impl<'p> Evaluator<'p> {
     ) -> anyhow::Result<Vec<EpisodeResult<World>>> {
         let p = self.p;
         let env = v.env(&p.preset);
-        let assistant = HanAssistant::new(p.preset.l_max).map_err(anyhow::Error::msg)?;
+        let assistant = HanAssistant::new(p.preset.l_max)?;
         let tasks = p.tasks(s)?;
         let exec = if v.skyline {
             &mut self.skyline

@@ -43,10 +43,12 @@ pub struct NoisyOracle {
 }
 
 impl NoisyOracle {
-    pub fn new(p: f32) -> Result<Self, String> {
+    pub fn new(p: f32) -> Result<Self, crate::framework::InvalidValue> {
         if !(0.0..=1.0).contains(&p) {
-            return Err(format!(
-                "noisy oracle p = {p}: expected a probability in [0, 1]"
+            return Err(crate::framework::InvalidValue::new(
+                "noisy oracle p",
+                p,
+                "a probability in [0, 1]",
             ));
         }
         Ok(NoisyOracle { p })

@@ -106,7 +106,7 @@ pub struct RandomBudgets {
 }
 
 impl RandomBudgets {
-    pub fn new(budgets: Budgets) -> Result<Self, String> {
+    pub fn new(budgets: Budgets) -> Result<Self, crate::framework::InvalidValue> {
         for (n, v) in [
             ("cur", budgets.cur),
             ("goal", budgets.goal),
@@ -114,7 +114,11 @@ impl RandomBudgets {
             ("do", budgets.r#do),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("random budget {n} = {v}: expected a count ≥ 0"));
+                return Err(crate::framework::InvalidValue::new(
+                    format!("random_budgets.{n}"),
+                    v,
+                    "a count ≥ 0",
+                ));
             }
         }
         Ok(RandomBudgets {

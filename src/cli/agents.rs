@@ -44,7 +44,7 @@ pub fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
         let p: f32 = p
             .parse()
             .map_err(|_| anyhow::anyhow!("--exec {s}: p must be a number in [0, 1]"))?;
-        return Ok(Box::new(NoisyOracle::new(p).map_err(anyhow::Error::msg)?));
+        return Ok(Box::new(NoisyOracle::new(p)?));
     }
     bail!("--exec {s}: expected learned, oracle or noisy:p")
 }
@@ -55,9 +55,7 @@ pub fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn Intenti
         return Ok(Box::new(RuleAgent { kind: k }));
     }
     if name == "random_matched" {
-        return Ok(Box::new(
-            RandomBudgets::new(preset.random_budgets).map_err(anyhow::Error::msg)?,
-        ));
+        return Ok(Box::new(RandomBudgets::new(preset.random_budgets)?));
     }
     bail!(
         "unknown agent '{name}': expected one of {}, learned_rl, learned_rl_greedy or all \

@@ -131,7 +131,7 @@ impl<'a> Runner<'a> {
             world: &loaded.world,
             learned: loaded.learned.as_ref(),
             exec,
-            assistant: HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?,
+            assistant: HanAssistant::new(preset.l_max)?,
             trace: Vec::new(),
         })
     }

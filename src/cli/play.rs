@@ -56,7 +56,7 @@ pub fn play(a: PlayArgs) -> anyhow::Result<()> {
             .filter(|d| served.contains(&d.header.split))
             .collect(),
         env: preset.env.clone(),
-        assistant: HanAssistant::new(preset.l_max).map_err(anyhow::Error::msg)?,
+        assistant: HanAssistant::new(preset.l_max)?,
         seed: preset.seed,
         l_max: preset.l_max,
         agent_name: a.agent.clone(),

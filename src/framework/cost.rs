@@ -31,7 +31,7 @@ impl Costs {
     }
 
     /// Checks that every cost is finite and non-negative (§4.4 "non-negative real numbers").
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), super::InvalidValue> {
         for (name, v) in [
             ("cur", self.cur),
             ("goal", self.goal),
@@ -39,7 +39,7 @@ impl Costs {
             ("do_", self.do_),
         ] {
             if !v.is_finite() || v < 0.0 {
-                return Err(format!("costs.{name} = {v}: expected a finite cost ≥ 0"));
+                return Err(super::InvalidValue::new(name, v, "a finite cost ≥ 0").within("costs"));
             }
         }
         Ok(())

@@ -9,6 +9,7 @@ use burn::config::Config;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
+use super::InvalidValue;
 use super::cost::{Costs, shaped_cost};
 use super::goal_stack::GoalStack;
 use super::pomdp::{Assistant, ExecInput, ExecutionEnv, Rng, Task};
@@ -128,20 +129,25 @@ impl IntentionEnvConfig {
     }
 
     /// Checks every field, naming the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidValue> {
         if self.stack_size == 0 {
-            return Err("stack_size = 0: expected L ≥ 1 (the main goal needs a slot)".into());
+            return Err(InvalidValue::new(
+                "stack_size",
+                0,
+                "L ≥ 1 (the main goal needs a slot)",
+            ));
         }
         if self.stack_size > 64 {
-            return Err(format!("stack_size = {}: expected L ≤ 64", self.stack_size));
+            return Err(InvalidValue::new("stack_size", self.stack_size, "L ≤ 64"));
         }
         if self.horizon == 0 {
-            return Err("horizon = 0: expected H ≥ 1".into());
+            return Err(InvalidValue::new("horizon", 0, "H ≥ 1"));
         }
         if !(self.subgoal_budget_factor.is_finite() && self.subgoal_budget_factor > 0.0) {
-            return Err(format!(
-                "subgoal_budget_factor = {}: expected a number > 0",
-                self.subgoal_budget_factor
+            return Err(InvalidValue::new(
+                "subgoal_budget_factor",
+                self.subgoal_budget_factor,
+                "a number > 0",
             ));
         }
         self.costs.validate()

@@ -13,6 +13,36 @@ pub mod pomdp;
 pub mod rollout;
 
 pub use cost::Costs;
+
+/// A setting outside its valid range: every validator's error, naming the field (with its
+/// section, e.g. `env.costs.do_`), the value and what is expected.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} = {value}: expected {expected}")]
+pub struct InvalidValue {
+    pub field: String,
+    pub value: String,
+    pub expected: String,
+}
+
+impl InvalidValue {
+    pub fn new(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        expected: impl Into<String>,
+    ) -> Self {
+        InvalidValue {
+            field: field.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+
+    /// The same error for the field inside section `parent` (`parent.field`).
+    pub fn within(mut self, parent: &str) -> Self {
+        self.field = format!("{parent}.{}", self.field);
+        self
+    }
+}
 pub use goal_stack::{GoalEntry, GoalStack};
 pub use intention_env::{
     EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome,

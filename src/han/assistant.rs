@@ -5,7 +5,7 @@
 
 use super::description::{DescKind, HanDesc};
 use super::world::{HanState, World};
-use crate::framework::{Assistant, Rng};
+use crate::framework::{Assistant, InvalidValue, Rng};
 
 /// The cooperative simulated assistant (the uncooperative variant is the intention environment's
 /// `uncooperative` switch, since it is problem independent).
@@ -16,9 +16,13 @@ pub struct HanAssistant {
 }
 
 impl HanAssistant {
-    pub fn new(l_max: u32) -> Result<Self, String> {
+    pub fn new(l_max: u32) -> Result<Self, InvalidValue> {
         if l_max == 0 {
-            return Err("l_max = 0: expected l_max ≥ 1 (a subgoal must be a step ahead)".into());
+            return Err(InvalidValue::new(
+                "l_max",
+                0,
+                "l_max ≥ 1 (a subgoal must be a step ahead)",
+            ));
         }
         Ok(HanAssistant { l_max })
     }

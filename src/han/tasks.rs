@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::description::{DescKind, GOAL_RADIUS, HanDesc};
 use super::house::UNREACHABLE;
 use super::world::{HanState, World};
-use crate::framework::{Rng, Task};
+use crate::framework::{InvalidValue, Rng, Task};
 
 /// The data splits of the appendix's Table 3.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -172,30 +172,48 @@ pub struct DatasetConfig {
 }
 
 impl DatasetConfig {
-    pub fn validate(&self) -> Result<(), String> {
-        if self.houses_pretrain == 0 || self.houses_val_env == 0 || self.houses_test_env == 0 {
-            return Err("houses_pretrain, houses_val_env and houses_test_env must be ≥ 1".into());
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        for (name, v) in [
+            ("houses_pretrain", self.houses_pretrain),
+            ("houses_val_env", self.houses_val_env),
+            ("houses_test_env", self.houses_test_env),
+        ] {
+            if v == 0 {
+                return Err(InvalidValue::new(name, v, "≥ 1 house"));
+            }
         }
-        if self.min_path_nodes < 2 || self.pretrain_min_path_nodes == 0 {
-            return Err(format!(
-                "min_path_nodes = {} / pretrain_min_path_nodes = {}: expected ≥ 2 (a training task needs a move) / ≥ 1 (a path has its start node)",
-                self.min_path_nodes, self.pretrain_min_path_nodes
+        if self.min_path_nodes < 2 {
+            return Err(InvalidValue::new(
+                "min_path_nodes",
+                self.min_path_nodes,
+                "≥ 2 (a training task needs a move)",
             ));
         }
-        if self.min_path_nodes > self.max_path_nodes
-            || self.pretrain_min_path_nodes > self.max_path_nodes
-        {
-            return Err(format!(
-                "path range: min_path_nodes {} / pretrain_min_path_nodes {} exceed max_path_nodes {}",
-                self.min_path_nodes, self.pretrain_min_path_nodes, self.max_path_nodes
+        if self.pretrain_min_path_nodes == 0 {
+            return Err(InvalidValue::new(
+                "pretrain_min_path_nodes",
+                0,
+                "≥ 1 (a path has its start node)",
             ));
+        }
+        for (name, v) in [
+            ("min_path_nodes", self.min_path_nodes),
+            ("pretrain_min_path_nodes", self.pretrain_min_path_nodes),
+        ] {
+            if v > self.max_path_nodes {
+                return Err(InvalidValue::new(
+                    name,
+                    v,
+                    format!("≤ max_path_nodes ({})", self.max_path_nodes),
+                ));
+            }
         }
         for (name, v) in [
             ("unseen_obj_share", self.unseen_obj_share),
             ("unseen_str_share", self.unseen_str_share),
         ] {
             if !(0.0..1.0).contains(&v) {
-                return Err(format!("{name} = {v}: expected a share in [0, 1)"));
+                return Err(InvalidValue::new(name, v, "a share in [0, 1)"));
             }
         }
         Ok(())
@@ -381,7 +399,7 @@ pub fn build_datasets(
     world_name: &str,
     world_config: serde_json::Value,
 ) -> anyhow::Result<Vec<Dataset>> {
-    cfg.validate().map_err(anyhow::Error::msg)?;
+    cfg.validate()?;
     let mut rng = Rng::seed_from_u64(seed ^ 0x5eed_da7a);
     let index = |ids: &[String]| -> anyhow::Result<Vec<u16>> {
         ids.iter()
