@@ -415,26 +415,23 @@ fn uncooperative_assistant_answers_a_random_legal_request() {
 
 #[test]
 fn config_validation_names_the_field() {
-    assert!(
-        IntentionEnvConfig::new()
-            .with_stack_size(0)
-            .validate()
-            .unwrap_err()
-            .contains("stack_size")
-    );
-    assert!(
-        IntentionEnvConfig::new()
-            .with_horizon(0)
-            .validate()
-            .unwrap_err()
-            .contains("horizon")
-    );
+    let e = IntentionEnvConfig::new()
+        .with_stack_size(0)
+        .validate()
+        .unwrap_err();
+    assert_eq!(e.field, "stack_size");
+    assert_eq!(e.value, "0");
+    let e = IntentionEnvConfig::new()
+        .with_horizon(0)
+        .validate()
+        .unwrap_err();
+    assert_eq!(e.to_string(), "horizon = 0: expected H ≥ 1");
     let neg = IntentionEnvConfig::new().with_costs(Costs {
         cur: -1.0,
         goal: 0.0,
         sub: 0.0,
         do_: 0.0,
     });
-    assert!(neg.validate().unwrap_err().contains("costs.cur"));
+    assert_eq!(neg.validate().unwrap_err().field, "costs.cur");
     assert!(IntentionEnvConfig::new().validate().is_ok());
 }
