@@ -1,0 +1,101 @@
+//! The experiments of §6: pre-train π̂, train ψθ in each setting, evaluate every agent, and
+//! write the tables and figures.
+//!
+//! * `main`  — Table 1 (test splits, all agents) and Figure 2 (ψθ's requests per split and over
+//!   time, on validation).
+//! * `stack` — Table 2 (stack sizes L = 1, 2, 3, validation).
+//! * `cost`  — Figure 3 (one cost for Cur, Goal, Sub and Do, varied; validation).
+//!
+//! Every stage lives in a run directory named by its configuration ([`crate::train::run`]), so a
+//! stage that already finished is loaded instead of retrained, and an interrupted one resumes.
+//!
+//! By role: [`pipeline`] (the stages, trained once and reused), [`evaluator`] (agents on the
+//! frozen π̂), [`tuning`] (baselines tuned on validation), [`table1`] (Table 1 and Figure 2),
+//! [`sweeps`] (Table 2, Figure 3 and the time limits), [`report`] (the paper-shaped tables).
+
+mod evaluator;
+mod pipeline;
+mod report;
+mod sweeps;
+mod table1;
+mod tuning;
+
+use std::path::{Path, PathBuf};
+
+use crate::config::Preset;
+use crate::framework::{Costs, IntentionEnvConfig};
+use crate::han::source::WorldSource;
+use crate::han::tasks::write_atomic;
+
+pub use evaluator::{Agent, Evaluator};
+pub use pipeline::Pipeline;
+pub use report::{paper_shape, paper_table};
+pub use sweeps::{COSTS, HORIZONS, cost_experiment, horizon_experiment, stack_experiment};
+pub use table1::main_experiment;
+pub use tuning::mean_budgets;
+
+/// A setting ψθ is trained and evaluated in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub uncooperative: bool,
+    /// π̂ fulfils subgoals perfectly.
+    pub skyline: bool,
+    pub stack_size: usize,
+    pub horizon: usize,
+    pub costs: Costs,
+}
+
+impl Variant {
+    pub fn of(preset: &Preset) -> Self {
+        Variant {
+            uncooperative: preset.env.uncooperative,
+            skyline: false,
+            stack_size: preset.env.stack_size,
+            horizon: preset.env.horizon,
+            costs: preset.env.costs.clone(),
+        }
+    }
+
+    pub fn env(&self, preset: &Preset) -> IntentionEnvConfig {
+        let mut env = preset.env.clone();
+        env.uncooperative = self.uncooperative;
+        env.stack_size = self.stack_size;
+        env.horizon = self.horizon;
+        env.costs = self.costs.clone();
+        env
+    }
+}
+
+pub fn variant_name(v: &Variant) -> String {
+    let mut s = format!("L={} H={} cost={:?}", v.stack_size, v.horizon, v.costs);
+    if v.uncooperative {
+        s.push_str(" uncooperative");
+    }
+    if v.skyline {
+        s.push_str(" skyline");
+    }
+    s
+}
+
+/// Where an experiment writes: `results/<preset>[-<world>]/`.
+pub fn results_dir(root: &Path, preset: &Preset, source: &WorldSource) -> PathBuf {
+    match source {
+        WorldSource::Procedural => root.join(&preset.name),
+        s => root.join(format!("{}-{}", preset.name, s.name())),
+    }
+}
+
+pub(super) fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    write_atomic(path, |f| f.write_all(text.as_bytes()))
+}
+
+pub(super) fn stamp(p: &Pipeline, experiment: &str) -> String {
+    format!(
+        "# experiment {experiment} · preset {} · world {} · seed {} · backend {}\n{}",
+        p.preset.name,
+        p.world.source.name(),
+        p.preset.seed,
+        p.backend.name(),
+        p.preset.to_toml()
+    )
+}

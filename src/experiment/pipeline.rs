@@ -1,0 +1,232 @@
+//! The stages of an experiment: π̂ pre-trained and ψθ trained per variant, each in a run
+//! directory named by its configuration, loaded when it finished (here or in the committed
+//! stages) instead of retrained.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+use crate::agents::learned::LearnedExec;
+use crate::config::Preset;
+use crate::framework::Task;
+use crate::han::assistant::HanAssistant;
+use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
+use crate::han::tasks::{Dataset, HanTask, Split};
+use crate::han::world::World;
+use crate::model::{BackendKind, ExecutionPolicy as ExecModel, IntentionActor};
+use crate::train::a2c::{Exec, TrainSpec, train};
+use crate::train::dagger::{PretrainSpec, pretrain};
+use crate::train::run::RunDir;
+
+use super::{Variant, variant_name};
+
+/// A world, its datasets and where runs go.
+pub struct Pipeline {
+    pub preset: Preset,
+    pub world: LoadedWorld,
+    pub datasets: Vec<Dataset>,
+    pub runs: PathBuf,
+    pub backend: BackendKind,
+    pub quiet: bool,
+    /// Finished stages to reuse before training anything (committed results ship theirs in
+    /// `results/<preset>/stages/`); `None` trains whatever `runs` lacks.
+    pub stages: Option<PathBuf>,
+    /// Refuse to train: every stage must already be finished in `runs` or `stages` (CI's
+    /// regression check re-evaluates committed stages and must never retrain one silently).
+    pub reuse_only: bool,
+    /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
+    used: std::cell::RefCell<Vec<RunDir>>,
+}
+
+impl Pipeline {
+    pub fn new(
+        preset: Preset,
+        source: &WorldSource,
+        runs: PathBuf,
+        backend: BackendKind,
+        quiet: bool,
+    ) -> anyhow::Result<Self> {
+        let world = load_world(&preset, source)?;
+        let datasets = datasets(&preset, &world)?;
+        Ok(Pipeline {
+            preset,
+            world,
+            datasets,
+            runs,
+            backend,
+            quiet,
+            stages: None,
+            reuse_only: false,
+            used: Default::default(),
+        })
+    }
+
+    /// Opens the run directory of a stage, filled from [`Pipeline::stages`] when that holds it
+    /// finished.
+    fn stage_dir(&self, stage: &str, cfg: serde_json::Value) -> anyhow::Result<RunDir> {
+        let dir = RunDir::open(&self.runs, stage, &self.preset.name, cfg)?;
+        if let Some(stages) = &self.stages
+            && dir.seed_from(stages)?
+            && !self.quiet
+        {
+            eprintln!(
+                "reusing the committed stage {}",
+                stages.join(dir.path.file_name().unwrap()).display()
+            );
+        }
+        if self.reuse_only && !dir.progress()?.done {
+            anyhow::bail!(
+                "--reuse-only: the {stage} stage {} is not finished in {} nor in {} (its config: {})",
+                dir.path.file_name().unwrap().to_string_lossy(),
+                self.runs.display(),
+                self.stages
+                    .as_ref()
+                    .map_or("(no --stages)".into(), |s| s.display().to_string()),
+                dir.file("config.json").display()
+            );
+        }
+        let mut used = self.used.borrow_mut();
+        if !used.iter().any(|d| d.path == dir.path) {
+            used.push(dir.clone());
+        }
+        Ok(dir)
+    }
+
+    /// Copies every finished stage this pipeline used to `out` (what `stages` reads back).
+    pub fn export_stages(&self, out: &Path) -> anyhow::Result<()> {
+        for d in self.used.borrow().iter() {
+            if d.progress()?.done {
+                d.export_to(out)?;
+            }
+        }
+        Ok(())
+    }
+
+    pub fn dataset(&self, s: Split) -> &Dataset {
+        self.datasets
+            .iter()
+            .find(|d| d.header.split == s)
+            .expect("all nine splits are built")
+    }
+
+    fn resolved(&self, s: Split) -> anyhow::Result<Vec<(u16, &HanTask)>> {
+        let w = &self.world.world;
+        self.dataset(s)
+            .tasks
+            .iter()
+            .map(|t| {
+                Ok((
+                    w.house_index(&t.house).with_context(|| {
+                        format!("task {} names unknown house {}", t.id, t.house)
+                    })?,
+                    t,
+                ))
+            })
+            .collect()
+    }
+
+    pub fn tasks(&self, s: Split) -> anyhow::Result<Vec<Task<World>>> {
+        self.dataset(s).framework_tasks(&self.world.world)
+    }
+
+    fn exec_config(&self) -> crate::model::ExecutionPolicyConfig {
+        let mut c = self.preset.exec_model.clone();
+        if c.vocab_size == 0 {
+            c.vocab_size = self.world.world.tokens.len();
+        }
+        c
+    }
+
+    /// The run directory of π̂'s pre-training.
+    pub fn pretrain_dir(&self) -> anyhow::Result<RunDir> {
+        let cfg = serde_json::json!({
+            "stage": "pretrain",
+            "semantics": crate::train::dagger::PRETRAIN_SEMANTICS,
+            "world": self.world.stamp,
+            "data": self.preset.data,
+            "exec_model": self.exec_config(),
+            "dagger": self.preset.dagger,
+            "seed": self.preset.seed,
+            "backend": self.backend.name(),
+        });
+        self.stage_dir("pretrain", cfg)
+    }
+
+    /// π̂, pre-trained with DAgger (or loaded when that stage finished before).
+    pub fn pretrained(&self) -> anyhow::Result<ExecModel> {
+        let dir = self.pretrain_dir()?;
+        let spec = PretrainSpec {
+            world: &self.world.world,
+            assistant: HanAssistant::new(self.preset.l_max)?,
+            env: self.preset.env.clone(),
+            train: self.resolved(Split::Pretrain)?,
+            val: self.resolved(Split::PretrainVal)?,
+            model: self.exec_config(),
+            dagger: self.preset.dagger.clone(),
+            seed: self.preset.seed,
+            device: self.backend.device(),
+            top_k: self.preset.intent_model.top_k,
+            quiet: self.quiet,
+            stop_after: None,
+        };
+        if !self.quiet {
+            eprintln!("π̂ (trained here unless finished): {}", dir.path.display());
+        }
+        pretrain(&spec, &dir)
+    }
+
+    pub fn learned_exec(&self, model: &ExecModel) -> LearnedExec {
+        LearnedExec::new(
+            model.clone(),
+            self.backend.device(),
+            self.preset.intent_model.top_k,
+        )
+        .with_stack_context(self.preset.intent_model.stack_context)
+    }
+
+    /// ψθ trained in `v` (or loaded).
+    pub fn trained(&self, exec_model: &ExecModel, v: &Variant) -> anyhow::Result<IntentionActor> {
+        let pre = self.pretrain_dir()?;
+        let env = v.env(&self.preset);
+        let cfg = serde_json::json!({
+            "stage": "train",
+            "pretrain": pre.path.file_name().map(|s| s.to_string_lossy().to_string()),
+            "env": env,
+            "l_max": self.preset.l_max,
+            "sparse_goal": self.preset.sparse_goal,
+            "skyline": v.skyline,
+            "semantics": crate::agents::learned::TRAINING_SEMANTICS,
+            "intent_model": self.preset.intent_model,
+            "a2c": self.preset.a2c,
+            "seed": self.preset.seed,
+            "backend": self.backend.name(),
+        });
+        let dir = self.stage_dir("train", cfg)?;
+        if !self.quiet {
+            eprintln!(
+                "ψθ, {} (trained here unless finished): {}",
+                variant_name(v),
+                dir.path.display()
+            );
+        }
+        let spec = TrainSpec {
+            world: &self.world.world,
+            assistant: HanAssistant::new(self.preset.l_max)?,
+            env,
+            train: self.tasks(Split::Train)?,
+            val: Split::VAL
+                .iter()
+                .map(|&s| Ok((s, self.tasks(s)?)))
+                .collect::<anyhow::Result<_>>()?,
+            model: self.preset.intent_model.clone(),
+            a2c: self.preset.a2c.clone(),
+            skyline: v.skyline,
+            seed: self.preset.seed,
+            device: self.backend.device(),
+            quiet: self.quiet,
+            stop_after: None,
+        };
+        let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
+        train(&spec, &mut exec, &dir)
+    }
+}

@@ -1,0 +1,221 @@
+//! ψθ trained and evaluated across one setting: L (Table 2), the request cost (Figure 3) and
+//! the time limit H.
+
+use std::path::Path;
+
+use crate::agents::learned::Decoding;
+use crate::eval::{EvalRow, table, write_csv};
+use crate::framework::Costs;
+use crate::han::tasks::Split;
+
+use super::evaluator::{Agent, Evaluator};
+use super::pipeline::Pipeline;
+use super::report::{PaperColumns, StackRow, SweepRow, csv_text, csv_text_named};
+use super::{Variant, stamp, write_text};
+
+/// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
+pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out)?;
+    let exec = p.pretrained()?;
+    let mut ev = Evaluator::new(p, &exec);
+    let mut rows = Vec::new();
+    let mut table2 = Vec::new();
+    // Success per split (series) and L (group), with one standard error.
+    let mut success = vec![Vec::new(); Split::VAL.len()];
+    let mut se = vec![Vec::new(); Split::VAL.len()];
+    for l in 1..=3 {
+        let v = Variant {
+            stack_size: l,
+            ..Variant::of(&p.preset)
+        };
+        let actor = p.trained(&exec, &v)?;
+        let mut mine = Vec::new();
+        for s in Split::VAL {
+            mine.push(ev.row(
+                &format!("learned_rl_L{l}"),
+                &v,
+                s,
+                Agent::Learned(&actor, Decoding::Sample),
+            )?);
+        }
+        table2.push(StackRow::new(
+            l,
+            PaperColumns::of(&mine.iter().collect::<Vec<_>>()),
+        ));
+        for (k, r) in mine.iter().enumerate() {
+            success[k].push(r.success);
+            se[k].push(r.success_se());
+        }
+        rows.extend(mine);
+    }
+    write_text(&out.join("table2_val_stack_size.csv"), &csv_text(&table2)?)?;
+    crate::plot::grouped_bars(
+        &out.join("table2_val_stack_size.png"),
+        "Table 2: success by goal-stack size L (validation, ±1 s.e.)",
+        "success rate (%)",
+        &["L = 1".to_string(), "L = 2".into(), "L = 3".into()],
+        &Split::VAL
+            .iter()
+            .map(|s| s.name().to_string())
+            .collect::<Vec<_>>(),
+        &success,
+        Some(&se),
+    )?;
+    write_csv(&out.join("table2_val_stack_size_long.csv"), &rows)?;
+    write_text(&out.join("table2_config.txt"), &stamp(p, "stack"))?;
+    if !p.quiet {
+        print!("{}", table(&rows));
+    }
+    Ok(rows)
+}
+
+/// The costs of Figure 3.
+pub const COSTS: [f64; 6] = [0.0, 0.01, 0.05, 0.1, 0.2, 0.5];
+
+/// The time limits of §6 ("similar patterns are observed with various time limits").
+pub const HORIZONS: [usize; 3] = [10, 20, 30];
+
+/// Figure 3: one cost for Cur, Goal, Sub and Do, varied (validation).
+pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    sweep(
+        p,
+        out,
+        &Sweep {
+            name: "cost",
+            agent: "learned_rl_cost",
+            x_label: "cost of each Cur/Goal/Sub/Do",
+            files: [
+                "figure3a_cost_vs_success.png",
+                "figure3b_cost_vs_actions.png",
+                "figure3_cost.csv",
+                "figure3_config.txt",
+            ],
+        },
+        &COSTS,
+        |x| Variant {
+            costs: Costs::uniform(x as f32),
+            ..Variant::of(&p.preset)
+        },
+    )
+}
+
+/// The time-limit sweep of §6: H ∈ {10, 20, 30} at the preset's costs (validation).
+pub fn horizon_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    let xs: Vec<f64> = HORIZONS.iter().map(|&h| h as f64).collect();
+    sweep(
+        p,
+        out,
+        &Sweep {
+            name: "horizon",
+            agent: "learned_rl_horizon",
+            x_label: "time limit H",
+            files: [
+                "figure3c_horizon_vs_success.png",
+                "figure3d_horizon_vs_actions.png",
+                "figure3_horizon.csv",
+                "figure3_horizon_config.txt",
+            ],
+        },
+        &xs,
+        |x| Variant {
+            horizon: x as usize,
+            ..Variant::of(&p.preset)
+        },
+    )
+}
+
+/// What a one-parameter sweep writes.
+struct Sweep {
+    name: &'static str,
+    /// Row name prefix (the x value is appended).
+    agent: &'static str,
+    x_label: &'static str,
+    /// Success chart, counts chart, CSV, config stamp.
+    files: [&'static str; 4],
+}
+
+/// Trains and evaluates ψθ at every `x` (on validation) and draws success and mean counts
+/// against it.
+fn sweep(
+    p: &Pipeline,
+    out: &Path,
+    sw: &Sweep,
+    xs: &[f64],
+    variant: impl Fn(f64) -> Variant,
+) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out)?;
+    let exec = p.pretrained()?;
+    let mut ev = Evaluator::new(p, &exec);
+    let mut rows = Vec::new();
+    let mut success = vec![Vec::new(); 3];
+    let mut success_se = vec![Vec::new(); 3];
+    let mut actions = vec![Vec::new(); 4];
+    let mut lines = Vec::new();
+    for &x in xs {
+        let v = variant(x);
+        let actor = p.trained(&exec, &v)?;
+        let mut mine = Vec::new();
+        for (k, s) in Split::VAL.into_iter().enumerate() {
+            let row = ev.row(
+                &format!("{}{x}", sw.agent),
+                &v,
+                s,
+                Agent::Learned(&actor, Decoding::Sample),
+            )?;
+            success[k].push(row.success);
+            success_se[k].push(row.success_se());
+            lines.push(SweepRow {
+                x,
+                split: row.split.clone(),
+                success: row.success,
+                cur: row.cur,
+                goal: row.goal,
+                sub: row.sub,
+                r#do: row.r#do,
+            });
+            mine.push(row);
+        }
+        let n = mine.len() as f64;
+        for (a, f) in actions.iter_mut().zip([
+            |r: &EvalRow| r.cur,
+            |r: &EvalRow| r.goal,
+            |r: &EvalRow| r.sub,
+            |r: &EvalRow| r.r#do,
+        ]) {
+            a.push(mine.iter().map(f).sum::<f64>() / n);
+        }
+        rows.extend(mine);
+    }
+    let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
+    crate::plot::lines(
+        &out.join(sw.files[0]),
+        &format!("Effect of {} on success (validation, ±1 s.e.)", sw.name),
+        sw.x_label,
+        "success rate (%)",
+        xs,
+        &split_names,
+        &success,
+        Some(&success_se),
+    )?;
+    let names: Vec<String> = ["Cur", "Goal", "Sub", "Do"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    crate::plot::lines(
+        &out.join(sw.files[1]),
+        &format!("Effect of {} on actions (validation)", sw.name),
+        sw.x_label,
+        "mean count per episode",
+        xs,
+        &names,
+        &actions,
+        None,
+    )?;
+    let csv = csv_text_named(sw.name, &lines)?;
+    write_text(&out.join(sw.files[2]), &csv)?;
+    write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;
+    if !p.quiet {
+        print!("{csv}");
+    }
+    Ok(rows)
+}
