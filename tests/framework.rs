@@ -197,6 +197,13 @@ fn do_with_a_done_terminates_the_top_goal() {
     assert_eq!(out.cost, 7.0, "task error d(2, 9), no Do cost");
     assert!(out.shaped_cost.abs() < 1e-6, "7 + Φ_end 0 − Φ 7");
     assert_eq!(ep.counts[Intention::Do.index()], 2);
+    // The record's one rule: `asked` is ψ's choice, `intention` what happened.
+    assert_eq!((out.asked, out.intention), (Intention::Do, Intention::Done));
+    assert_eq!(
+        ep.prev,
+        Some(Intention::Do),
+        "ψθ's ā_{{t−1}} stays its own choice"
+    );
 }
 
 #[test]

@@ -169,7 +169,10 @@ pub enum EpisodeEnd {
 pub struct StepOutcome {
     /// The intention the agent chose.
     pub asked: Intention,
-    /// The intention carried out (differs from `asked` only with the uncooperative assistant).
+    /// The intention carried out. It differs from `asked` in two cases only: the uncooperative
+    /// assistant answered another request, or `Do` executed π̂'s a_done, which terminates the
+    /// top goal as `Done` does (then `Done`). So a trace says `asked` = what ψ chose and
+    /// `intention` = what happened, whichever agent made the choice.
     pub intention: Intention,
     /// c̄_t (including the task error when the episode ends at this step).
     pub cost: f32,
@@ -196,7 +199,9 @@ pub struct IntentionEpisode<E: ExecutionEnv> {
     pub t: u32,
     /// Set once the episode has ended.
     pub end: Option<EpisodeEnd>,
-    /// The previous intention carried out (ā_{t−1}); `None` at t = 1.
+    /// ā_{t−1}, what ψθ reads of its last step: the intention executed in ψθ's action space
+    /// (the uncooperative assistant's substitute; `Do` even when its a^do was a_done); `None`
+    /// at t = 1.
     pub prev: Option<Intention>,
     /// How many times each intention was asked.
     pub counts: [u32; Intention::COUNT],
@@ -366,9 +371,13 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             self.end = Some(EpisodeEnd::Horizon);
         }
         let phi_after = self.potential(env);
+        let carried = match (intention, a_do) {
+            (Intention::Do, None) => Intention::Done,
+            _ => intention,
+        };
         StepOutcome {
             asked,
-            intention,
+            intention: carried,
             cost,
             shaped_cost: shaped_cost(cost, phi_before, phi_after),
             auto_pop,

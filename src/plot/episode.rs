@@ -441,7 +441,8 @@ fn draw_map(
     let mut differed = 0;
     for s in &ep.steps {
         let i = intention_named(&s.intention).unwrap_or(Intention::Do);
-        if s.asked != s.intention {
+        let do_stop = s.asked == "do" && s.intention == "done";
+        if s.asked != s.intention && !do_stop {
             differed += 1;
         }
         if s.node != s.next_node {
@@ -451,6 +452,8 @@ fn draw_map(
             Intention::Cur => Some(Mark::Cur),
             Intention::Goal => Some(Mark::Goal),
             Intention::Sub => Some(Mark::Sub),
+            // Older traces recorded a Do that stopped as `do` (no move).
+            Intention::Done if do_stop => Some(Mark::DoStop),
             Intention::Do if s.node == s.next_node => Some(Mark::DoStop),
             Intention::Do => None,
             Intention::Done => Some(Mark::Done),
@@ -826,6 +829,7 @@ fn draw_map(
             Intention::Cur => draw_mark(root, Mark::Cur, c)?,
             Intention::Goal => draw_mark(root, Mark::Goal, c)?,
             Intention::Sub => draw_mark(root, Mark::Sub, c)?,
+            Intention::Done if st.asked == "do" => draw_mark(root, Mark::DoStop, c)?,
             Intention::Done => draw_mark(root, Mark::Done, c)?,
             Intention::Do if moved => {
                 root.draw(&PathElement::new(
