@@ -71,6 +71,8 @@ pub struct Pipeline {
     pub runs: PathBuf,
     pub backend: BackendKind,
     pub quiet: bool,
+    /// Trainers show burn-train's live dashboard (`--tui`).
+    pub tui: bool,
     /// Finished stages to reuse before training anything (committed results ship theirs in
     /// `results/<preset>/stages/`); `None` trains whatever `runs` lacks.
     pub stages: Option<PathBuf>,
@@ -98,6 +100,7 @@ impl Pipeline {
             runs,
             backend,
             quiet,
+            tui: false,
             stages: None,
             reuse_only: false,
             used: Default::default(),
@@ -211,6 +214,8 @@ impl Pipeline {
             top_k: self.preset.intent_model.top_k,
             quiet: self.quiet,
             stop_after: None,
+            tui: self.tui,
+            interrupter: None,
         };
         if !self.quiet {
             eprintln!("π̂ (trained here unless finished): {}", dir.path.display());

@@ -314,7 +314,9 @@ fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec
         device: BackendKind::Ndarray.device(),
         top_k: 4,
         quiet: true,
+        tui: false,
         stop_after,
+        interrupter: None,
     }
 }
 
@@ -372,6 +374,54 @@ fn interrupted_pretraining_resumes_to_the_same_model_and_metrics() {
     // A finished stage is loaded, not retrained.
     let again = pretrain(&pretrain_spec(&p, None), &b).unwrap();
     assert!(same(&params(&again), &params(&full)));
+}
+
+/// An interrupter already stopped when a launch starts: the stage checkpoints after its first
+/// iteration and stops.
+fn stopped() -> Option<burn::train::Interrupter> {
+    let i = burn::train::Interrupter::new();
+    i.stop(Some("test"));
+    Some(i)
+}
+
+#[test]
+fn pretraining_stopped_by_the_interrupter_at_every_iteration_resumes_identically() {
+    let _g = lock();
+    let p = pipeline();
+    let root = tempfile::tempdir().unwrap();
+    let cfg = serde_json::json!({"test": "interrupter"});
+    let a = RunDir::open(&root.path().join("a"), "pretrain", "t", cfg.clone()).unwrap();
+    let b = RunDir::open(&root.path().join("b"), "pretrain", "t", cfg).unwrap();
+    let full = pretrain(&pretrain_spec(&p, None), &a).unwrap();
+    let mut launches = 0;
+    let resumed = loop {
+        launches += 1;
+        let spec = PretrainSpec {
+            interrupter: stopped(),
+            ..pretrain_spec(&p, None)
+        };
+        match pretrain(&spec, &b) {
+            Ok(m) => break m,
+            Err(e) => {
+                assert!(e.to_string().contains("interrupted after iteration"), "{e}");
+                assert_eq!(b.progress().unwrap().iteration, launches);
+            }
+        }
+    };
+    assert_eq!(
+        launches, 7,
+        "one iteration per launch, then one that finishes"
+    );
+    let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
+    let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
+    assert_eq!(ma, mb, "same per-iteration metrics");
+    assert!(same(&params(&resumed), &params(&full)), "same parameters");
+    let kept: Vec<_> = std::fs::read_dir(b.file("checkpoint")).unwrap().collect();
+    assert_eq!(
+        kept.len(),
+        6,
+        "burn-train keeps the last two checkpoints (3 files each)"
+    );
 }
 
 #[test]
@@ -645,6 +695,7 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     a.set_progress(&Progress {
         iteration: 1,
         done: false,
+        checkpoint: None,
     })
     .unwrap();
     a.export_to(&stages).unwrap();
@@ -655,6 +706,7 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     a.set_progress(&Progress {
         iteration: 1,
         done: true,
+        checkpoint: None,
     })
     .unwrap();
     a.export_to(&stages).unwrap();

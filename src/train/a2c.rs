@@ -517,6 +517,7 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
             dir.set_progress(&Progress {
                 iteration: done_it,
                 done: false,
+                checkpoint: None,
             })?;
         }
         if interrupted {
@@ -530,6 +531,7 @@ pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<
     dir.set_progress(&Progress {
         iteration: total,
         done: true,
+        checkpoint: None,
     })?;
     Ok(ac.actor.valid())
 }

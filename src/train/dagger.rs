@@ -14,18 +14,26 @@
 //! goal room) with equal probability, and when g₁ is adjacent to s₁ one third each of dense,
 //! sparse, and the next ground-truth action.
 
-use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 use burn::config::Config;
+use burn::data::dataloader::Progress as LoaderProgress;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::train::metric::{
+    Adaptor, ItemLazy, IterationSpeedMetric, LearningRateMetric, LossInput, LossMetric,
+};
+use burn::train::{
+    EventProcessorTraining, InferenceStep, Interrupter, Learner, LearnerEvent,
+    SupervisedLearningStrategy, SupervisedTrainingEventProcessor, TrainLoader, TrainOutput,
+    TrainStep, TrainingComponents, TrainingItem, ValidLoader,
+};
 use rand::seq::SliceRandom;
 use rand::{Rng as _, SeedableRng};
 
-use super::run::{
-    MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
-};
+use super::learner::{Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, outcome};
+use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
 use crate::agents::learned::LearnedExec;
 use crate::framework::{
     Assistant as _, ExecInput, ExecView, ExecutionPolicy as _, IntentionEnvConfig, Rng,
@@ -37,6 +45,7 @@ use crate::han::world::{HanState, Tokens, World};
 use crate::model::{
     DescTensors, ExecutionPolicy, ExecutionPolicyConfig, action_cross_entropy_from, argmax_rows,
 };
+use burn::tensor::ExecutionError;
 
 /// What DAgger's episodes and data are, beside its hyper-parameters. Part of every π̂ run's
 /// configuration, so that a π̂ trained under other rules is never reused (a config hash alone
@@ -181,7 +190,7 @@ pub fn oracle_index(world: &World, s: HanState, goal: u16) -> usize {
 }
 
 /// Statistics of one DAgger iteration.
-#[derive(Copy, Clone, Debug, PartialEq)]
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct IterStats {
     pub loss: f32,
     /// Labelled states in the batch.
@@ -244,12 +253,8 @@ fn draw_event(
     Some(legal[rng.random_range(0..n)])
 }
 
-/// One DAgger iteration on `tasks` (house indices resolved). Returns the updated model.
-///
-/// Besides moves, an episode may meet the events π̂ meets under ψθ ([`Event`], with
-/// probability [`DaggerConfig::event_prob`] per step): belief updates without a move, a d^g
-/// replaced mid-episode, a subgoal pushed and popped. Every step, event or move, is labelled
-/// with π*'s action toward the top goal.
+/// One DAgger iteration on `tasks` (house indices resolved): the loss's Adam step. Returns the
+/// updated model (the stage itself steps through burn-train's learner, [`TrainStep`] below).
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_step(
     model: ExecutionPolicy,
@@ -263,6 +268,30 @@ pub fn dagger_step(
     device: &Device,
     rng: &mut Rng,
 ) -> (ExecutionPolicy, IterStats) {
+    let (loss, stats) = dagger_loss(&model, cfg, world, assistant, env, tasks, beta, device, rng);
+    let grads = GradientsParams::from_grads(loss.backward(), &model);
+    (optim.step(cfg.learning_rate, model, grads), stats)
+}
+
+/// The rollout of one DAgger iteration on `tasks` and its loss: the mean cross-entropy of π̂'s
+/// action distributions against π*'s labels, back-propagating through the belief b^s.
+///
+/// Besides moves, an episode may meet the events π̂ meets under ψθ ([`Event`], with
+/// probability [`DaggerConfig::event_prob`] per step): belief updates without a move, a d^g
+/// replaced mid-episode, a subgoal pushed and popped. Every step, event or move, is labelled
+/// with π*'s action toward the top goal.
+#[allow(clippy::too_many_arguments)]
+pub fn dagger_loss(
+    model: &ExecutionPolicy,
+    cfg: &DaggerConfig,
+    world: &World,
+    assistant: &HanAssistant,
+    env: &IntentionEnvConfig,
+    tasks: &[(u16, &HanTask)],
+    beta: f64,
+    device: &Device,
+    rng: &mut Rng,
+) -> (Tensor<1>, IterStats) {
     let b = tasks.len();
     let vocab = model.vocab_size;
     let mut goals: Vec<EpisodeGoals> = tasks
@@ -453,10 +482,8 @@ pub fn dagger_step(
         .convert::<f32>()
         .try_to_vec::<f32>()
         .unwrap()[0];
-    let grads = GradientsParams::from_grads(loss.backward(), &model);
-    let model = optim.step(cfg.learning_rate, model, grads);
     (
-        model,
+        loss,
         IterStats {
             loss: loss_value,
             states: total as usize,
@@ -577,8 +604,12 @@ pub struct PretrainSpec<'a> {
     /// ψθ's top-k, for the frozen π̂ handed back.
     pub top_k: usize,
     pub quiet: bool,
+    /// burn-train's live dashboard instead of the progress bar.
+    pub tui: bool,
     /// Stop (as if interrupted) once this many iterations are done, after checkpointing.
     pub stop_after: Option<usize>,
+    /// Stops the run, after checkpointing, at the end of the iteration it is stopped in.
+    pub interrupter: Option<Interrupter>,
 }
 
 /// Columns of the pre-training metrics CSV.
@@ -592,131 +623,303 @@ pub const METRICS: [&str; 7] = [
     "val_success_sparse",
 ];
 
-/// Runs (or resumes, or reuses) DAgger pre-training in `dir`; returns the trained π̂ on the
-/// plain device.
-pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPolicy> {
-    let cfg = &spec.dagger;
-    let ad = spec.device.clone().autodiff();
-    let model_path = dir.file("model.bpk");
-    let ckpt_path = dir.file("checkpoint.bpk");
-    let optim_path = dir.file("optim.bpk");
-    let progress = dir.progress()?;
-    crate::model::backend::seed(&ad, spec.seed);
-    let fresh = spec.model.init(&ad);
-    if progress.done {
-        return Ok(load_module(fresh, &model_path)?.valid());
-    }
-    let mut optim = AdamConfig::new().init();
-    let (mut model, start) = if progress.iteration > 0 {
-        optim = load_optim(optim, &optim_path)?;
-        (load_module(fresh, &ckpt_path)?, progress.iteration)
-    } else {
-        (fresh, 0)
-    };
-    let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
-    anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
-    let bar = progress_bar(spec.quiet, "pretrain π̂", cfg.iterations, start);
-    let mut order: Vec<usize> = Vec::new();
-    for it in start..cfg.iterations {
-        // Everything random in iteration `it` derives from (seed, it): resuming is exact.
-        let mut rng =
-            Rng::seed_from_u64(spec.seed ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        ad.seed(spec.seed.wrapping_add(it as u64));
-        order.clear();
-        order.extend((0..cfg.batch_size).map(|_| rng.random_range(0..spec.train.len())));
-        let batch: Vec<(u16, &HanTask)> = order.iter().map(|&i| spec.train[i]).collect();
-        let beta = (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0);
-        let (m, stats) = dagger_step(
-            model,
-            &mut optim,
-            cfg,
-            spec.world,
-            &spec.assistant,
-            &spec.env,
-            &batch,
-            beta,
-            &ad,
-            &mut rng,
-        );
-        model = m;
-        let done_it = it + 1;
-        let eval = done_it % cfg.eval_every == 0 || done_it == cfg.iterations;
-        let (mut dense, mut sparse) = (String::new(), String::new());
-        if eval {
-            let mut exec = LearnedExec::new(model.valid(), spec.device.clone(), spec.top_k);
-            let mut val = spec.val.clone();
-            val.shuffle(&mut Rng::seed_from_u64(spec.seed));
-            val.truncate(cfg.eval_tasks);
-            let d = exec_success(&mut exec, spec.world, &val, true, cfg.max_steps, 256);
-            let s = exec_success(&mut exec, spec.world, &val, false, cfg.max_steps, 256);
-            bar.println(format!(
-                "iteration {done_it}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%",
-                stats.loss,
-                100.0 * d,
-                100.0 * s
-            ));
-            dense = format!("{d:.4}");
-            sparse = format!("{s:.4}");
-        }
-        metrics.push(&[
-            done_it.to_string(),
-            format!("{:.5}", stats.loss),
-            format!("{:.4}", stats.agreement),
-            format!("{beta:.4}"),
-            stats.states.to_string(),
-            dense,
-            sparse,
-        ]);
-        bar.set_message(format!("loss {:.3}", stats.loss));
-        bar.inc(1);
-        if done_it % cfg.checkpoint_every == 0 || done_it == cfg.iterations {
-            checkpoint(
-                &model,
-                &optim,
-                dir,
-                &ckpt_path,
-                &optim_path,
-                &metrics,
-                done_it,
-            )?;
-        }
-        if spec.stop_after == Some(done_it) && done_it < cfg.iterations {
-            checkpoint(
-                &model,
-                &optim,
-                dir,
-                &ckpt_path,
-                &optim_path,
-                &metrics,
-                done_it,
-            )?;
-            bar.finish_and_clear();
-            return Ok(model.valid());
-        }
-    }
-    bar.finish_and_clear();
-    save_module(model.clone(), &model_path)?;
-    dir.set_progress(&Progress {
-        iteration: cfg.iterations,
-        done: true,
-    })?;
-    Ok(model.valid())
+/// One row of the pre-training metrics (the [`Column`] metrics read it).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct DaggerRow {
+    pub iteration: usize,
+    pub stats: IterStats,
+    pub beta: f64,
+    /// Greedy validation success with dense and sparse descriptions, when evaluated.
+    pub val: Option<(f64, f64)>,
 }
 
-fn checkpoint(
-    model: &ExecutionPolicy,
-    optim: &burn::optim::ModuleOptimizer,
-    dir: &RunDir,
-    ckpt: &Path,
-    optim_path: &Path,
-    metrics: &MetricsCsv,
-    iteration: usize,
-) -> anyhow::Result<()> {
-    save_module(model.clone(), ckpt)?;
-    save_optim(optim, optim_path)?;
-    metrics.flush()?;
-    dir.set_progress(&Progress {
-        iteration,
-        done: false,
-    })
+/// The metrics of `metrics.csv`, in its column order, each formatted as the file holds it.
+fn columns() -> [Column<DaggerRow>; 7] {
+    [
+        Column::new("iteration", |r| Some(r.iteration.to_string())),
+        Column::new("loss", |r| Some(format!("{:.5}", r.stats.loss))),
+        Column::new("agreement", |r| Some(format!("{:.4}", r.stats.agreement))),
+        Column::new("beta", |r| Some(format!("{:.4}", r.beta))),
+        Column::new("states", |r| Some(r.stats.states.to_string())),
+        Column::new("val_success_dense", |r| {
+            r.val.map(|v| format!("{:.4}", v.0))
+        }),
+        Column::new("val_success_sparse", |r| {
+            r.val.map(|v| format!("{:.4}", v.1))
+        }),
+    ]
+}
+
+/// What DAgger's steps read: the world and its tasks, owned (burn-train's step inputs are
+/// `'static`), on the autodiff device.
+pub struct DaggerData {
+    pub world: World,
+    pub assistant: HanAssistant,
+    pub env: IntentionEnvConfig,
+    pub cfg: DaggerConfig,
+    pub train: Vec<(u16, HanTask)>,
+    pub device: Device,
+}
+
+/// One DAgger iteration's input: its batch of training tasks, β_i and the iteration's rng.
+pub struct DaggerBatch {
+    pub data: Arc<DaggerData>,
+    pub tasks: Vec<usize>,
+    pub beta: f64,
+    pub rng: Rng,
+}
+
+/// A step's output: the loss (for burn-train's `LossMetric`) and the row of `metrics.csv`.
+pub struct DaggerOutput {
+    pub loss: Tensor<1>,
+    pub row: DaggerRow,
+}
+
+impl ItemLazy for DaggerOutput {
+    fn sync(self) -> Result<Self, ExecutionError> {
+        Ok(DaggerOutput {
+            loss: self.loss.without_autodiff(),
+            row: self.row,
+        })
+    }
+}
+
+impl Adaptor<LossInput> for DaggerOutput {
+    fn adapt(&self) -> LossInput {
+        LossInput::new(self.loss.clone())
+    }
+}
+
+impl Adaptor<DaggerRow> for DaggerOutput {
+    fn adapt(&self) -> DaggerRow {
+        self.row
+    }
+}
+
+/// DAgger's step: the rollout with the mixture of π̂ and π*, inside the step because its loss
+/// back-propagates through π̂'s belief recurrence.
+impl TrainStep for ExecutionPolicy {
+    type Input = DaggerBatch;
+    type Output = DaggerOutput;
+
+    fn step(&self, batch: DaggerBatch) -> TrainOutput<DaggerOutput> {
+        let DaggerBatch {
+            data,
+            tasks,
+            beta,
+            mut rng,
+        } = batch;
+        let d = &*data;
+        let tasks: Vec<(u16, &HanTask)> = tasks
+            .iter()
+            .map(|&i| (d.train[i].0, &d.train[i].1))
+            .collect();
+        let (loss, stats) = dagger_loss(
+            self,
+            &d.cfg,
+            &d.world,
+            &d.assistant,
+            &d.env,
+            &tasks,
+            beta,
+            &d.device,
+            &mut rng,
+        );
+        let grads = loss.backward();
+        let row = DaggerRow {
+            stats,
+            beta,
+            ..DaggerRow::default()
+        };
+        TrainOutput::new(self, grads, DaggerOutput { loss, row })
+    }
+}
+
+/// π̂ is validated by [`exec_success`] inside the strategy, not by burn-train's validation loop.
+impl InferenceStep for ExecutionPolicy {
+    type Input = ();
+    type Output = ();
+
+    fn step(&self, _: ()) {}
+}
+
+/// DAgger on burn-train's learner: the iterations, validation and checkpoints of one stage.
+struct DaggerStrategy {
+    data: Arc<DaggerData>,
+    val: Vec<(u16, HanTask)>,
+    plain: Device,
+    top_k: usize,
+    seed: u64,
+    stop_after: Option<usize>,
+    bar: indicatif::ProgressBar,
+    dir: RunDir,
+    launch: Launch,
+    error: Mutex<Option<anyhow::Error>>,
+}
+
+type Processor = SupervisedTrainingEventProcessor<ExecutionPolicy>;
+
+impl SupervisedLearningStrategy<ExecutionPolicy> for DaggerStrategy {
+    fn fit(
+        &self,
+        c: TrainingComponents<ExecutionPolicy>,
+        mut learner: Learner<ExecutionPolicy>,
+        _: TrainLoader<ExecutionPolicy>,
+        _: ValidLoader<ExecutionPolicy>,
+        _: usize,
+    ) -> (ExecutionPolicy, Processor) {
+        let mut processor = c.event_processor;
+        let mut ckpt = Checkpointing {
+            checkpointer: c
+                .checkpointer
+                .expect("the stage configures its checkpointer"),
+            store: c.event_store,
+            number: self.launch.progress.checkpoint.unwrap_or(0),
+        };
+        let run = self.iterations(&mut learner, &mut processor, &mut ckpt, &c.interrupter);
+        if let Err(e) = run {
+            *self.error.lock().unwrap() = Some(e);
+        }
+        self.bar.finish_and_clear();
+        (learner.model(), processor)
+    }
+}
+
+impl DaggerStrategy {
+    /// The batch of iteration `it`: everything random in it derives from (seed, it), so that
+    /// resuming is exact.
+    fn batch(&self, it: usize) -> DaggerBatch {
+        let cfg = &self.data.cfg;
+        let mut rng =
+            Rng::seed_from_u64(self.seed ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        self.data.device.seed(self.seed.wrapping_add(it as u64));
+        let n = self.data.train.len();
+        let tasks = (0..cfg.batch_size)
+            .map(|_| rng.random_range(0..n))
+            .collect();
+        // β_i decays linearly from 1 to 0 over `beta_decay` of the iterations.
+        let beta = (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0);
+        DaggerBatch {
+            data: self.data.clone(),
+            tasks,
+            beta,
+            rng,
+        }
+    }
+
+    fn iterations(
+        &self,
+        learner: &mut Learner<ExecutionPolicy>,
+        processor: &mut Processor,
+        ckpt: &mut Checkpointing<ExecutionPolicy>,
+        interrupter: &Interrupter,
+    ) -> anyhow::Result<()> {
+        let cfg = &self.data.cfg;
+        let total = cfg.iterations;
+        for it in self.launch.progress.iteration..total {
+            // Rollout and loss (in the step), update.
+            learner.lr_step();
+            let out = learner.train_step(self.batch(it));
+            learner.optimizer_step(out.grads);
+            let mut item = out.item;
+            let done_it = it + 1;
+            item.row.iteration = done_it;
+            if done_it % cfg.eval_every == 0 || done_it == total {
+                item.row.val = Some(self.validate(&learner.model(), &item.row));
+            }
+            let loss = item.row.stats.loss;
+            let progress = LoaderProgress::new(done_it, total, None);
+            let lr = Some(learner.lr_current());
+            let event =
+                LearnerEvent::ProcessedItem(TrainingItem::new(item, progress, Some(done_it), lr));
+            interrupter.fail_on_error(processor.process_train(event));
+            self.bar.set_message(format!("loss {loss:.3}"));
+            self.bar.inc(1);
+            if self.stop_after == Some(done_it) && done_it < total {
+                interrupter.stop(Some(STOP_AFTER));
+            }
+            let stop = interrupter.should_stop();
+            if done_it % cfg.checkpoint_every == 0 || done_it == total || stop {
+                ckpt.save(learner, processor, &self.launch.csv, &self.dir, done_it)?;
+            }
+            if stop {
+                return Ok(());
+            }
+        }
+        save_module(learner.model(), &self.dir.file("model.bpk"))?;
+        self.dir.set_progress(&Progress {
+            iteration: total,
+            done: true,
+            checkpoint: None,
+        })
+    }
+
+    /// Greedy validation success of the current π̂, dense and sparse.
+    fn validate(&self, model: &ExecutionPolicy, row: &DaggerRow) -> (f64, f64) {
+        let cfg = &self.data.cfg;
+        let mut exec = LearnedExec::new(model.valid(), self.plain.clone(), self.top_k);
+        let mut val: Vec<(u16, &HanTask)> = self.val.iter().map(|(h, t)| (*h, t)).collect();
+        val.shuffle(&mut Rng::seed_from_u64(self.seed));
+        val.truncate(cfg.eval_tasks);
+        let world = &self.data.world;
+        let d = exec_success(&mut exec, world, &val, true, cfg.max_steps, 256);
+        let s = exec_success(&mut exec, world, &val, false, cfg.max_steps, 256);
+        self.bar.println(format!(
+            "iteration {}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%",
+            row.iteration,
+            row.stats.loss,
+            100.0 * d,
+            100.0 * s
+        ));
+        (d, s)
+    }
+}
+
+/// Runs (or resumes, or reuses) DAgger pre-training in `dir` on burn-train's learner; returns
+/// the trained π̂ on the plain device.
+pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPolicy> {
+    let ad = spec.device.clone().autodiff();
+    crate::model::backend::seed(&ad, spec.seed);
+    let fresh = spec.model.init(&ad);
+    let launch = Launch::open(dir, &METRICS, spec.interrupter.clone())?;
+    if launch.progress.done {
+        return Ok(load_module(fresh, &dir.file("model.bpk"))?.valid());
+    }
+    ensure_resumable(dir, &launch.progress)?;
+    anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
+    let owned = |v: &[(u16, &HanTask)]| v.iter().map(|&(h, t)| (h, t.clone())).collect();
+    let data = DaggerData {
+        world: spec.world.clone(),
+        assistant: spec.assistant,
+        env: spec.env.clone(),
+        cfg: spec.dagger.clone(),
+        train: owned(&spec.train),
+        device: ad,
+    };
+    let start = launch.progress.iteration;
+    let hidden = spec.quiet || spec.tui;
+    let strategy = Arc::new(DaggerStrategy {
+        data: Arc::new(data),
+        val: owned(&spec.val),
+        plain: spec.device.clone(),
+        top_k: spec.top_k,
+        seed: spec.seed,
+        stop_after: spec.stop_after,
+        bar: progress_bar(hidden, "pretrain π̂", spec.dagger.iterations, start),
+        dir: dir.clone(),
+        launch,
+        error: Mutex::new(None),
+    });
+    let l = &strategy.launch;
+    let mut training = l.training(dir, &METRICS, spec.tui, strategy.clone());
+    for c in columns() {
+        training = training.metric_train_numeric(c);
+    }
+    let training = training
+        .metric_train_numeric(LossMetric::new())
+        .metric_train_numeric(LearningRateMetric::new())
+        .metric_train_numeric(IterationSpeedMetric::new());
+    let learner = Learner::new(fresh, AdamConfig::new().init(), spec.dagger.learning_rate);
+    let result = training.launch(learner);
+    outcome(result, &strategy.error, dir)
 }

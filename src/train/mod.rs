@@ -5,4 +5,5 @@
 
 pub mod a2c;
 pub mod dagger;
+pub mod learner;
 pub mod run;

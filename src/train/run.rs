@@ -48,6 +48,9 @@ pub struct Progress {
     pub iteration: usize,
     /// The stage finished (its final model is `model.bpk`).
     pub done: bool,
+    /// Number of burn-train's checkpoint holding iteration `iteration` (absent once done).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint: Option<usize>,
 }
 
 impl RunDir {
