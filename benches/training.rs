@@ -111,7 +111,9 @@ fn main() {
         seed: 1,
         device: device.clone(),
         quiet: true,
+        tui: false,
         stop_after: None,
+        interrupter: None,
     };
     let mut exec = Exec::new(p.learned_exec(&exec_model), false);
     let mut ac = ActorCritic {

@@ -273,9 +273,11 @@ impl Pipeline {
             device: self.backend.device(),
             quiet: self.quiet,
             stop_after: None,
+            tui: self.tui,
+            interrupter: None,
         };
-        let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
-        train(&spec, &mut exec, &dir)
+        let exec = Exec::new(self.learned_exec(exec_model), v.skyline);
+        train(&spec, exec, &dir)
     }
 }
 

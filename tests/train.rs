@@ -464,7 +464,9 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
         seed: 9,
         device: BackendKind::Ndarray.device(),
         quiet: true,
+        tui: false,
         stop_after,
+        interrupter: None,
     };
     let exec = || {
         Exec::new(
@@ -478,15 +480,34 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
     };
     let a = RunDir::open(&root.path().join("a"), "train", "t", serde_json::json!(2)).unwrap();
     let b = RunDir::open(&root.path().join("b"), "train", "t", serde_json::json!(2)).unwrap();
-    let full = train(&spec(None), &mut exec(), &a).unwrap();
-    train(&spec(Some(3)), &mut exec(), &b).unwrap();
+    let full = train(&spec(None), exec(), &a).unwrap();
+    train(&spec(Some(3)), exec(), &b).unwrap();
     assert_eq!(b.progress().unwrap().iteration, 3);
-    let resumed = train(&spec(None), &mut exec(), &b).unwrap();
+    let resumed = train(&spec(None), exec(), &b).unwrap();
     let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
     let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
     assert_eq!(ma, mb, "same per-iteration metrics");
     assert_eq!(ma.lines().count(), 7, "header + 6 iterations");
     assert!(same(&params(&resumed), &params(&full)));
+    // Stopped by the interrupter after every iteration (critic pre-training and joint phase,
+    // one launch each), resumed each time: the same metrics and ψθ.
+    let c = RunDir::open(&root.path().join("c"), "train", "t", serde_json::json!(2)).unwrap();
+    let mut launches = 0;
+    let stepped = loop {
+        launches += 1;
+        let s = TrainSpec {
+            interrupter: stopped(),
+            ..spec(None)
+        };
+        match train(&s, exec(), &c) {
+            Ok(actor) => break actor,
+            Err(e) => assert_eq!(c.progress().unwrap().iteration, launches, "{e}"),
+        }
+    };
+    assert_eq!(launches, 7);
+    let mc = std::fs::read_to_string(c.file("metrics.csv")).unwrap();
+    assert_eq!(ma, mc, "same per-iteration metrics");
+    assert!(same(&params(&stepped), &params(&full)));
 }
 
 /// A problem where one request clearly pays: with the skyline π̂ (subgoals executed perfectly)
@@ -526,15 +547,17 @@ fn a2c_learns_to_request_subgoals_when_they_pay() {
         seed: 4,
         device: device.clone(),
         quiet: true,
+        tui: false,
         stop_after: None,
+        interrupter: None,
     };
     let root = tempfile::tempdir().unwrap();
     let dir = RunDir::open(root.path(), "train", "t", serde_json::json!(3)).unwrap();
-    let mut exec = Exec::new(
+    let exec = Exec::new(
         hari::agents::learned::LearnedExec::new(exec_model, device, 4),
         true,
     );
-    train(&spec, &mut exec, &dir).unwrap();
+    train(&spec, exec, &dir).unwrap();
     let text = std::fs::read_to_string(dir.file("metrics.csv")).unwrap();
     let rows: Vec<Vec<f64>> = text
         .lines()
@@ -688,7 +711,8 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     let cfg = serde_json::json!({"stage": "x"});
     let a = RunDir::open(&root.path().join("a"), "train", "t", cfg.clone()).unwrap();
     std::fs::write(a.file("actor.bpk"), b"weights").unwrap();
-    std::fs::write(a.file("checkpoint_actor.bpk"), b"not exported").unwrap();
+    std::fs::create_dir_all(a.file("checkpoint")).unwrap();
+    std::fs::write(a.file("checkpoint/model-1.bpk"), b"not exported").unwrap();
     std::fs::write(a.file("metrics.csv"), b"iteration\n1\n").unwrap();
     let stages = root.path().join("stages");
     let b = RunDir::open(&root.path().join("b"), "train", "t", cfg).unwrap();
@@ -711,7 +735,7 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     .unwrap();
     a.export_to(&stages).unwrap();
     let name = a.path.file_name().unwrap();
-    assert!(!stages.join(name).join("checkpoint_actor.bpk").exists());
+    assert!(!stages.join(name).join("checkpoint").exists());
     assert!(b.seed_from(&stages).unwrap());
     assert!(b.progress().unwrap().done);
     assert_eq!(std::fs::read(b.file("actor.bpk")).unwrap(), b"weights");

@@ -16,16 +16,25 @@
 
 use std::cell::RefCell;
 use std::rc::Rc;
+use std::sync::{Arc, Mutex};
 
 use burn::config::Config;
+use burn::data::dataloader::Progress as LoaderProgress;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, ExecutionError, Int, Tensor, TensorData};
+use burn::train::metric::{
+    Adaptor, ItemLazy, IterationSpeedMetric, LearningRateMetric, LossInput, LossMetric,
+};
+use burn::train::{
+    EventProcessorTraining, InferenceStep, Interrupter, Learner, LearnerEvent,
+    SupervisedLearningStrategy, SupervisedTrainingEventProcessor, TrainLoader, TrainOutput,
+    TrainStep, TrainingComponents, TrainingItem, ValidLoader,
+};
 use rand::{Rng as _, SeedableRng};
 
-use super::run::{
-    MetricsCsv, Progress, RunDir, load_module, load_optim, progress_bar, save_module, save_optim,
-};
+use super::learner::{Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, outcome};
+use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
 use crate::agents::learned::{
     Decoding, ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input,
 };
@@ -87,8 +96,9 @@ pub struct A2cStats {
     pub counts: [f32; 5],
 }
 
-/// The trainable pair.
-#[derive(Clone, Debug)]
+/// The trainable pair (one module, so that one Adam carries its moments from critic
+/// pre-training into the joint phase).
+#[derive(Module, Debug)]
 pub struct ActorCritic {
     pub actor: IntentionActor,
     pub critic: IntentionCritic,
@@ -220,8 +230,12 @@ pub struct TrainSpec<'a> {
     pub seed: u64,
     pub device: Device,
     pub quiet: bool,
+    /// burn-train's live dashboard instead of the progress bar.
+    pub tui: bool,
     /// Stop (as if interrupted) once this many iterations are done, after checkpointing.
     pub stop_after: Option<usize>,
+    /// Stops the run, after checkpointing, at the end of the iteration it is stopped in.
+    pub interrupter: Option<Interrupter>,
 }
 
 /// Columns of the training metrics CSV.
@@ -288,7 +302,198 @@ impl ExecutionPolicy<World> for Exec {
     }
 }
 
-/// One A2C (or critic-only) iteration; returns the updated pair and its statistics.
+/// What the A2C rollouts and evaluations read.
+#[derive(Clone, Copy)]
+pub struct Problem<'a> {
+    pub world: &'a World,
+    pub assistant: &'a HanAssistant,
+    pub env: &'a IntentionEnvConfig,
+    /// Plain device (rollouts and evaluations run the frozen networks on it).
+    pub device: &'a Device,
+    pub seed: u64,
+}
+
+impl<'a> Problem<'a> {
+    pub fn of(spec: &'a TrainSpec) -> Self {
+        Problem {
+            world: spec.world,
+            assistant: &spec.assistant,
+            env: &spec.env,
+            device: &spec.device,
+            seed: spec.seed,
+        }
+    }
+}
+
+/// The rollout of one iteration: `tasks` in the intention environment with the frozen π̂ and ψθ
+/// sampling its intentions; returns the replay the losses need and the rollout's statistics.
+pub fn rollout(
+    problem: Problem,
+    actor: &IntentionActor,
+    exec: &mut Exec,
+    tasks: &[Task<World>],
+    bootstrap_steps: usize,
+    rng: &mut Rng,
+) -> (Replay, A2cStats) {
+    let mut psi = LearnedIntention::new(
+        actor.valid(),
+        problem.device.clone(),
+        exec.features(),
+        Decoding::Sample,
+    );
+    psi.record = true;
+    let results = Rollout::default().run(
+        problem.world,
+        problem.assistant,
+        problem.env,
+        tasks,
+        exec,
+        &mut psi,
+        rng,
+        true,
+    );
+    let shaped: Vec<Vec<f32>> = results
+        .iter()
+        .map(|r| r.steps.iter().map(|s| s.outcome.shaped_cost).collect())
+        .collect();
+    let steps = std::mem::take(&mut psi.recorded);
+    let n = bootstrap_steps;
+    let (sums, bootstrap) = cost_to_go(&shaped, steps.len(), n);
+    let replay = Replay {
+        cost_to_go: sums,
+        bootstrap,
+        n,
+        steps,
+    };
+    let m = results.len() as f32;
+    let mut counts = [0.0f32; 5];
+    for r in &results {
+        for (c, &k) in counts.iter_mut().zip(&r.counts) {
+            *c += k as f32 / m;
+        }
+    }
+    let stats = A2cStats {
+        cost: results.iter().map(|r| r.total_cost).sum::<f32>() / m,
+        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>() / m,
+        success: results.iter().filter(|r| r.success).count() as f32 / m,
+        counts,
+        ..A2cStats::default()
+    };
+    (replay, stats)
+}
+
+/// One iteration's input to the update: the replay of its rollout and how to weigh it.
+pub struct A2cBatch {
+    pub replay: Replay,
+    /// π̂'s feature row width.
+    pub width: usize,
+    pub entropy_weight: f64,
+    /// Critic pre-training: ψθ is neither run nor updated.
+    pub critic_only: bool,
+    /// The rollout's statistics (the losses are filled in by the step).
+    pub stats: A2cStats,
+    /// Autodiff device.
+    pub device: Device,
+}
+
+/// One row of the training metrics (the [`Column`] metrics read it).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct A2cRow {
+    pub iteration: usize,
+    pub critic_only: bool,
+    pub stats: A2cStats,
+    /// Mean validation success over the validation splits, when evaluated.
+    pub val: Option<f64>,
+}
+
+/// A step's output: the loss (for burn-train's `LossMetric`) and the row of `metrics.csv`.
+pub struct A2cOutput {
+    pub loss: Tensor<1>,
+    pub row: A2cRow,
+}
+
+impl ItemLazy for A2cOutput {
+    fn sync(self) -> Result<Self, ExecutionError> {
+        Ok(A2cOutput {
+            loss: self.loss.without_autodiff(),
+            row: self.row,
+        })
+    }
+}
+
+impl Adaptor<LossInput> for A2cOutput {
+    fn adapt(&self) -> LossInput {
+        LossInput::new(self.loss.clone())
+    }
+}
+
+impl Adaptor<A2cRow> for A2cOutput {
+    fn adapt(&self) -> A2cRow {
+        self.row
+    }
+}
+
+fn scalar(t: &Tensor<1>) -> f32 {
+    t.clone()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .unwrap()[0]
+}
+
+/// The update's loss (critic pre-training: the critic's alone), and the batch's statistics with
+/// the losses filled in.
+pub fn update_loss(ac: &ActorCritic, b: &A2cBatch) -> (Tensor<1>, A2cStats) {
+    let with_actor = !b.critic_only;
+    let (actor_loss, critic_loss, entropy) = losses(
+        ac,
+        &b.replay,
+        b.width,
+        b.entropy_weight,
+        with_actor,
+        &b.device,
+    );
+    let stats = A2cStats {
+        actor_loss: scalar(&actor_loss),
+        critic_loss: scalar(&critic_loss),
+        entropy: scalar(&entropy),
+        ..b.stats
+    };
+    let loss = if b.critic_only {
+        critic_loss
+    } else {
+        actor_loss + critic_loss
+    };
+    (loss, stats)
+}
+
+/// The update's step: its loss and the loss's gradients.
+impl TrainStep for ActorCritic {
+    type Input = A2cBatch;
+    type Output = A2cOutput;
+
+    fn step(&self, b: A2cBatch) -> TrainOutput<A2cOutput> {
+        let (loss, stats) = update_loss(self, &b);
+        let grads = loss.backward();
+        let row = A2cRow {
+            critic_only: b.critic_only,
+            stats,
+            ..A2cRow::default()
+        };
+        TrainOutput::new(self, grads, A2cOutput { loss, row })
+    }
+}
+
+/// ψθ is validated by [`evaluate`] inside the strategy, not by burn-train's validation loop.
+impl InferenceStep for ActorCritic {
+    type Input = ();
+    type Output = ();
+
+    fn step(&self, _: ()) {}
+}
+
+/// One A2C (or critic-only) iteration outside burn-train (the benchmarks' form: two Adams,
+/// stepped directly); returns the updated pair and its statistics.
 #[allow(clippy::too_many_arguments)]
 pub fn a2c_step(
     ac: ActorCritic,
@@ -301,84 +506,28 @@ pub fn a2c_step(
     ad: &Device,
     rng: &mut Rng,
 ) -> (ActorCritic, A2cStats) {
-    let feats = exec.features();
-    let width = feats.borrow().width;
-    let mut psi = LearnedIntention::new(
-        ac.actor.valid(),
-        spec.device.clone(),
-        feats,
-        Decoding::Sample,
-    );
-    psi.record = true;
-    let mut rollout = Rollout::default();
-    let results = rollout.run(
-        spec.world,
-        &spec.assistant,
-        &spec.env,
-        tasks,
-        exec,
-        &mut psi,
-        rng,
-        true,
-    );
-    let shaped: Vec<Vec<f32>> = results
-        .iter()
-        .map(|r| r.steps.iter().map(|s| s.outcome.shaped_cost).collect())
-        .collect();
-    let steps = std::mem::take(&mut psi.recorded);
     let n = spec.a2c.bootstrap_steps;
-    let (sums, bootstrap) = cost_to_go(&shaped, steps.len(), n);
-    let replay = Replay {
-        cost_to_go: sums,
-        bootstrap,
-        n,
-        steps,
-    };
-    let (actor_loss, critic_loss, entropy) = losses(
-        &ac,
-        &replay,
+    let (replay, stats) = rollout(Problem::of(spec), &ac.actor, exec, tasks, n, rng);
+    let width = exec.features().borrow().width;
+    let batch = A2cBatch {
+        replay,
         width,
-        spec.a2c.entropy_weight,
-        !critic_only,
-        ad,
-    );
-    let scalar = |t: &Tensor<1>| {
-        t.clone()
-            .into_data()
-            .convert::<f32>()
-            .try_to_vec::<f32>()
-            .unwrap()[0]
+        entropy_weight: spec.a2c.entropy_weight,
+        critic_only,
+        stats,
+        device: ad.clone(),
     };
-    let n = results.len() as f32;
-    let mut counts = [0.0f32; 5];
-    for r in &results {
-        for (c, &k) in counts.iter_mut().zip(&r.counts) {
-            *c += k as f32 / n;
-        }
-    }
-    let stats = A2cStats {
-        actor_loss: scalar(&actor_loss),
-        critic_loss: scalar(&critic_loss),
-        entropy: scalar(&entropy),
-        cost: results.iter().map(|r| r.total_cost).sum::<f32>() / n,
-        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>() / n,
-        success: results.iter().filter(|r| r.success).count() as f32 / n,
-        counts,
-    };
-    let ActorCritic { actor, critic } = ac;
-    let loss = if critic_only {
-        critic_loss
-    } else {
-        actor_loss + critic_loss
-    };
+    let (loss, stats) = update_loss(&ac, &batch);
     let mut grads = loss.backward();
+    let lr = spec.a2c.learning_rate;
+    let ActorCritic { actor, critic } = ac;
     let critic_grads = GradientsParams::from_module(&mut grads, &critic);
-    let critic = optim_critic.step(spec.a2c.learning_rate, critic, critic_grads);
+    let critic = optim_critic.step(lr, critic, critic_grads);
     let actor = if critic_only {
         actor
     } else {
         let actor_grads = GradientsParams::from_module(&mut grads, &actor);
-        optim_actor.step(spec.a2c.learning_rate, actor, actor_grads)
+        optim_actor.step(lr, actor, actor_grads)
     };
     (ActorCritic { actor, critic }, stats)
 }
@@ -387,22 +536,22 @@ pub fn a2c_step(
 pub fn evaluate(
     actor: &IntentionActor,
     exec: &mut Exec,
-    spec: &TrainSpec,
+    problem: Problem,
     tasks: &[Task<World>],
     split: Split,
     agent: &str,
 ) -> EvalRow {
     let mut psi = LearnedIntention::new(
         actor.valid(),
-        spec.device.clone(),
+        problem.device.clone(),
         exec.features(),
         Decoding::Sample,
     );
-    let mut rng = Rng::seed_from_u64(spec.seed ^ 0xe7a1);
+    let mut rng = Rng::seed_from_u64(problem.seed ^ 0xe7a1);
     let results = run_agent(
-        spec.world,
-        &spec.assistant,
-        &spec.env,
+        problem.world,
+        problem.assistant,
+        problem.env,
         tasks,
         exec,
         &mut psi,
@@ -413,125 +562,248 @@ pub fn evaluate(
     EvalRow::from_results(agent, split, &results)
 }
 
-/// Runs (or resumes, or reuses) critic pre-training + A2C in `dir`.
-pub fn train(spec: &TrainSpec, exec: &mut Exec, dir: &RunDir) -> anyhow::Result<IntentionActor> {
-    let cfg = &spec.a2c;
+/// The metrics of `metrics.csv`, in its column order, each formatted as the file holds it.
+fn columns() -> [Column<A2cRow>; 14] {
+    [
+        Column::new("iteration", |r| Some(r.iteration.to_string())),
+        Column::new("phase", |r| {
+            Some(if r.critic_only { "critic" } else { "joint" }.into())
+        }),
+        Column::new("actor_loss", |r| Some(format!("{:.5}", r.stats.actor_loss))),
+        Column::new("critic_loss", |r| {
+            Some(format!("{:.5}", r.stats.critic_loss))
+        }),
+        Column::new("entropy", |r| Some(format!("{:.4}", r.stats.entropy))),
+        Column::new("cost", |r| Some(format!("{:.4}", r.stats.cost))),
+        Column::new("shaped_cost", |r| {
+            Some(format!("{:.4}", r.stats.shaped_cost))
+        }),
+        Column::new("success", |r| Some(format!("{:.4}", r.stats.success))),
+        Column::new("cur", |r| Some(format!("{:.3}", r.stats.counts[0]))),
+        Column::new("goal", |r| Some(format!("{:.3}", r.stats.counts[1]))),
+        Column::new("sub", |r| Some(format!("{:.3}", r.stats.counts[2]))),
+        Column::new("do", |r| Some(format!("{:.3}", r.stats.counts[3]))),
+        Column::new("done", |r| Some(format!("{:.3}", r.stats.counts[4]))),
+        Column::new("val_success", |r| r.val.map(|v| format!("{v:.2}"))),
+    ]
+}
+
+/// What the strategy owns of a [`TrainSpec`] (burn-train's strategies are `'static`).
+struct A2cData {
+    world: World,
+    assistant: HanAssistant,
+    env: IntentionEnvConfig,
+    train: Vec<Task<World>>,
+    val: Vec<(Split, Vec<Task<World>>)>,
+    cfg: A2cConfig,
+    seed: u64,
+    device: Device,
+    ad: Device,
+}
+
+impl A2cData {
+    fn problem(&self) -> Problem<'_> {
+        Problem {
+            world: &self.world,
+            assistant: &self.assistant,
+            env: &self.env,
+            device: &self.device,
+            seed: self.seed,
+        }
+    }
+}
+
+/// Critic pre-training then A2C on burn-train's learner, in one launch: the iterations,
+/// validation and checkpoints of one stage.
+struct A2cStrategy {
+    data: A2cData,
+    exec: RefCell<Exec>,
+    stop_after: Option<usize>,
+    bar: indicatif::ProgressBar,
+    dir: RunDir,
+    launch: Launch,
+    error: Mutex<Option<anyhow::Error>>,
+}
+
+type Processor = SupervisedTrainingEventProcessor<ActorCritic>;
+
+impl SupervisedLearningStrategy<ActorCritic> for A2cStrategy {
+    fn fit(
+        &self,
+        c: TrainingComponents<ActorCritic>,
+        mut learner: Learner<ActorCritic>,
+        _: TrainLoader<ActorCritic>,
+        _: ValidLoader<ActorCritic>,
+        _: usize,
+    ) -> (ActorCritic, Processor) {
+        let mut processor = c.event_processor;
+        let mut ckpt = Checkpointing {
+            checkpointer: c
+                .checkpointer
+                .expect("the stage configures its checkpointer"),
+            store: c.event_store,
+            number: self.launch.progress.checkpoint.unwrap_or(0),
+        };
+        let run = self.iterations(&mut learner, &mut processor, &mut ckpt, &c.interrupter);
+        if let Err(e) = run {
+            *self.error.lock().unwrap() = Some(e);
+        }
+        self.bar.finish_and_clear();
+        (learner.model(), processor)
+    }
+}
+
+impl A2cStrategy {
+    /// The rollout of iteration `it` with the current ψθ: everything random in it derives from
+    /// (seed, it), so that resuming is exact.
+    fn batch(&self, it: usize, actor: &IntentionActor) -> A2cBatch {
+        let d = &self.data;
+        let mut rng =
+            Rng::seed_from_u64(d.seed ^ 0xa2c ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        d.ad.seed(d.seed.wrapping_add(it as u64));
+        let tasks: Vec<Task<World>> = (0..d.cfg.batch_size)
+            .map(|_| d.train[rng.random_range(0..d.train.len())].clone())
+            .collect();
+        let exec = &mut *self.exec.borrow_mut();
+        let n = d.cfg.bootstrap_steps;
+        let (replay, stats) = rollout(d.problem(), actor, exec, &tasks, n, &mut rng);
+        A2cBatch {
+            replay,
+            width: exec.features().borrow().width,
+            entropy_weight: d.cfg.entropy_weight,
+            critic_only: it < d.cfg.critic_pretrain_iterations,
+            stats,
+            device: d.ad.clone(),
+        }
+    }
+
+    fn iterations(
+        &self,
+        learner: &mut Learner<ActorCritic>,
+        processor: &mut Processor,
+        ckpt: &mut Checkpointing<ActorCritic>,
+        interrupter: &Interrupter,
+    ) -> anyhow::Result<()> {
+        let cfg = &self.data.cfg;
+        let total = cfg.critic_pretrain_iterations + cfg.iterations;
+        for it in self.launch.progress.iteration..total {
+            // Rollout with the current actor, losses (in the step), update.
+            let batch = self.batch(it, &learner.model().actor);
+            learner.lr_step();
+            let out = learner.train_step(batch);
+            learner.optimizer_step(out.grads);
+            let mut item = out.item;
+            let done_it = it + 1;
+            item.row.iteration = done_it;
+            let joint = done_it.saturating_sub(cfg.critic_pretrain_iterations);
+            if !item.row.critic_only && (joint % cfg.eval_every == 0 || done_it == total) {
+                item.row.val = Some(self.validate(&learner.model().actor, &item.row));
+            }
+            let s = item.row.stats;
+            let progress = LoaderProgress::new(done_it, total, None);
+            let lr = Some(learner.lr_current());
+            let event =
+                LearnerEvent::ProcessedItem(TrainingItem::new(item, progress, Some(done_it), lr));
+            interrupter.fail_on_error(processor.process_train(event));
+            self.bar
+                .set_message(format!("cost {:.3} critic {:.3}", s.cost, s.critic_loss));
+            self.bar.inc(1);
+            if self.stop_after == Some(done_it) && done_it < total {
+                interrupter.stop(Some(STOP_AFTER));
+            }
+            let stop = interrupter.should_stop();
+            if done_it % cfg.checkpoint_every == 0 || done_it == total || stop {
+                ckpt.save(learner, processor, &self.launch.csv, &self.dir, done_it)?;
+            }
+            if stop {
+                return Ok(());
+            }
+        }
+        self.finish(&learner.model(), total)
+    }
+
+    /// Mean validation success of the current ψθ over the validation splits.
+    fn validate(&self, actor: &IntentionActor, row: &A2cRow) -> f64 {
+        let d = &self.data;
+        let exec = &mut *self.exec.borrow_mut();
+        let mut parts = Vec::new();
+        let mut sum = 0.0;
+        for (name, tasks) in &d.val {
+            let take = &tasks[..tasks.len().min(d.cfg.eval_tasks)];
+            let r = evaluate(actor, exec, d.problem(), take, *name, "learned_rl");
+            parts.push(format!("{} {:.1}%", name.name(), r.success));
+            sum += r.success;
+        }
+        self.bar.println(format!(
+            "iteration {}: cost {:.3}, val success {}",
+            row.iteration,
+            row.stats.cost,
+            parts.join(", ")
+        ));
+        sum / d.val.len().max(1) as f64
+    }
+
+    /// The finished stage's files: ψθ (`actor.bpk`, what reusing the stage loads) and V_φ.
+    fn finish(&self, ac: &ActorCritic, total: usize) -> anyhow::Result<()> {
+        save_module(ac.actor.clone(), &self.dir.file("actor.bpk"))?;
+        save_module(ac.critic.clone(), &self.dir.file("critic.bpk"))?;
+        self.dir.set_progress(&Progress {
+            iteration: total,
+            done: true,
+            checkpoint: None,
+        })
+    }
+}
+
+/// Runs (or resumes, or reuses) critic pre-training + A2C in `dir` on burn-train's learner,
+/// rolling out with `exec` (the frozen π̂).
+pub fn train(spec: &TrainSpec, exec: Exec, dir: &RunDir) -> anyhow::Result<IntentionActor> {
     let ad = spec.device.clone().autodiff();
     crate::model::backend::seed(&ad, spec.seed);
     let fresh = ActorCritic {
         actor: spec.model.init_actor(&ad),
         critic: spec.model.init_critic(&ad),
     };
-    let progress = dir.progress()?;
-    if progress.done {
+    let launch = Launch::open(dir, &METRICS, spec.interrupter.clone())?;
+    if launch.progress.done {
         return Ok(load_module(fresh.actor, &dir.file("actor.bpk"))?.valid());
     }
-    let mut optim_actor = AdamConfig::new().init();
-    let mut optim_critic = AdamConfig::new().init();
-    let start = progress.iteration;
-    let mut ac = if start > 0 {
-        optim_actor = load_optim(optim_actor, &dir.file("optim_actor.bpk"))?;
-        optim_critic = load_optim(optim_critic, &dir.file("optim_critic.bpk"))?;
-        ActorCritic {
-            actor: load_module(fresh.actor, &dir.file("checkpoint_actor.bpk"))?,
-            critic: load_module(fresh.critic, &dir.file("checkpoint_critic.bpk"))?,
-        }
-    } else {
-        fresh
-    };
+    ensure_resumable(dir, &launch.progress)?;
     anyhow::ensure!(!spec.train.is_empty(), "the training split is empty");
+    let cfg = &spec.a2c;
     let total = cfg.critic_pretrain_iterations + cfg.iterations;
-    let mut metrics = MetricsCsv::open(dir.file("metrics.csv"), &METRICS, start)?;
-    let bar = progress_bar(spec.quiet, "train ψθ", total, start);
-    let mut batch: Vec<Task<World>> = Vec::with_capacity(cfg.batch_size);
-    for it in start..total {
-        let mut rng =
-            Rng::seed_from_u64(spec.seed ^ 0xa2c ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        ad.seed(spec.seed.wrapping_add(it as u64));
-        batch.clear();
-        batch.extend(
-            (0..cfg.batch_size).map(|_| spec.train[rng.random_range(0..spec.train.len())].clone()),
-        );
-        let critic_only = it < cfg.critic_pretrain_iterations;
-        let (next, s) = a2c_step(
-            ac,
-            &mut optim_actor,
-            &mut optim_critic,
-            critic_only,
-            spec,
-            exec,
-            &batch,
-            &ad,
-            &mut rng,
-        );
-        ac = next;
-        let done_it = it + 1;
-        let joint = done_it.saturating_sub(cfg.critic_pretrain_iterations);
-        let mut val = String::new();
-        if !critic_only && (joint % cfg.eval_every == 0 || done_it == total) {
-            let mut parts = Vec::new();
-            let mut sum = 0.0;
-            for (name, tasks) in &spec.val {
-                let take = &tasks[..tasks.len().min(cfg.eval_tasks)];
-                let row = evaluate(&ac.actor, exec, spec, take, *name, "learned_rl");
-                parts.push(format!("{} {:.1}%", name.name(), row.success));
-                sum += row.success;
-            }
-            val = format!("{:.2}", sum / spec.val.len().max(1) as f64);
-            bar.println(format!(
-                "iteration {done_it}: cost {:.3}, val success {}",
-                s.cost,
-                parts.join(", ")
-            ));
-        }
-        let c = s.counts;
-        metrics.push(&[
-            done_it.to_string(),
-            if critic_only {
-                "critic".into()
-            } else {
-                "joint".into()
-            },
-            format!("{:.5}", s.actor_loss),
-            format!("{:.5}", s.critic_loss),
-            format!("{:.4}", s.entropy),
-            format!("{:.4}", s.cost),
-            format!("{:.4}", s.shaped_cost),
-            format!("{:.4}", s.success),
-            format!("{:.3}", c[0]),
-            format!("{:.3}", c[1]),
-            format!("{:.3}", c[2]),
-            format!("{:.3}", c[3]),
-            format!("{:.3}", c[4]),
-            val,
-        ]);
-        bar.set_message(format!("cost {:.3} critic {:.3}", s.cost, s.critic_loss));
-        bar.inc(1);
-        let interrupted = spec.stop_after == Some(done_it) && done_it < total;
-        if done_it % cfg.checkpoint_every == 0 || done_it == total || interrupted {
-            save_module(ac.actor.clone(), &dir.file("checkpoint_actor.bpk"))?;
-            save_module(ac.critic.clone(), &dir.file("checkpoint_critic.bpk"))?;
-            save_optim(&optim_actor, &dir.file("optim_actor.bpk"))?;
-            save_optim(&optim_critic, &dir.file("optim_critic.bpk"))?;
-            metrics.flush()?;
-            dir.set_progress(&Progress {
-                iteration: done_it,
-                done: false,
-                checkpoint: None,
-            })?;
-        }
-        if interrupted {
-            bar.finish_and_clear();
-            return Ok(ac.actor.valid());
-        }
+    let data = A2cData {
+        world: spec.world.clone(),
+        assistant: spec.assistant,
+        env: spec.env.clone(),
+        train: spec.train.clone(),
+        val: spec.val.clone(),
+        cfg: cfg.clone(),
+        seed: spec.seed,
+        device: spec.device.clone(),
+        ad,
+    };
+    let start = launch.progress.iteration;
+    let strategy = Arc::new(A2cStrategy {
+        data,
+        exec: RefCell::new(exec),
+        stop_after: spec.stop_after,
+        bar: progress_bar(spec.quiet || spec.tui, "train ψθ", total, start),
+        dir: dir.clone(),
+        launch,
+        error: Mutex::new(None),
+    });
+    let mut training = strategy
+        .launch
+        .training(dir, &METRICS, spec.tui, strategy.clone());
+    for c in columns() {
+        training = training.metric_train_numeric(c);
     }
-    bar.finish_and_clear();
-    save_module(ac.actor.clone(), &dir.file("actor.bpk"))?;
-    save_module(ac.critic.clone(), &dir.file("critic.bpk"))?;
-    dir.set_progress(&Progress {
-        iteration: total,
-        done: true,
-        checkpoint: None,
-    })?;
-    Ok(ac.actor.valid())
+    let training = training
+        .metric_train_numeric(LossMetric::new())
+        .metric_train_numeric(LearningRateMetric::new())
+        .metric_train_numeric(IterationSpeedMetric::new());
+    let learner = Learner::new(fresh, AdamConfig::new().init(), cfg.learning_rate);
+    let result = training.launch(learner);
+    Ok(outcome(result, &strategy.error, dir)?.actor)
 }
