@@ -65,6 +65,9 @@ pub struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Show burn-train's live dashboard while a stage trains (a build with the `tui` feature).
+    #[arg(long, conflicts_with = "quiet")]
+    pub tui: bool,
     /// Finished stages to reuse instead of training them (default: `results/<preset>/stages`,
     /// where `hari experiment` leaves the stages behind its tables, when that folder exists).
     #[arg(long)]
@@ -172,6 +175,11 @@ fn pipeline(
         (None, _) => default_stages.is_dir().then_some(default_stages),
     };
     p.reuse_only = run.reuse_only;
+    anyhow::ensure!(
+        !run.tui || cfg!(feature = "tui"),
+        "--tui: this build has no dashboard (build with `--features tui`)"
+    );
+    p.tui = run.tui;
     Ok(p)
 }
 

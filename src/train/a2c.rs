@@ -784,6 +784,10 @@ pub fn train(spec: &TrainSpec, exec: Exec, dir: &RunDir) -> anyhow::Result<Inten
         ad,
     };
     let start = launch.progress.iteration;
+    // burn-train takes a strategy as an `Arc` and runs it on the launching thread; the frozen
+    // π̂ it rolls out with shares its outputs with ψθ through an `Rc`, so the strategy is not
+    // `Send`.
+    #[allow(clippy::arc_with_non_send_sync)]
     let strategy = Arc::new(A2cStrategy {
         data,
         exec: RefCell::new(exec),
