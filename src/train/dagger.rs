@@ -294,25 +294,9 @@ pub fn dagger_loss(
 ) -> (Tensor<1>, IterStats) {
     let b = tasks.len();
     let vocab = model.vocab_size;
-    let mut goals: Vec<EpisodeGoals> = tasks
+    let mut eps: Vec<Episode> = tasks
         .iter()
-        .map(|&(house, task)| {
-            let v = goal_variant(task.hops(), rng);
-            let mut buf = Vec::new();
-            goal_features(world, house, task, v, &mut buf);
-            EpisodeGoals {
-                main: (task.goal, buf),
-                sub: None,
-                top_dense: v == GoalVariant::Dense,
-            }
-        })
-        .collect();
-    let mut states: Vec<HanState> = tasks
-        .iter()
-        .map(|&(house, t)| HanState {
-            house,
-            node: t.start,
-        })
+        .map(|&(house, task)| Episode::new(world, house, task, cfg, rng))
         .collect();
     let mut live: Vec<usize> = (0..b).collect();
     let mut belief = model.initial_belief(b);
@@ -320,9 +304,6 @@ pub fn dagger_loss(
     let mut losses: Vec<Tensor<1>> = Vec::new();
     let mut weights: Vec<f32> = Vec::new();
     let (mut agree, mut moves) = (0usize, 0usize);
-    let mut moved = vec![0usize; b];
-    let mut events_left = vec![cfg.max_events; b];
-    let mut dense_next = vec![false; b];
     let mut sbufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
     let mut dense = Vec::new();
     for _t in 0..cfg.max_steps + cfg.max_events {
@@ -330,31 +311,19 @@ pub fn dagger_loss(
             break;
         }
         for (k, &i) in live.iter().enumerate() {
-            let s = states[i];
-            dense.clear();
-            world.features(
-                HanDesc {
-                    house: s.house,
-                    node: s.node,
-                    kind: DescKind::StateDense,
-                    extra: 0,
-                },
-                &mut dense,
-            );
-            if std::mem::take(&mut dense_next[i]) {
-                sbufs[k].clone_from(&dense);
-            } else {
-                drop_features(&dense, rng, &mut sbufs[k]);
-            }
+            eps[i].describe(world, &mut dense, &mut sbufs[k], rng);
         }
         let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
         let enc_s = model.encode(DescTensors::from_descs(&srefs, vocab, device));
         // Goals are encoded again only after an event or a pop changed one (or the first step).
         let eg = enc_goal.take().unwrap_or_else(|| {
-            let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| goals[i].top().1).collect();
+            let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| eps[i].goals.top().1).collect();
             model.encode(DescTensors::from_descs(&grefs, vocab, device))
         });
-        let cands: Vec<&[FeatureSet]> = live.iter().map(|&i| world.candidates(states[i])).collect();
+        let cands: Vec<&[FeatureSet]> = live
+            .iter()
+            .map(|&i| world.candidates(eps[i].state))
+            .collect();
         let (new_belief, logits) = model.step(
             belief,
             &enc_s,
@@ -363,7 +332,7 @@ pub fn dagger_loss(
         );
         let targets: Vec<usize> = live
             .iter()
-            .map(|&i| oracle_index(world, states[i], goals[i].top().0))
+            .map(|&i| oracle_index(world, eps[i].state, eps[i].goals.top().0))
             .collect();
         let learner = argmax_rows(&logits);
         losses.push(action_cross_entropy_from(logits, &targets, None));
@@ -371,80 +340,18 @@ pub fn dagger_loss(
         let mut keep = Vec::with_capacity(live.len());
         let mut goal_changed = false;
         for (k, &i) in live.iter().enumerate() {
-            let s = states[i];
-            let g = &mut goals[i];
-            if let Some(e) = draw_event(cfg, g, events_left[i], rng) {
-                events_left[i] -= 1;
-                match e {
-                    Event::Cur => dense_next[i] = true,
-                    Event::Goal => {
-                        let top = g.top().0;
-                        let d = match &mut g.sub {
-                            Some((_, d, _)) => d,
-                            None => &mut g.main.1,
-                        };
-                        d.clear();
-                        world.features(
-                            HanDesc {
-                                house: s.house,
-                                node: top,
-                                kind: DescKind::GoalDense,
-                                extra: 0,
-                            },
-                            d,
-                        );
-                        g.top_dense = true;
-                        goal_changed = true;
-                    }
-                    Event::Sub => {
-                        let main = HanState {
-                            house: s.house,
-                            node: g.main.0,
-                        };
-                        let (sub, desc) = assistant.propose_subgoal(world, s, main, rng);
-                        let mut d = Vec::new();
-                        world.features(desc, &mut d);
-                        let budget = env.subgoal_budget(f32::from(world.dist(s, sub)));
-                        g.sub = Some((sub.node, d, budget));
-                        g.top_dense = desc.kind == DescKind::GoalDense;
-                        goal_changed = true;
-                    }
-                }
-                keep.push(k);
-                continue;
-            }
-            let act = if rng.random::<f64>() < beta {
-                targets[k]
-            } else {
-                learner[k]
+            let step = Labelled {
+                target: targets[k],
+                learner: learner[k],
+                beta,
             };
-            let nb = world.house(s.house).neighbours(s.node);
-            if targets[k] < nb.len() {
+            let st = eps[i].advance(cfg, world, assistant, env, step, rng);
+            if let Some(a) = st.agreed {
                 moves += 1;
-                agree += usize::from(learner[k] == targets[k]);
+                agree += usize::from(a);
             }
-            if act < nb.len() {
-                states[i] = HanState {
-                    house: s.house,
-                    node: nb[act],
-                };
-                moved[i] += 1;
-                // The subgoal's Do budget, as in the intention environment.
-                if let Some((_, _, left)) = &mut g.sub {
-                    *left -= 1;
-                    if *left == 0 {
-                        g.sub = None;
-                        g.top_dense = false;
-                        goal_changed = true;
-                    }
-                }
-                if moved[i] < cfg.max_steps {
-                    keep.push(k);
-                }
-            } else if g.sub.take().is_some() {
-                // Stopping on a subgoal pops it; the main goal's d^g is back on top.
-                g.top_dense = false;
-                goal_changed = true;
+            goal_changed |= st.goal_changed;
+            if st.live {
                 keep.push(k);
             }
         }
@@ -455,27 +362,19 @@ pub fn dagger_loss(
                 eg
             });
         }
-        if keep.len() < live.len() && !keep.is_empty() {
-            let idx = Tensor::<1, Int>::from_data(
-                TensorData::new(
-                    keep.iter().map(|&k| k as i64).collect::<Vec<_>>(),
-                    [keep.len()],
-                ),
-                device,
-            );
-            belief = new_belief.select(0, idx);
-        } else {
-            belief = new_belief;
-        }
+        belief = keep_rows(new_belief, &keep, live.len(), device);
         live = keep.iter().map(|&k| live[k]).collect();
     }
-    let total: f32 = weights.iter().sum();
-    let loss = losses
-        .into_iter()
-        .zip(&weights)
-        .map(|(l, &w)| l.mul_scalar(w / total))
-        .reduce(|a, c| a + c)
-        .expect("at least one step");
+    let stats = IterStats {
+        loss: 0.0,
+        states: weights.iter().sum::<f32>() as usize,
+        agreement: if moves == 0 {
+            1.0
+        } else {
+            agree as f32 / moves as f32
+        },
+    };
+    let loss = weighted_mean(losses, &weights);
     let loss_value = loss
         .clone()
         .into_data()
@@ -486,14 +385,223 @@ pub fn dagger_loss(
         loss,
         IterStats {
             loss: loss_value,
-            states: total as usize,
-            agreement: if moves == 0 {
-                1.0
-            } else {
-                agree as f32 / moves as f32
-            },
+            ..stats
         },
     )
+}
+
+/// The rows `keep` of the belief (all of it when every episode goes on or none does).
+fn keep_rows(belief: Tensor<2>, keep: &[usize], live: usize, device: &Device) -> Tensor<2> {
+    if keep.len() < live && !keep.is_empty() {
+        let idx = Tensor::<1, Int>::from_data(
+            TensorData::new(
+                keep.iter().map(|&k| k as i64).collect::<Vec<_>>(),
+                [keep.len()],
+            ),
+            device,
+        );
+        belief.select(0, idx)
+    } else {
+        belief
+    }
+}
+
+/// The mean cross-entropy over the batch's labelled states: the steps' means weighted by their
+/// live episodes.
+fn weighted_mean(losses: Vec<Tensor<1>>, weights: &[f32]) -> Tensor<1> {
+    let total: f32 = weights.iter().sum();
+    losses
+        .into_iter()
+        .zip(weights)
+        .map(|(l, &w)| l.mul_scalar(w / total))
+        .reduce(|a, c| a + c)
+        .expect("at least one step")
+}
+
+/// One episode of a DAgger batch.
+struct Episode {
+    state: HanState,
+    goals: EpisodeGoals,
+    /// Moves made (the episode ends after `max_steps`).
+    moved: usize,
+    events_left: usize,
+    /// The next d^s is the full dense description (after a Cur).
+    dense_next: bool,
+}
+
+/// A step's labels for one episode: π*'s action, the learner's, and β.
+#[derive(Copy, Clone)]
+struct Labelled {
+    target: usize,
+    learner: usize,
+    beta: f64,
+}
+
+/// What a step did to an episode.
+struct Advanced {
+    /// It goes on.
+    live: bool,
+    /// Its top goal's d^g changed (the batch's goals are encoded again).
+    goal_changed: bool,
+    /// For a step whose label is a move: whether the learner agreed with π*.
+    agreed: Option<bool>,
+}
+
+impl Episode {
+    fn new(world: &World, house: u16, task: &HanTask, cfg: &DaggerConfig, rng: &mut Rng) -> Self {
+        let v = goal_variant(task.hops(), rng);
+        let mut buf = Vec::new();
+        goal_features(world, house, task, v, &mut buf);
+        Episode {
+            state: HanState {
+                house,
+                node: task.start,
+            },
+            goals: EpisodeGoals {
+                main: (task.goal, buf),
+                sub: None,
+                top_dense: v == GoalVariant::Dense,
+            },
+            moved: 0,
+            events_left: cfg.max_events,
+            dense_next: false,
+        }
+    }
+
+    /// This step's d^s into `out`: the dense description after a Cur, else with feature sets
+    /// dropped.
+    fn describe(
+        &mut self,
+        world: &World,
+        dense: &mut Vec<FeatureSet>,
+        out: &mut Vec<FeatureSet>,
+        rng: &mut Rng,
+    ) {
+        let s = self.state;
+        dense.clear();
+        world.features(
+            HanDesc {
+                house: s.house,
+                node: s.node,
+                kind: DescKind::StateDense,
+                extra: 0,
+            },
+            dense,
+        );
+        if std::mem::take(&mut self.dense_next) {
+            out.clone_from(dense);
+        } else {
+            drop_features(dense, rng, out);
+        }
+    }
+
+    /// The episode's step after π̂'s: an event, or the β-mixture's move.
+    fn advance(
+        &mut self,
+        cfg: &DaggerConfig,
+        world: &World,
+        assistant: &HanAssistant,
+        env: &IntentionEnvConfig,
+        step: Labelled,
+        rng: &mut Rng,
+    ) -> Advanced {
+        if let Some(e) = draw_event(cfg, &self.goals, self.events_left, rng) {
+            self.events_left -= 1;
+            return Advanced {
+                live: true,
+                goal_changed: self.event(e, world, assistant, env, rng),
+                agreed: None,
+            };
+        }
+        let act = if rng.random::<f64>() < step.beta {
+            step.target
+        } else {
+            step.learner
+        };
+        let s = self.state;
+        let nb = world.house(s.house).neighbours(s.node);
+        let agreed = (step.target < nb.len()).then_some(step.learner == step.target);
+        let g = &mut self.goals;
+        let (mut live, mut goal_changed) = (false, false);
+        if act < nb.len() {
+            self.state = HanState {
+                house: s.house,
+                node: nb[act],
+            };
+            self.moved += 1;
+            // The subgoal's Do budget, as in the intention environment.
+            if let Some((_, _, left)) = &mut g.sub {
+                *left -= 1;
+                if *left == 0 {
+                    g.sub = None;
+                    g.top_dense = false;
+                    goal_changed = true;
+                }
+            }
+            live = self.moved < cfg.max_steps;
+        } else if g.sub.take().is_some() {
+            // Stopping on a subgoal pops it; the main goal's d^g is back on top.
+            g.top_dense = false;
+            goal_changed = true;
+            live = true;
+        }
+        Advanced {
+            live,
+            goal_changed,
+            agreed,
+        }
+    }
+
+    /// Applies event `e`; returns whether the top goal's d^g changed.
+    fn event(
+        &mut self,
+        e: Event,
+        world: &World,
+        assistant: &HanAssistant,
+        env: &IntentionEnvConfig,
+        rng: &mut Rng,
+    ) -> bool {
+        let s = self.state;
+        let g = &mut self.goals;
+        match e {
+            Event::Cur => {
+                self.dense_next = true;
+                false
+            }
+            Event::Goal => {
+                let top = g.top().0;
+                let d = match &mut g.sub {
+                    Some((_, d, _)) => d,
+                    None => &mut g.main.1,
+                };
+                d.clear();
+                world.features(
+                    HanDesc {
+                        house: s.house,
+                        node: top,
+                        kind: DescKind::GoalDense,
+                        extra: 0,
+                    },
+                    d,
+                );
+                g.top_dense = true;
+                true
+            }
+            Event::Sub => {
+                let main = HanState {
+                    house: s.house,
+                    node: g.main.0,
+                };
+                let (sub, desc) = assistant.propose_subgoal(world, s, main, rng);
+                let mut d = Vec::new();
+                world.features(desc, &mut d);
+                let budget = env.subgoal_budget(f32::from(world.dist(s, sub)));
+                g.sub = Some((sub.node, d, budget));
+                g.top_dense = desc.kind == DescKind::GoalDense;
+                true
+            }
+        }
+    }
 }
 
 /// Greedy success rate of a frozen π̂ on `tasks`, alone (no assistance), with dense or sparse
