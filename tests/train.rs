@@ -314,7 +314,9 @@ fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec
         device: BackendKind::Ndarray.device(),
         top_k: 4,
         quiet: true,
+        tui: false,
         stop_after,
+        interrupter: None,
     }
 }
 
@@ -374,6 +376,54 @@ fn interrupted_pretraining_resumes_to_the_same_model_and_metrics() {
     assert!(same(&params(&again), &params(&full)));
 }
 
+/// An interrupter already stopped when a launch starts: the stage checkpoints after its first
+/// iteration and stops.
+fn stopped() -> Option<burn::train::Interrupter> {
+    let i = burn::train::Interrupter::new();
+    i.stop(Some("test"));
+    Some(i)
+}
+
+#[test]
+fn pretraining_stopped_by_the_interrupter_at_every_iteration_resumes_identically() {
+    let _g = lock();
+    let p = pipeline();
+    let root = tempfile::tempdir().unwrap();
+    let cfg = serde_json::json!({"test": "interrupter"});
+    let a = RunDir::open(&root.path().join("a"), "pretrain", "t", cfg.clone()).unwrap();
+    let b = RunDir::open(&root.path().join("b"), "pretrain", "t", cfg).unwrap();
+    let full = pretrain(&pretrain_spec(&p, None), &a).unwrap();
+    let mut launches = 0;
+    let resumed = loop {
+        launches += 1;
+        let spec = PretrainSpec {
+            interrupter: stopped(),
+            ..pretrain_spec(&p, None)
+        };
+        match pretrain(&spec, &b) {
+            Ok(m) => break m,
+            Err(e) => {
+                assert!(e.to_string().contains("interrupted after iteration"), "{e}");
+                assert_eq!(b.progress().unwrap().iteration, launches);
+            }
+        }
+    };
+    assert_eq!(
+        launches, 7,
+        "one iteration per launch, then one that finishes"
+    );
+    let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
+    let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
+    assert_eq!(ma, mb, "same per-iteration metrics");
+    assert!(same(&params(&resumed), &params(&full)), "same parameters");
+    let kept: Vec<_> = std::fs::read_dir(b.file("checkpoint")).unwrap().collect();
+    assert_eq!(
+        kept.len(),
+        6,
+        "burn-train keeps the last two checkpoints (3 files each)"
+    );
+}
+
 #[test]
 fn interrupted_a2c_resumes_to_the_same_metrics() {
     let _g = lock();
@@ -414,7 +464,9 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
         seed: 9,
         device: BackendKind::Ndarray.device(),
         quiet: true,
+        tui: false,
         stop_after,
+        interrupter: None,
     };
     let exec = || {
         Exec::new(
@@ -428,15 +480,34 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
     };
     let a = RunDir::open(&root.path().join("a"), "train", "t", serde_json::json!(2)).unwrap();
     let b = RunDir::open(&root.path().join("b"), "train", "t", serde_json::json!(2)).unwrap();
-    let full = train(&spec(None), &mut exec(), &a).unwrap();
-    train(&spec(Some(3)), &mut exec(), &b).unwrap();
+    let full = train(&spec(None), exec(), &a).unwrap();
+    train(&spec(Some(3)), exec(), &b).unwrap();
     assert_eq!(b.progress().unwrap().iteration, 3);
-    let resumed = train(&spec(None), &mut exec(), &b).unwrap();
+    let resumed = train(&spec(None), exec(), &b).unwrap();
     let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
     let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
     assert_eq!(ma, mb, "same per-iteration metrics");
     assert_eq!(ma.lines().count(), 7, "header + 6 iterations");
     assert!(same(&params(&resumed), &params(&full)));
+    // Stopped by the interrupter after every iteration (critic pre-training and joint phase,
+    // one launch each), resumed each time: the same metrics and ψθ.
+    let c = RunDir::open(&root.path().join("c"), "train", "t", serde_json::json!(2)).unwrap();
+    let mut launches = 0;
+    let stepped = loop {
+        launches += 1;
+        let s = TrainSpec {
+            interrupter: stopped(),
+            ..spec(None)
+        };
+        match train(&s, exec(), &c) {
+            Ok(actor) => break actor,
+            Err(e) => assert_eq!(c.progress().unwrap().iteration, launches, "{e}"),
+        }
+    };
+    assert_eq!(launches, 7);
+    let mc = std::fs::read_to_string(c.file("metrics.csv")).unwrap();
+    assert_eq!(ma, mc, "same per-iteration metrics");
+    assert!(same(&params(&stepped), &params(&full)));
 }
 
 /// A problem where one request clearly pays: with the skyline π̂ (subgoals executed perfectly)
@@ -476,15 +547,17 @@ fn a2c_learns_to_request_subgoals_when_they_pay() {
         seed: 4,
         device: device.clone(),
         quiet: true,
+        tui: false,
         stop_after: None,
+        interrupter: None,
     };
     let root = tempfile::tempdir().unwrap();
     let dir = RunDir::open(root.path(), "train", "t", serde_json::json!(3)).unwrap();
-    let mut exec = Exec::new(
+    let exec = Exec::new(
         hari::agents::learned::LearnedExec::new(exec_model, device, 4),
         true,
     );
-    train(&spec, &mut exec, &dir).unwrap();
+    train(&spec, exec, &dir).unwrap();
     let text = std::fs::read_to_string(dir.file("metrics.csv")).unwrap();
     let rows: Vec<Vec<f64>> = text
         .lines()
@@ -638,13 +711,15 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     let cfg = serde_json::json!({"stage": "x"});
     let a = RunDir::open(&root.path().join("a"), "train", "t", cfg.clone()).unwrap();
     std::fs::write(a.file("actor.bpk"), b"weights").unwrap();
-    std::fs::write(a.file("checkpoint_actor.bpk"), b"not exported").unwrap();
+    std::fs::create_dir_all(a.file("checkpoint")).unwrap();
+    std::fs::write(a.file("checkpoint/model-1.bpk"), b"not exported").unwrap();
     std::fs::write(a.file("metrics.csv"), b"iteration\n1\n").unwrap();
     let stages = root.path().join("stages");
     let b = RunDir::open(&root.path().join("b"), "train", "t", cfg).unwrap();
     a.set_progress(&Progress {
         iteration: 1,
         done: false,
+        checkpoint: None,
     })
     .unwrap();
     a.export_to(&stages).unwrap();
@@ -655,11 +730,12 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     a.set_progress(&Progress {
         iteration: 1,
         done: true,
+        checkpoint: None,
     })
     .unwrap();
     a.export_to(&stages).unwrap();
     let name = a.path.file_name().unwrap();
-    assert!(!stages.join(name).join("checkpoint_actor.bpk").exists());
+    assert!(!stages.join(name).join("checkpoint").exists());
     assert!(b.seed_from(&stages).unwrap());
     assert!(b.progress().unwrap().done);
     assert_eq!(std::fs::read(b.file("actor.bpk")).unwrap(), b"weights");

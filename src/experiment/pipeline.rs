@@ -28,6 +28,8 @@ pub struct Pipeline {
     pub runs: PathBuf,
     pub backend: BackendKind,
     pub quiet: bool,
+    /// Trainers show burn-train's live dashboard (`--tui`).
+    pub tui: bool,
     /// Finished stages to reuse before training anything (committed results ship theirs in
     /// `results/<preset>/stages/`); `None` trains whatever `runs` lacks.
     pub stages: Option<PathBuf>,
@@ -55,6 +57,7 @@ impl Pipeline {
             runs,
             backend,
             quiet,
+            tui: false,
             stages: None,
             reuse_only: false,
             used: Default::default(),
@@ -168,6 +171,8 @@ impl Pipeline {
             top_k: self.preset.intent_model.top_k,
             quiet: self.quiet,
             stop_after: None,
+            tui: self.tui,
+            interrupter: None,
         };
         if !self.quiet {
             eprintln!("π̂ (trained here unless finished): {}", dir.path.display());
@@ -225,8 +230,10 @@ impl Pipeline {
             device: self.backend.device(),
             quiet: self.quiet,
             stop_after: None,
+            tui: self.tui,
+            interrupter: None,
         };
-        let mut exec = Exec::new(self.learned_exec(exec_model), v.skyline);
-        train(&spec, &mut exec, &dir)
+        let exec = Exec::new(self.learned_exec(exec_model), v.skyline);
+        train(&spec, exec, &dir)
     }
 }
