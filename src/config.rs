@@ -13,7 +13,7 @@ use crate::agents::rules::Budgets;
 use crate::framework::IntentionEnvConfig;
 use crate::han::generator::GeneratorConfig;
 use crate::han::tasks::{DatasetConfig, SparseGoal};
-use crate::model::{ExecutionPolicyConfig, IntentionPolicyConfig};
+use crate::model::{ExecutionModelConfig, IntentionModelConfig};
 use crate::train::a2c::A2cConfig;
 use crate::train::dagger::DaggerConfig;
 
@@ -60,15 +60,15 @@ pub struct Preset {
     #[config(default = "Budgets::PAPER")]
     pub random_budgets: Budgets,
     /// π̂'s architecture (Table 4: hidden 256, 2 layers, 8 heads, dropout 0.1).
-    #[config(default = "ExecutionPolicyConfig::new()")]
-    pub exec_model: ExecutionPolicyConfig,
+    #[config(default = "ExecutionModelConfig::new()")]
+    pub exec_model: ExecutionModelConfig,
     /// DAgger pre-training of π̂ (Table 4: Adam 10⁻⁴, batch 32, 10⁵ iterations, H = 15).
     #[config(default = "DaggerConfig::new()")]
     pub dagger: DaggerConfig,
     /// ψθ / V_φ architecture (Table 4: LSTM hidden 512, 1 layer); `belief_size` must equal
     /// `exec_model.hidden`.
-    #[config(default = "IntentionPolicyConfig::new()")]
-    pub intent_model: IntentionPolicyConfig,
+    #[config(default = "IntentionModelConfig::new()")]
+    pub intent_model: IntentionModelConfig,
     /// Critic pre-training and A2C (Table 4: Adam 10⁻⁵, batch 32, 5·10³ + 5·10⁴ iterations).
     #[config(default = "A2cConfig::new()")]
     pub a2c: A2cConfig,

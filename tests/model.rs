@@ -50,8 +50,8 @@ fn stop() -> FeatureSet {
     fs(STOP, 0, 0, 0, FeatureType::Action)
 }
 
-fn tiny_exec(dropout: f64) -> ExecutionPolicyConfig {
-    ExecutionPolicyConfig::new()
+fn tiny_exec(dropout: f64) -> ExecutionModelConfig {
+    ExecutionModelConfig::new()
         .with_vocab_size(VOCAB)
         .with_hidden(16)
         .with_layers(1)
@@ -62,8 +62,8 @@ fn tiny_exec(dropout: f64) -> ExecutionPolicyConfig {
         .with_hidden_dropout(dropout)
 }
 
-fn tiny_intent() -> IntentionPolicyConfig {
-    IntentionPolicyConfig::new()
+fn tiny_intent() -> IntentionModelConfig {
+    IntentionModelConfig::new()
         .with_belief_size(16)
         .with_top_k(3)
         .with_intention_embed(4)

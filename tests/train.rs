@@ -13,7 +13,7 @@ use hari::han::assistant::HanAssistant;
 use hari::han::description::{DescKind, FeatureSet, HanDesc};
 use hari::han::source::WorldSource;
 use hari::han::tasks::{HanTask, Split};
-use hari::model::{BackendKind, ExecutionPolicyConfig};
+use hari::model::{BackendKind, ExecutionModelConfig};
 use hari::train::a2c::{Exec, TrainSpec, cost_to_go, train};
 use hari::train::dagger::{
     DaggerConfig, GoalVariant, PretrainSpec, dagger_step, drop_features, goal_features,
@@ -48,8 +48,8 @@ fn resolved(p: &Pipeline, s: Split) -> Vec<(u16, &HanTask)> {
         .collect()
 }
 
-fn small_exec(vocab: usize) -> ExecutionPolicyConfig {
-    ExecutionPolicyConfig::new()
+fn small_exec(vocab: usize) -> ExecutionModelConfig {
+    ExecutionModelConfig::new()
         .with_vocab_size(vocab)
         .with_hidden(16)
         .with_layers(1)
@@ -249,7 +249,7 @@ fn dagger_loss_falls_on_a_fixed_batch() {
     // The fitted π̂ navigates its tasks alone; the untrained one (a random policy) does not.
     ad.seed(3);
     let untrained = small_exec(w.tokens.len()).init(&device);
-    let success = |m: hari::model::ExecutionPolicy| {
+    let success = |m: hari::model::ExecutionModel| {
         let mut exec = hari::agents::learned::LearnedExec::new(m, device.clone(), 4);
         hari::train::dagger::exec_success(&mut exec, w, &batch, true, 15, 8)
     };

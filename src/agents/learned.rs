@@ -17,8 +17,8 @@ use crate::framework::{
 use crate::han::description::{DescKind, FeatureSet, HanDesc};
 use crate::han::world::World;
 use crate::model::{
-    DescTensors, Encoded, ExecutionPolicy as ExecModel, IntentionActor, IntentionInput,
-    RecurrentState, greedy_masked, sample_masked,
+    DescTensors, Encoded, ExecutionModel, IntentionActor, IntentionInput, RecurrentState,
+    greedy_masked, sample_masked,
 };
 
 /// What a row of [`ExecFeatures`] holds and what `Do` executes. Part of every ψθ run's
@@ -143,7 +143,7 @@ pub fn view_from_probs(probs: &[f32], moves: &[u16]) -> ExecView<u16> {
 
 /// A frozen, trained π̂ acting in the HAN world.
 pub struct LearnedExec {
-    pub model: ExecModel,
+    pub model: ExecutionModel,
     pub device: Device,
     /// Top-k of p_t exported to ψθ.
     pub top_k: usize,
@@ -161,7 +161,7 @@ pub struct LearnedExec {
 
 impl LearnedExec {
     /// `model` must live on a plain (non-autodiff) device; call `.valid()` on a trained one.
-    pub fn new(model: ExecModel, device: Device, top_k: usize) -> Self {
+    pub fn new(model: ExecutionModel, device: Device, top_k: usize) -> Self {
         let belief = model.hidden;
         let width = feature_width(belief, top_k);
         LearnedExec {

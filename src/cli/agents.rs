@@ -13,7 +13,7 @@ use crate::framework::{ExecutionPolicy, IntentionPolicy};
 use crate::han::source::{WorldSource, datasets, load_world};
 use crate::han::tasks::Dataset;
 use crate::han::world::World;
-use crate::model::{ExecutionPolicy as ExecModel, IntentionActor};
+use crate::model::{ExecutionModel, IntentionActor};
 use crate::train::a2c::Exec;
 
 /// The rule-based agents of Table 1 by name (`all` in `hari eval`).
@@ -67,7 +67,7 @@ pub fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn Intenti
 
 /// The trained models a command runs.
 pub struct Learned {
-    pub model: ExecModel,
+    pub model: ExecutionModel,
     pub device: Device,
     /// ψθ of the variant, when the command asked for it.
     pub actor: Option<IntentionActor>,

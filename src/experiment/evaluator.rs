@@ -6,7 +6,7 @@ use crate::framework::{EpisodeResult, IntentionPolicy};
 use crate::han::assistant::HanAssistant;
 use crate::han::tasks::Split;
 use crate::han::world::World;
-use crate::model::{ExecutionPolicy as ExecModel, IntentionActor};
+use crate::model::{ExecutionModel, IntentionActor};
 use crate::train::a2c::Exec;
 
 use super::Variant;
@@ -28,7 +28,7 @@ pub struct Evaluator<'p> {
 }
 
 impl<'p> Evaluator<'p> {
-    pub fn new(p: &'p Pipeline, exec_model: &ExecModel) -> Self {
+    pub fn new(p: &'p Pipeline, exec_model: &ExecutionModel) -> Self {
         Evaluator {
             p,
             plain: Exec::new(p.learned_exec(exec_model), false),

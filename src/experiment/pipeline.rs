@@ -13,7 +13,7 @@ use crate::han::assistant::HanAssistant;
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::tasks::{Dataset, HanTask, Split};
 use crate::han::world::World;
-use crate::model::{BackendKind, ExecutionPolicy as ExecModel, IntentionActor};
+use crate::model::{BackendKind, ExecutionModel, IntentionActor};
 use crate::train::a2c::{Exec, TrainSpec, train};
 use crate::train::dagger::{PretrainSpec, pretrain};
 use crate::train::run::RunDir;
@@ -132,7 +132,7 @@ impl Pipeline {
         self.dataset(s).framework_tasks(&self.world.world)
     }
 
-    fn exec_config(&self) -> crate::model::ExecutionPolicyConfig {
+    fn exec_config(&self) -> crate::model::ExecutionModelConfig {
         let mut c = self.preset.exec_model.clone();
         if c.vocab_size == 0 {
             c.vocab_size = self.world.world.tokens.len();
@@ -156,7 +156,7 @@ impl Pipeline {
     }
 
     /// π̂, pre-trained with DAgger (or loaded when that stage finished before).
-    pub fn pretrained(&self) -> anyhow::Result<ExecModel> {
+    pub fn pretrained(&self) -> anyhow::Result<ExecutionModel> {
         let dir = self.pretrain_dir()?;
         let spec = PretrainSpec {
             world: &self.world.world,
@@ -180,7 +180,7 @@ impl Pipeline {
         pretrain(&spec, &dir)
     }
 
-    pub fn learned_exec(&self, model: &ExecModel) -> LearnedExec {
+    pub fn learned_exec(&self, model: &ExecutionModel) -> LearnedExec {
         LearnedExec::new(
             model.clone(),
             self.backend.device(),
@@ -190,7 +190,11 @@ impl Pipeline {
     }
 
     /// ψθ trained in `v` (or loaded).
-    pub fn trained(&self, exec_model: &ExecModel, v: &Variant) -> anyhow::Result<IntentionActor> {
+    pub fn trained(
+        &self,
+        exec_model: &ExecutionModel,
+        v: &Variant,
+    ) -> anyhow::Result<IntentionActor> {
         let pre = self.pretrain_dir()?;
         let env = v.env(&self.preset);
         let cfg = serde_json::json!({

@@ -53,7 +53,7 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     Ok(rows)
 }
 
-fn train_all(p: &Pipeline, exec: &crate::model::ExecutionPolicy) -> anyhow::Result<Trained> {
+fn train_all(p: &Pipeline, exec: &crate::model::ExecutionModel) -> anyhow::Result<Trained> {
     let base = Variant::of(&p.preset);
     let ours = p.trained(exec, &base)?;
     let unco = Variant {

@@ -33,9 +33,9 @@ const SEG_STATE: usize = 1;
 const SEG_GOAL: usize = 2;
 const SEG_CAND: usize = 3;
 
-/// Configuration of [`ExecutionPolicy`]; defaults are the paper's Table 4.
+/// Configuration of [`ExecutionModel`]; defaults are the paper's Table 4.
 #[derive(Config, Debug)]
-pub struct ExecutionPolicyConfig {
+pub struct ExecutionModelConfig {
     /// Number of name tokens (object/room names, ActionGo, ActionStop, …; token 0 = padding);
     /// 0 in a preset means "the world's vocabulary size", filled in before `init`.
     #[config(default = 0)]
@@ -61,7 +61,7 @@ pub struct ExecutionPolicyConfig {
     /// Dropout on embeddings, residual branches and feed-forward activations (Table 4: 0.1).
     #[config(default = 0.1)]
     pub hidden_dropout: f64,
-    /// Longest description accepted by [`ExecutionPolicy::encode`] (dense d^s ≤ 21 = room + 20
+    /// Longest description accepted by [`ExecutionModel::encode`] (dense d^s ≤ 21 = room + 20
     /// objects; d^g ≤ 22).
     #[config(default = 32)]
     pub max_desc_len: usize,
@@ -73,7 +73,7 @@ pub struct ExecutionPolicyConfig {
     pub layer_norm_eps: f64,
 }
 
-impl ExecutionPolicyConfig {
+impl ExecutionModelConfig {
     fn transformer(&self, n_layers: usize, device: &Device) -> TransformerEncoder {
         let mut t = TransformerEncoderConfig::new(self.hidden, self.d_ff, self.heads, n_layers)
             .with_dropout(self.hidden_dropout)
@@ -88,13 +88,13 @@ impl ExecutionPolicyConfig {
 
     /// Initialise and materialise every parameter (call `device.seed(..)` first for
     /// reproducibility; on an autodiff device for training).
-    pub fn init(&self, device: &Device) -> ExecutionPolicy {
+    pub fn init(&self, device: &Device) -> ExecutionModel {
         assert!(
             self.hidden.is_multiple_of(self.heads),
             "hidden must be divisible by heads"
         );
         let d = self.hidden;
-        ExecutionPolicy {
+        ExecutionModel {
             embed: FeatureEmbeddingConfig::new(self.vocab_size, d).init(device),
             embed_norm: LayerNormConfig::new(d)
                 .with_epsilon(self.layer_norm_eps)
@@ -124,9 +124,9 @@ impl ExecutionPolicyConfig {
     }
 }
 
-/// π̂. Build with [`ExecutionPolicyConfig::init`].
+/// π̂. Build with [`ExecutionModelConfig::init`].
 #[derive(Module, Debug)]
-pub struct ExecutionPolicy {
+pub struct ExecutionModel {
     /// Summed feature-set embedding (shared by descriptions and candidates).
     pub embed: FeatureEmbedding,
     /// LayerNorm on embeddings.
@@ -252,7 +252,7 @@ impl Encoded {
     }
 }
 
-impl ExecutionPolicy {
+impl ExecutionModel {
     /// Embedding → LayerNorm → dropout, `[batch, len, hidden]`.
     fn embed_sets(&self, ids: Tensor<2, Int>) -> Tensor<3> {
         self.embed_dropout

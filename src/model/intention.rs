@@ -37,7 +37,7 @@ pub const START: usize = N_INTENTIONS;
 
 /// Configuration of [`IntentionActor`] and [`IntentionCritic`]; defaults are Table 4.
 #[derive(Config, Debug)]
-pub struct IntentionPolicyConfig {
+pub struct IntentionModelConfig {
     /// Size of π̂'s belief b^s_t (π̂'s hidden size, Table 4: 256).
     #[config(default = 256)]
     pub belief_size: usize,
@@ -63,7 +63,7 @@ pub struct IntentionPolicyConfig {
     pub stack_context: bool,
 }
 
-impl IntentionPolicyConfig {
+impl IntentionModelConfig {
     /// Width of [`IntentionInput::features`]: `belief_size + top_k + 2` (+ the stack context).
     pub fn feature_size(&self) -> usize {
         self.belief_size

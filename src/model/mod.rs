@@ -16,14 +16,14 @@ pub mod intention;
 
 pub use backend::{BackendKind, UnknownBackend};
 pub use execution::{
-    Encoded, ExecutionPolicy, ExecutionPolicyConfig, NEG_LOGIT, action_cross_entropy,
+    Encoded, ExecutionModel, ExecutionModelConfig, NEG_LOGIT, action_cross_entropy,
     action_cross_entropy_from, argmax_rows,
 };
 pub use features::{
     CandBatch, CandTensors, DescBatch, DescTensors, FeatureEmbedding, FeatureEmbeddingConfig,
 };
 pub use intention::{
-    IntentionActor, IntentionCritic, IntentionInput, IntentionPolicyConfig, LstmCell,
+    IntentionActor, IntentionCritic, IntentionInput, IntentionModelConfig, LstmCell,
     LstmCellConfig, RecurrentState, greedy_masked, legal_mask, masked_entropy, masked_log_prob,
     masked_log_softmax, masked_logits, masked_softmax, prob_summary, sample_masked,
 };

@@ -44,7 +44,7 @@ use crate::han::assistant::HanAssistant;
 use crate::han::tasks::Split;
 use crate::han::world::World;
 use crate::model::{
-    IntentionActor, IntentionCritic, IntentionPolicyConfig, legal_mask, masked_entropy,
+    IntentionActor, IntentionCritic, IntentionModelConfig, legal_mask, masked_entropy,
     masked_log_prob,
 };
 
@@ -223,7 +223,7 @@ pub struct TrainSpec<'a> {
     pub train: Vec<Task<World>>,
     /// Validation splits (name, tasks) evaluated every `eval_every` iterations.
     pub val: Vec<(Split, Vec<Task<World>>)>,
-    pub model: IntentionPolicyConfig,
+    pub model: IntentionModelConfig,
     pub a2c: A2cConfig,
     /// The skyline: π̂ fulfils subgoals perfectly.
     pub skyline: bool,

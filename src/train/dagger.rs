@@ -43,7 +43,7 @@ use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relati
 use crate::han::tasks::HanTask;
 use crate::han::world::{HanState, Tokens, World};
 use crate::model::{
-    DescTensors, ExecutionPolicy, ExecutionPolicyConfig, action_cross_entropy_from, argmax_rows,
+    DescTensors, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from, argmax_rows,
 };
 use burn::tensor::ExecutionError;
 
@@ -257,7 +257,7 @@ fn draw_event(
 /// updated model (the stage itself steps through burn-train's learner, [`TrainStep`] below).
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_step(
-    model: ExecutionPolicy,
+    model: ExecutionModel,
     optim: &mut burn::optim::ModuleOptimizer,
     cfg: &DaggerConfig,
     world: &World,
@@ -267,7 +267,7 @@ pub fn dagger_step(
     beta: f64,
     device: &Device,
     rng: &mut Rng,
-) -> (ExecutionPolicy, IterStats) {
+) -> (ExecutionModel, IterStats) {
     let (loss, stats) = dagger_loss(&model, cfg, world, assistant, env, tasks, beta, device, rng);
     let grads = GradientsParams::from_grads(loss.backward(), &model);
     (optim.step(cfg.learning_rate, model, grads), stats)
@@ -282,7 +282,7 @@ pub fn dagger_step(
 /// with π*'s action toward the top goal.
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_loss(
-    model: &ExecutionPolicy,
+    model: &ExecutionModel,
     cfg: &DaggerConfig,
     world: &World,
     assistant: &HanAssistant,
@@ -704,7 +704,7 @@ pub struct PretrainSpec<'a> {
     pub env: IntentionEnvConfig,
     pub train: Vec<(u16, &'a HanTask)>,
     pub val: Vec<(u16, &'a HanTask)>,
-    pub model: ExecutionPolicyConfig,
+    pub model: ExecutionModelConfig,
     pub dagger: DaggerConfig,
     pub seed: u64,
     /// Plain device of the chosen backend (training runs on its autodiff decorator).
@@ -806,7 +806,7 @@ impl Adaptor<DaggerRow> for DaggerOutput {
 
 /// DAgger's step: the rollout with the mixture of π̂ and π*, inside the step because its loss
 /// back-propagates through π̂'s belief recurrence.
-impl TrainStep for ExecutionPolicy {
+impl TrainStep for ExecutionModel {
     type Input = DaggerBatch;
     type Output = DaggerOutput;
 
@@ -844,7 +844,7 @@ impl TrainStep for ExecutionPolicy {
 }
 
 /// π̂ is validated by [`exec_success`] inside the strategy, not by burn-train's validation loop.
-impl InferenceStep for ExecutionPolicy {
+impl InferenceStep for ExecutionModel {
     type Input = ();
     type Output = ();
 
@@ -865,17 +865,17 @@ struct DaggerStrategy {
     error: Mutex<Option<anyhow::Error>>,
 }
 
-type Processor = SupervisedTrainingEventProcessor<ExecutionPolicy>;
+type Processor = SupervisedTrainingEventProcessor<ExecutionModel>;
 
-impl SupervisedLearningStrategy<ExecutionPolicy> for DaggerStrategy {
+impl SupervisedLearningStrategy<ExecutionModel> for DaggerStrategy {
     fn fit(
         &self,
-        c: TrainingComponents<ExecutionPolicy>,
-        mut learner: Learner<ExecutionPolicy>,
-        _: TrainLoader<ExecutionPolicy>,
-        _: ValidLoader<ExecutionPolicy>,
+        c: TrainingComponents<ExecutionModel>,
+        mut learner: Learner<ExecutionModel>,
+        _: TrainLoader<ExecutionModel>,
+        _: ValidLoader<ExecutionModel>,
         _: usize,
-    ) -> (ExecutionPolicy, Processor) {
+    ) -> (ExecutionModel, Processor) {
         let mut processor = c.event_processor;
         let mut ckpt = Checkpointing {
             checkpointer: c
@@ -917,9 +917,9 @@ impl DaggerStrategy {
 
     fn iterations(
         &self,
-        learner: &mut Learner<ExecutionPolicy>,
+        learner: &mut Learner<ExecutionModel>,
         processor: &mut Processor,
-        ckpt: &mut Checkpointing<ExecutionPolicy>,
+        ckpt: &mut Checkpointing<ExecutionModel>,
         interrupter: &Interrupter,
     ) -> anyhow::Result<()> {
         let cfg = &self.data.cfg;
@@ -963,7 +963,7 @@ impl DaggerStrategy {
     }
 
     /// Greedy validation success of the current π̂, dense and sparse.
-    fn validate(&self, model: &ExecutionPolicy, row: &DaggerRow) -> (f64, f64) {
+    fn validate(&self, model: &ExecutionModel, row: &DaggerRow) -> (f64, f64) {
         let cfg = &self.data.cfg;
         let mut exec = LearnedExec::new(model.valid(), self.plain.clone(), self.top_k);
         let mut val: Vec<(u16, &HanTask)> = self.val.iter().map(|(h, t)| (*h, t)).collect();
@@ -985,7 +985,7 @@ impl DaggerStrategy {
 
 /// Runs (or resumes, or reuses) DAgger pre-training in `dir` on burn-train's learner; returns
 /// the trained π̂ on the plain device.
-pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionPolicy> {
+pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionModel> {
     let ad = spec.device.clone().autodiff();
     crate::model::backend::seed(&ad, spec.seed);
     let fresh = spec.model.init(&ad);
