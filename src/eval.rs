@@ -7,12 +7,13 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
+use crate::atomic::write_atomic;
 use crate::framework::{
     EpisodeEnd, EpisodeResult, ExecutionPolicy, Intention, IntentionEnvConfig, IntentionPolicy,
     Rng, Rollout, Task,
 };
 use crate::han::assistant::HanAssistant;
-use crate::han::tasks::{Dataset, Split, write_atomic};
+use crate::han::tasks::{Dataset, Split};
 use crate::han::world::World;
 
 /// Aggregates of one agent on one split.

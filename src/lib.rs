@@ -5,6 +5,7 @@
 //! `play` puts a person in the loop.
 
 pub mod agents;
+pub mod atomic;
 pub mod cli;
 pub mod config;
 pub mod eval;

@@ -5,6 +5,7 @@ use anyhow::Context;
 
 use super::agents::{AGENTS, Learned, Loaded, learned_decoding, load, make_agent, privileged_exec};
 use super::{EvalArgs, load_preset, trace};
+use crate::atomic::write_atomic;
 use crate::config::Preset;
 use crate::eval::{
     EvalRow, csv_string, run_agent, split_rng, table, trace_episodes, write_csv, write_trace,
@@ -12,7 +13,7 @@ use crate::eval::{
 use crate::experiment::Variant;
 use crate::framework::{ExecutionPolicy, IntentionPolicy};
 use crate::han::assistant::HanAssistant;
-use crate::han::tasks::{Dataset, Split, write_atomic};
+use crate::han::tasks::{Dataset, Split};
 use crate::han::world::World;
 use crate::train::a2c::Exec;
 

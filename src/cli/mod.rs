@@ -15,12 +15,13 @@ use choices::{
     AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
 };
 
+use crate::atomic::write_atomic;
 use crate::config::Preset;
 use crate::eval::table;
 use crate::han::description::{DescKind, HanDesc};
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::stats::world_stats;
-use crate::han::tasks::{Split, write_atomic};
+use crate::han::tasks::Split;
 
 #[derive(Parser, Debug)]
 #[command(

@@ -22,10 +22,10 @@ mod tuning;
 
 use std::path::{Path, PathBuf};
 
+use crate::atomic::write_atomic;
 use crate::config::Preset;
 use crate::framework::{Costs, IntentionEnvConfig};
 use crate::han::source::WorldSource;
-use crate::han::tasks::write_atomic;
 
 pub use evaluator::{Agent, Evaluator};
 pub use pipeline::Pipeline;

@@ -7,7 +7,7 @@
 //! pre-training or training, and UnseenObj tasks have a target type never a target there.
 
 use std::collections::{HashMap, HashSet};
-use std::io::{BufRead, Write};
+use std::io::BufRead;
 use std::path::Path;
 
 use anyhow::{Context, bail};
@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::description::{DescKind, GOAL_RADIUS, HanDesc};
 use super::house::UNREACHABLE;
 use super::world::{HanState, World};
+use crate::atomic::write_atomic;
 use crate::framework::{InvalidValue, Rng, Task};
 
 /// The data splits of the appendix's Table 3.
@@ -588,33 +589,6 @@ pub fn build_datasets(
         out.push(Dataset { header, tasks });
     }
     Ok(out)
-}
-
-/// Writes `contents` to `path` through a temporary file and a rename, so nothing half-written is
-/// ever left at `path`.
-pub fn write_atomic(
-    path: &Path,
-    contents: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> anyhow::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    {
-        let f =
-            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        let mut w = std::io::BufWriter::new(f);
-        contents(&mut w).with_context(|| format!("writing {}", tmp.display()))?;
-        w.flush()
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        w.get_ref().sync_all().ok();
-    }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
 }
 
 impl Dataset {

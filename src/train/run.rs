@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use crate::han::tasks::write_atomic;
+use crate::atomic::write_atomic;
 
 /// FNV-1a 64 of `bytes` (stable across platforms and releases, unlike `DefaultHasher`).
 pub fn stable_hash(bytes: &[u8]) -> u64 {
