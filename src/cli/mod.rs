@@ -4,24 +4,21 @@ mod agents;
 pub mod choices;
 mod eval;
 mod play;
+mod stages;
 pub mod trace;
+mod world;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
 use choices::{
     AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
 };
 
-use crate::atomic::write_atomic;
 use crate::config::Preset;
-use crate::eval::table;
-use crate::han::description::{DescKind, HanDesc};
-use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
-use crate::han::stats::world_stats;
-use crate::han::tasks::Split;
+use crate::han::source::{LoadedWorld, WorldSource, load_world};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -328,193 +325,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Play(a) => play::play(a),
         Command::Render(a) => trace::render(a),
         Command::Score(a) => trace::score_cmd(a),
-        Command::Pretrain(a) => {
-            let preset = load_preset(&a.world.preset)?;
-            let p = pipeline(&a.world, &a.run, preset)?;
-            p.pretrained()?;
-            println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
-            Ok(())
-        }
-        Command::Train(a) => {
-            let mut preset = load_preset(&a.world.preset)?;
-            let v = a.variant.apply(&mut preset)?;
-            let p = pipeline(&a.world, &a.run, preset)?;
-            let exec = p.pretrained()?;
-            let actor = p.trained(&exec, &v)?;
-            let mut ev = crate::experiment::Evaluator::new(&p, &exec);
-            let mut rows = Vec::new();
-            for s in Split::VAL {
-                for (name, decoding) in agents::LEARNED {
-                    rows.push(ev.row(
-                        name,
-                        &v,
-                        s,
-                        crate::experiment::Agent::Learned(&actor, decoding),
-                    )?);
-                }
-            }
-            println!("{}", crate::experiment::variant_name(&v));
-            print!("{}", table(&rows));
-            Ok(())
-        }
-        Command::Experiment(a) => {
-            let preset = load_preset(&a.world.preset)?;
-            use ExperimentName::*;
-            let names = match a.name {
-                All => vec![Main, Stack, Cost, Horizon],
-                n => vec![n],
-            };
-            let p = pipeline(&a.world, &a.run, preset)?;
-            let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
-            for n in names {
-                match n {
-                    Main => crate::experiment::main_experiment(&p, &out)?,
-                    Stack => crate::experiment::stack_experiment(&p, &out)?,
-                    Cost => crate::experiment::cost_experiment(&p, &out)?,
-                    Horizon | All => crate::experiment::horizon_experiment(&p, &out)?,
-                };
-                println!(
-                    "experiment {}: results in {}",
-                    choices::name(&n),
-                    out.display()
-                );
-            }
-            // The trained stages behind the tables, so that they can be re-evaluated (and
-            // checked) without retraining.
-            p.export_stages(&out.join("stages"))?;
-            Ok(())
-        }
+        Command::Pretrain(a) => stages::pretrain(a),
+        Command::Train(a) => stages::train(a),
+        Command::Experiment(a) => stages::experiment(a),
         Command::World {
             command: WorldCommand::Stats { world, csv },
-        } => {
-            let (_, w) = world.load()?;
-            let stats = world_stats(&w.world.houses);
-            println!(
-                "world {} ({} houses)",
-                w.source.name(),
-                w.world.houses.len()
-            );
-            print!("{}", stats.table());
-            if let Some(report) = w.stamp.get("report") {
-                // Matterport3D worlds: what the loader inferred and repaired.
-                println!("loader report: {}", serde_json::to_string_pretty(report)?);
-            }
-            if let Some(path) = csv {
-                write_atomic(&path, |f| {
-                    writeln!(f, "statistic,min,median,max")?;
-                    for (name, s) in stats.rows() {
-                        writeln!(f, "{name},{},{},{}", s.min, s.median, s.max)?;
-                    }
-                    Ok(())
-                })?;
-            }
-            Ok(())
-        }
+        } => world::stats(world, csv),
         Command::World {
             command: WorldCommand::Export { world, out },
-        } => {
-            let (_, w) = world.load()?;
-            export(&w, &out)
-        }
-        Command::Describe(a) => describe(a),
-        Command::Data(a) => {
-            let (preset, w) = a.world.load()?;
-            let dir = a.out.unwrap_or_else(|| {
-                PathBuf::from(format!("runs/{}-{}/data", preset.name, w.source.name()))
-            });
-            for d in datasets(&preset, &w)? {
-                let path = dir.join(format!("{}.jsonl", d.header.split.name()));
-                d.save(&path)?;
-                println!(
-                    "{:<16} {:>6} tasks  {}",
-                    d.header.split.name(),
-                    d.tasks.len(),
-                    path.display()
-                );
-            }
-            let vocab = serde_json::json!({"tokens": w.world.tokens.names, "frequent_objects": w.world.frequent, "world": w.stamp});
-            write_atomic(&dir.join("vocab.json"), |f| {
-                serde_json::to_writer_pretty(f, &vocab).map_err(std::io::Error::other)
-            })?;
-            write_atomic(&dir.join("preset.toml"), |f| {
-                f.write_all(preset.to_toml().as_bytes())
-            })?;
-            Ok(())
-        }
+        } => world::export(world, out),
+        Command::Describe(a) => world::describe(a),
+        Command::Data(a) => world::data(a),
     }
-}
-
-fn export(w: &LoadedWorld, out: &Path) -> anyhow::Result<()> {
-    let houses: Vec<serde_json::Value> = w
-        .world
-        .houses
-        .iter()
-        .map(|h| {
-            let s = &h.spec;
-            serde_json::json!({
-                "id": s.id,
-                "nodes": (0..h.len()).map(|i| serde_json::json!({"id": i, "pos": s.pos[i], "room": s.node_room[i]})).collect::<Vec<_>>(),
-                "edges": s.edges,
-                "rooms": s.rooms.iter().enumerate().map(|(i, r)| serde_json::json!({"id": i, "name": r.name})).collect::<Vec<_>>(),
-                "objects": s.objects.iter().enumerate().map(|(i, o)| serde_json::json!({"id": i, "name": o.name, "pos": o.pos})).collect::<Vec<_>>(),
-            })
-        })
-        .collect();
-    let doc = serde_json::json!({"houses": houses, "frequent_objects": w.world.frequent});
-    write_atomic(out, |f| {
-        serde_json::to_writer(f, &doc).map_err(std::io::Error::other)
-    })?;
-    println!("wrote {} houses to {}", w.world.houses.len(), out.display());
-    Ok(())
-}
-
-fn describe(a: DescribeArgs) -> anyhow::Result<()> {
-    let (_, w) = a.world.load()?;
-    let world = &w.world;
-    let house = match world.house_index(&a.house) {
-        Some(h) => h,
-        None => match a.house.parse::<u16>() {
-            Ok(i) if (i as usize) < world.houses.len() => i,
-            _ => bail!(
-                "--house {}: no such house id, and not an index below {}",
-                a.house,
-                world.houses.len()
-            ),
-        },
-    };
-    let n = world.house(house).len();
-    if a.node as usize >= n {
-        bail!(
-            "--node {}: house {} has viewpoints 0..{}",
-            a.node,
-            world.house(house).id(),
-            n
-        );
-    }
-    let kind = match (a.view, a.density) {
-        (View::State, Density::Dense) => DescKind::StateDense,
-        (View::State, Density::Sparse) => DescKind::StateSparse,
-        (View::Goal, Density::Dense) => DescKind::GoalDense,
-        (View::Goal, Density::Sparse) => DescKind::GoalSparse,
-    };
-    let mut feats = Vec::new();
-    world.features(
-        HanDesc {
-            house,
-            node: a.node,
-            kind,
-            extra: u32::MAX,
-        },
-        &mut feats,
-    );
-    let json: Vec<serde_json::Value> = feats
-        .iter()
-        .map(|f| {
-            serde_json::json!({"name": world.tokens.name(f.name), "type": format!("{:?}", f.kind), "horz": f.horz, "vert": f.vert, "dist": f.dist})
-        })
-        .collect();
-    println!("{}", serde_json::to_string_pretty(&json)?);
-    Ok(())
 }
 
 /// Loads a preset and sizes the CPU thread pool as it says.

@@ -1,0 +1,61 @@
+//! `hari pretrain`, `hari train` and `hari experiment`: the training stages and the §6 runs.
+
+use super::choices::{self, ExperimentName};
+use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, load_preset, pipeline};
+use crate::eval::table;
+use crate::experiment::{Agent, Evaluator, variant_name};
+use crate::han::tasks::Split;
+
+pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
+    let preset = load_preset(&a.world.preset)?;
+    let p = pipeline(&a.world, &a.run, preset)?;
+    p.pretrained()?;
+    println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
+    Ok(())
+}
+
+/// ψθ for one variant, then its validation table, sampled and greedy.
+pub fn train(a: TrainArgs) -> anyhow::Result<()> {
+    let mut preset = load_preset(&a.world.preset)?;
+    let v = a.variant.apply(&mut preset)?;
+    let p = pipeline(&a.world, &a.run, preset)?;
+    let exec = p.pretrained()?;
+    let actor = p.trained(&exec, &v)?;
+    let mut ev = Evaluator::new(&p, &exec);
+    let mut rows = Vec::new();
+    for s in Split::VAL {
+        for (name, decoding) in agents::LEARNED {
+            rows.push(ev.row(name, &v, s, Agent::Learned(&actor, decoding))?);
+        }
+    }
+    println!("{}", variant_name(&v));
+    print!("{}", table(&rows));
+    Ok(())
+}
+
+pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
+    use ExperimentName::*;
+    let preset = load_preset(&a.world.preset)?;
+    let names = match a.name {
+        All => vec![Main, Stack, Cost, Horizon],
+        n => vec![n],
+    };
+    let p = pipeline(&a.world, &a.run, preset)?;
+    let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
+    for n in names {
+        match n {
+            Main => crate::experiment::main_experiment(&p, &out)?,
+            Stack => crate::experiment::stack_experiment(&p, &out)?,
+            Cost => crate::experiment::cost_experiment(&p, &out)?,
+            Horizon | All => crate::experiment::horizon_experiment(&p, &out)?,
+        };
+        println!(
+            "experiment {}: results in {}",
+            choices::name(&n),
+            out.display()
+        );
+    }
+    // The trained stages behind the tables, so that they can be re-evaluated (and checked)
+    // without retraining.
+    p.export_stages(&out.join("stages"))
+}
