@@ -186,6 +186,24 @@ fn sweep(
         }
         rows.extend(mine);
     }
+    draw_sweep(out, sw, xs, (&success, &success_se), &actions)?;
+    let csv = csv_text_named(sw.name, &lines)?;
+    write_text(&out.join(sw.files[2]), &csv)?;
+    write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;
+    if !p.quiet {
+        print!("{csv}");
+    }
+    Ok(rows)
+}
+
+/// A sweep's two charts: success per split (with one standard error) and mean counts, against x.
+fn draw_sweep(
+    out: &Path,
+    sw: &Sweep,
+    xs: &[f64],
+    (success, success_se): (&[Vec<f64>], &[Vec<f64>]),
+    actions: &[Vec<f64>],
+) -> anyhow::Result<()> {
     let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
     crate::plot::lines(
         &out.join(sw.files[0]),
@@ -194,28 +212,17 @@ fn sweep(
         "success rate (%)",
         xs,
         &split_names,
-        &success,
-        Some(&success_se),
+        success,
+        Some(success_se),
     )?;
-    let names: Vec<String> = ["Cur", "Goal", "Sub", "Do"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
     crate::plot::lines(
         &out.join(sw.files[1]),
         &format!("Effect of {} on actions (validation)", sw.name),
         sw.x_label,
         "mean count per episode",
         xs,
-        &names,
-        &actions,
+        &["Cur", "Goal", "Sub", "Do"].map(String::from),
+        actions,
         None,
-    )?;
-    let csv = csv_text_named(sw.name, &lines)?;
-    write_text(&out.join(sw.files[2]), &csv)?;
-    write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;
-    if !p.quiet {
-        print!("{csv}");
-    }
-    Ok(rows)
+    )
 }

@@ -303,7 +303,8 @@ pub fn dagger_loss(
     let mut enc_goal = None;
     let mut losses: Vec<Tensor<1>> = Vec::new();
     let mut weights: Vec<f32> = Vec::new();
-    let (mut agree, mut moves) = (0usize, 0usize);
+    // (moves where the learner agreed with the oracle, moves)
+    let mut agreement = (0usize, 0usize);
     let mut sbufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
     let mut dense = Vec::new();
     for _t in 0..cfg.max_steps + cfg.max_events {
@@ -337,24 +338,23 @@ pub fn dagger_loss(
         let learner = argmax_rows(&logits);
         losses.push(action_cross_entropy_from(logits, &targets, None));
         weights.push(live.len() as f32);
-        let mut keep = Vec::with_capacity(live.len());
-        let mut goal_changed = false;
-        for (k, &i) in live.iter().enumerate() {
-            let step = Labelled {
-                target: targets[k],
-                learner: learner[k],
+        let labelled: Vec<Labelled> = targets
+            .iter()
+            .zip(&learner)
+            .map(|(&target, &learner)| Labelled {
+                target,
+                learner,
                 beta,
-            };
-            let st = eps[i].advance(cfg, world, assistant, env, step, rng);
-            if let Some(a) = st.agreed {
-                moves += 1;
-                agree += usize::from(a);
-            }
-            goal_changed |= st.goal_changed;
-            if st.live {
-                keep.push(k);
-            }
-        }
+            })
+            .collect();
+        let (keep, goal_changed) = advance_live(
+            &mut eps,
+            &live,
+            &labelled,
+            (cfg, world, assistant, env),
+            &mut agreement,
+            rng,
+        );
         if !goal_changed && !keep.is_empty() {
             enc_goal = Some(if keep.len() < live.len() {
                 eg.select(&keep)
@@ -365,8 +365,51 @@ pub fn dagger_loss(
         belief = keep_rows(new_belief, &keep, live.len(), device);
         live = keep.iter().map(|&k| live[k]).collect();
     }
+    iteration_loss(losses, &weights, agreement)
+}
+
+/// Every live episode takes its labelled step (a^β_t, or an event); returns the rows of `live`
+/// that go on and whether any top goal changed. Counts (agreed, moves) into `agreement`.
+fn advance_live(
+    eps: &mut [Episode],
+    live: &[usize],
+    labelled: &[Labelled],
+    (cfg, world, assistant, env): (&DaggerConfig, &World, &HanAssistant, &IntentionEnvConfig),
+    agreement: &mut (usize, usize),
+    rng: &mut Rng,
+) -> (Vec<usize>, bool) {
+    let mut keep = Vec::with_capacity(live.len());
+    let mut goal_changed = false;
+    for (k, &i) in live.iter().enumerate() {
+        let st = eps[i].advance(cfg, world, assistant, env, labelled[k], rng);
+        if let Some(a) = st.agreed {
+            agreement.1 += 1;
+            agreement.0 += usize::from(a);
+        }
+        goal_changed |= st.goal_changed;
+        if st.live {
+            keep.push(k);
+        }
+    }
+    (keep, goal_changed)
+}
+
+/// The iteration's loss (the per-step cross-entropies weighted by their live episodes) and its
+/// statistics.
+fn iteration_loss(
+    losses: Vec<Tensor<1>>,
+    weights: &[f32],
+    (agree, moves): (usize, usize),
+) -> (Tensor<1>, IterStats) {
+    let loss = weighted_mean(losses, weights);
+    let loss_value = loss
+        .clone()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .unwrap()[0];
     let stats = IterStats {
-        loss: 0.0,
+        loss: loss_value,
         states: weights.iter().sum::<f32>() as usize,
         agreement: if moves == 0 {
             1.0
@@ -374,20 +417,7 @@ pub fn dagger_loss(
             agree as f32 / moves as f32
         },
     };
-    let loss = weighted_mean(losses, &weights);
-    let loss_value = loss
-        .clone()
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .unwrap()[0];
-    (
-        loss,
-        IterStats {
-            loss: loss_value,
-            ..stats
-        },
-    )
+    (loss, stats)
 }
 
 /// The rows `keep` of the belief (all of it when every episode goes on or none does).
@@ -635,42 +665,7 @@ pub fn exec_success(
             }
             let inputs: Vec<ExecInput<World>> = live
                 .iter()
-                .map(|&i| {
-                    let (house, t) = chunk[i];
-                    let s = states[i];
-                    let goal_desc = if dense {
-                        HanDesc {
-                            house,
-                            node: t.goal,
-                            kind: DescKind::GoalDense,
-                            extra: 0,
-                        }
-                    } else {
-                        t.to_task(house).goal_desc
-                    };
-                    let kind = if dense {
-                        DescKind::StateDense
-                    } else {
-                        DescKind::StateSparse
-                    };
-                    ExecInput {
-                        episode: i,
-                        state_desc: HanDesc {
-                            house,
-                            node: s.node,
-                            kind,
-                            extra: 0,
-                        },
-                        goal_desc,
-                        state: s,
-                        goal: HanState {
-                            house,
-                            node: t.goal,
-                        },
-                        goal_changed: first,
-                        depth: 1,
-                    }
-                })
+                .map(|&i| alone_input(i, chunk[i], states[i], dense, first))
                 .collect();
             first = false;
             exec.step(world, &inputs, &mut rng, &mut views[..live.len()]);
@@ -693,6 +688,45 @@ pub fn exec_success(
             .count();
     }
     ok as f64 / tasks.len().max(1) as f64
+}
+
+/// π̂'s input for episode `i` of task `(house, t)` at `s`, with no assistance: dense or sparse
+/// descriptions throughout.
+fn alone_input(
+    i: usize,
+    (house, t): (u16, &HanTask),
+    s: HanState,
+    dense: bool,
+    first: bool,
+) -> ExecInput<World> {
+    let (state_kind, goal_desc) = if dense {
+        let goal = HanDesc {
+            house,
+            node: t.goal,
+            kind: DescKind::GoalDense,
+            extra: 0,
+        };
+        (DescKind::StateDense, goal)
+    } else {
+        (DescKind::StateSparse, t.to_task(house).goal_desc)
+    };
+    ExecInput {
+        episode: i,
+        state_desc: HanDesc {
+            house,
+            node: s.node,
+            kind: state_kind,
+            extra: 0,
+        },
+        goal_desc,
+        state: s,
+        goal: HanState {
+            house,
+            node: t.goal,
+        },
+        goal_changed: first,
+        depth: 1,
+    }
 }
 
 /// Everything `pretrain` needs.
