@@ -49,10 +49,12 @@ pub(super) fn csv_text_named<T: Serialize>(first: &str, rows: &[T]) -> anyhow::R
     Ok(format!("{first},{rest}\n{body}"))
 }
 
-/// One agent's (or setting's) line of the paper's tables: success per test/validation split,
-/// then the mean Cur, Goal, Sub, Do counts over the splits.
+/// A line of the paper's tables: its key (the agent in Table 1, L in Table 2; the CSV names the
+/// column), success per test/validation split, then the mean Cur, Goal, Sub, Do counts over the
+/// splits.
 #[derive(Clone, Debug, Serialize)]
-pub(super) struct PaperColumns {
+pub(super) struct PaperLine {
+    pub key: String,
     #[serde(serialize_with = "fixed::opt_dp1")]
     pub success_unseen_str: Option<f64>,
     #[serde(serialize_with = "fixed::opt_dp1")]
@@ -69,8 +71,8 @@ pub(super) struct PaperColumns {
     pub r#do: f64,
 }
 
-impl PaperColumns {
-    pub fn of(mine: &[&EvalRow]) -> Self {
+impl PaperLine {
+    pub fn of(key: impl ToString, mine: &[&EvalRow]) -> Self {
         let succ = |suffix: &str| {
             mine.iter()
                 .find(|r| r.split.ends_with(suffix))
@@ -78,7 +80,8 @@ impl PaperColumns {
         };
         let n = mine.len().max(1) as f64;
         let m = |f: fn(&EvalRow) -> f64| mine.iter().map(|r| f(r)).sum::<f64>() / n;
-        PaperColumns {
+        PaperLine {
+            key: key.to_string(),
             success_unseen_str: succ("unseen_str"),
             success_unseen_obj: succ("unseen_obj"),
             success_unseen_env: succ("unseen_env"),
@@ -90,29 +93,8 @@ impl PaperColumns {
     }
 }
 
-/// A line of Table 1 in the layout of `../shared/paper/table1_test.csv`. (The csv crate does not
-/// flatten, so the columns are spelled out.)
-#[derive(Serialize)]
-struct PaperRow<'a> {
-    agent: &'a str,
-    #[serde(serialize_with = "fixed::opt_dp1")]
-    success_unseen_str: Option<f64>,
-    #[serde(serialize_with = "fixed::opt_dp1")]
-    success_unseen_obj: Option<f64>,
-    #[serde(serialize_with = "fixed::opt_dp1")]
-    success_unseen_env: Option<f64>,
-    #[serde(serialize_with = "fixed::dp1")]
-    cur: f64,
-    #[serde(serialize_with = "fixed::dp1")]
-    goal: f64,
-    #[serde(serialize_with = "fixed::dp1")]
-    sub: f64,
-    #[serde(rename = "do", serialize_with = "fixed::dp1")]
-    r#do: f64,
-}
-
-/// Agents in first-seen order, each with its columns.
-fn per_agent(rows: &[EvalRow]) -> Vec<(&str, PaperColumns)> {
+/// One line per agent, in first-seen order.
+fn per_agent(rows: &[EvalRow]) -> Vec<PaperLine> {
     let mut agents: Vec<&str> = Vec::new();
     for r in rows {
         if !agents.contains(&r.agent.as_str()) {
@@ -123,7 +105,7 @@ fn per_agent(rows: &[EvalRow]) -> Vec<(&str, PaperColumns)> {
         .into_iter()
         .map(|a| {
             let mine: Vec<&EvalRow> = rows.iter().filter(|r| r.agent == a).collect();
-            (a, PaperColumns::of(&mine))
+            PaperLine::of(a, &mine)
         })
         .collect()
 }
@@ -131,20 +113,7 @@ fn per_agent(rows: &[EvalRow]) -> Vec<(&str, PaperColumns)> {
 /// Rows in the layout of `../shared/paper/table1_test.csv`: one line per agent, success per test
 /// split, and the mean counts averaged over the three test splits.
 pub fn paper_shape(rows: &[EvalRow]) -> String {
-    let lines: Vec<PaperRow> = per_agent(rows)
-        .into_iter()
-        .map(|(agent, c)| PaperRow {
-            agent,
-            success_unseen_str: c.success_unseen_str,
-            success_unseen_obj: c.success_unseen_obj,
-            success_unseen_env: c.success_unseen_env,
-            cur: c.cur,
-            goal: c.goal,
-            sub: c.sub,
-            r#do: c.r#do,
-        })
-        .collect();
-    csv_text(&lines).expect("in-memory CSV")
+    csv_text_named("agent", &per_agent(rows)).expect("in-memory CSV")
 }
 
 /// [`paper_shape`] as an aligned text table for the terminal.
@@ -166,7 +135,7 @@ pub fn paper_table(rows: &[EvalRow]) -> String {
         "Do",
     ]);
     let one = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x:.1}"));
-    for (agent, c) in per_agent(rows) {
+    for c in per_agent(rows) {
         let cells = [
             one(c.success_unseen_str),
             one(c.success_unseen_obj),
@@ -177,45 +146,10 @@ pub fn paper_table(rows: &[EvalRow]) -> String {
             one(Some(c.r#do)),
         ];
         out.push_str(&line([
-            agent, &cells[0], &cells[1], &cells[2], &cells[3], &cells[4], &cells[5], &cells[6],
+            &c.key, &cells[0], &cells[1], &cells[2], &cells[3], &cells[4], &cells[5], &cells[6],
         ]));
     }
     out
-}
-
-/// A line of Table 2: the stack size, then the paper's columns.
-#[derive(Serialize)]
-pub(super) struct StackRow {
-    pub stack_size: usize,
-    #[serde(serialize_with = "fixed::opt_dp1")]
-    pub success_unseen_str: Option<f64>,
-    #[serde(serialize_with = "fixed::opt_dp1")]
-    pub success_unseen_obj: Option<f64>,
-    #[serde(serialize_with = "fixed::opt_dp1")]
-    pub success_unseen_env: Option<f64>,
-    #[serde(serialize_with = "fixed::dp1")]
-    pub cur: f64,
-    #[serde(serialize_with = "fixed::dp1")]
-    pub goal: f64,
-    #[serde(serialize_with = "fixed::dp1")]
-    pub sub: f64,
-    #[serde(rename = "do", serialize_with = "fixed::dp1")]
-    pub r#do: f64,
-}
-
-impl StackRow {
-    pub fn new(stack_size: usize, c: PaperColumns) -> Self {
-        StackRow {
-            stack_size,
-            success_unseen_str: c.success_unseen_str,
-            success_unseen_obj: c.success_unseen_obj,
-            success_unseen_env: c.success_unseen_env,
-            cur: c.cur,
-            goal: c.goal,
-            sub: c.sub,
-            r#do: c.r#do,
-        }
-    }
 }
 
 /// A line of a sweep's CSV (its first column is named after the swept setting).

@@ -10,7 +10,7 @@ use crate::han::tasks::Split;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
-use super::report::{PaperColumns, StackRow, SweepRow, csv_text, csv_text_named};
+use super::report::{PaperLine, SweepRow, csv_text_named};
 use super::{Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
@@ -38,17 +38,17 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
                 Agent::Learned(&actor, Decoding::Sample),
             )?);
         }
-        table2.push(StackRow::new(
-            l,
-            PaperColumns::of(&mine.iter().collect::<Vec<_>>()),
-        ));
+        table2.push(PaperLine::of(l, &mine.iter().collect::<Vec<_>>()));
         for (k, r) in mine.iter().enumerate() {
             success[k].push(r.success);
             se[k].push(r.success_se());
         }
         rows.extend(mine);
     }
-    write_text(&out.join("table2_val_stack_size.csv"), &csv_text(&table2)?)?;
+    write_text(
+        &out.join("table2_val_stack_size.csv"),
+        &csv_text_named("stack_size", &table2)?,
+    )?;
     crate::plot::grouped_bars(
         &out.join("table2_val_stack_size.png"),
         "Table 2: success by goal-stack size L (validation, ±1 s.e.)",

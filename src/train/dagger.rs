@@ -32,7 +32,9 @@ use burn::train::{
 use rand::seq::SliceRandom;
 use rand::{Rng as _, SeedableRng};
 
-use super::learner::{Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, outcome};
+use super::learner::{
+    Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
+};
 use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
 use crate::agents::learned::LearnedExec;
 use crate::framework::{
@@ -905,25 +907,15 @@ impl SupervisedLearningStrategy<ExecutionModel> for DaggerStrategy {
     fn fit(
         &self,
         c: TrainingComponents<ExecutionModel>,
-        mut learner: Learner<ExecutionModel>,
+        learner: Learner<ExecutionModel>,
         _: TrainLoader<ExecutionModel>,
         _: ValidLoader<ExecutionModel>,
         _: usize,
     ) -> (ExecutionModel, Processor) {
-        let mut processor = c.event_processor;
-        let mut ckpt = Checkpointing {
-            checkpointer: c
-                .checkpointer
-                .expect("the stage configures its checkpointer"),
-            store: c.event_store,
-            number: self.launch.progress.checkpoint.unwrap_or(0),
-        };
-        let run = self.iterations(&mut learner, &mut processor, &mut ckpt, &c.interrupter);
-        if let Err(e) = run {
-            *self.error.lock().unwrap() = Some(e);
-        }
-        self.bar.finish_and_clear();
-        (learner.model(), processor)
+        let last = self.launch.progress.checkpoint;
+        fit_stage(c, learner, last, &self.error, &self.bar, |l, p, ck, i| {
+            self.iterations(l, p, ck, i)
+        })
     }
 }
 

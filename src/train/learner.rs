@@ -320,6 +320,37 @@ pub fn checkpoint_dir(run: &Path) -> PathBuf {
 }
 
 /// The checkpoint bookkeeping of a stage inside its strategy.
+/// The body of both stages' `SupervisedLearningStrategy::fit`: their checkpointing state from the
+/// components, the stage's iterations, an error kept for the caller (burn-train's `fit` cannot
+/// return one), the progress bar cleared.
+pub fn fit_stage<M: LearnerModel>(
+    c: burn::train::TrainingComponents<M>,
+    mut learner: Learner<M>,
+    last_checkpoint: Option<usize>,
+    error: &Mutex<Option<anyhow::Error>>,
+    bar: &indicatif::ProgressBar,
+    iterations: impl FnOnce(
+        &mut Learner<M>,
+        &mut SupervisedTrainingEventProcessor<M>,
+        &mut Checkpointing<M>,
+        &Interrupter,
+    ) -> anyhow::Result<()>,
+) -> (M, SupervisedTrainingEventProcessor<M>) {
+    let mut processor = c.event_processor;
+    let mut ckpt = Checkpointing {
+        checkpointer: c
+            .checkpointer
+            .expect("the stage configures its checkpointer"),
+        store: c.event_store,
+        number: last_checkpoint.unwrap_or(0),
+    };
+    if let Err(e) = iterations(&mut learner, &mut processor, &mut ckpt, &c.interrupter) {
+        *error.lock().unwrap() = Some(e);
+    }
+    bar.finish_and_clear();
+    (learner.model(), processor)
+}
+
 pub struct Checkpointing<M: LearnerModel> {
     pub checkpointer: LearningCheckpointer<M>,
     pub store: Arc<EventStoreClient>,
