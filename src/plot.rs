@@ -8,6 +8,7 @@ use std::sync::Once;
 
 use anyhow::Context;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -97,6 +98,22 @@ fn error_bar(x: f64, y: f64, e: f64, cap: f64, color: RGBColor) -> [PathElement<
     ]
 }
 
+/// A chart of both kinds: f64 on both axes.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The series legend, upper right, on a translucent box.
+fn legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, path: &Path) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(draw_err(path))
+}
+
 /// Grouped bars: one group per `groups` entry, one bar per series (`values[series][group]`),
 /// with error bars ±`errs[series][group]` when given.
 pub fn grouped_bars(
@@ -159,15 +176,7 @@ pub fn grouped_bars(
                     .map_err(draw_err(path))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(draw_err(path))?;
-        Ok(())
+        legend(&mut chart, path)
     })
 }
 
@@ -239,14 +248,6 @@ pub fn lines(
                     .map_err(draw_err(path))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(draw_err(path))?;
-        Ok(())
+        legend(&mut chart, path)
     })
 }
