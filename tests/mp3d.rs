@@ -307,3 +307,31 @@ fn viewpoints_without_sightings_load_and_get_a_label() {
     );
     assert!(report.smoothing_filled + report.defaulted >= 1);
 }
+
+/// The world stamp (which names every stage's run directory) depends on the files, not on the
+/// folder they were read from: the committed mp3d-public stages are reusable from any copy.
+#[test]
+fn the_world_stamp_does_not_depend_on_the_folder() {
+    let Some(dir) = data_dir() else { return };
+    let copy = tempfile::tempdir().unwrap();
+    let mut stack = vec![(dir.clone(), copy.path().to_path_buf())];
+    while let Some((from, to)) = stack.pop() {
+        std::fs::create_dir_all(&to).unwrap();
+        for e in std::fs::read_dir(&from).unwrap() {
+            let e = e.unwrap();
+            if e.file_type().unwrap().is_dir() {
+                stack.push((e.path(), to.join(e.file_name())));
+            } else {
+                std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+            }
+        }
+    }
+    let preset = hari::config::Preset::load("tiny").unwrap();
+    let stamp = |d: &Path| {
+        let source = hari::han::source::WorldSource::Mp3dPublic(d.to_path_buf());
+        hari::han::source::load_world(&preset, &source)
+            .unwrap()
+            .stamp
+    };
+    assert_eq!(stamp(&dir), stamp(copy.path()));
+}

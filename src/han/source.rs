@@ -136,7 +136,9 @@ pub fn load_world<'a>(
                 val_env: own(&picked[2]),
                 test_env: own(&picked[3]),
             };
-            let stamp = serde_json::json!({"source": source.name(), "dir": dir.display().to_string(), "houses": scans, "report": report});
+            // Not the folder's path: the same files elsewhere are the same world (its stages reusable).
+            let stamp =
+                serde_json::json!({"source": source.name(), "houses": scans, "report": report});
             Ok(LoadedWorld {
                 world,
                 partition,
