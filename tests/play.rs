@@ -73,21 +73,27 @@ fn call(
     tab: Option<&str>,
     body: Option<&str>,
 ) -> (u16, Value) {
-    let mut rq = ureq::request(method, &format!("{}{path}", s.url));
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .build()
+        .into();
+    let mut rq = ureq::http::Request::builder()
+        .method(method)
+        .uri(format!("{}{path}", s.url));
     if let Some(t) = tab {
-        rq = rq.set("X-Hari-Tab", t);
+        rq = rq.header("X-Hari-Tab", t);
     }
     let res = match body {
-        Some(b) => rq.set("Content-Type", "application/json").send_string(b),
-        None => rq.call(),
+        Some(b) => agent.run(
+            rq.header("Content-Type", "application/json")
+                .body(b.to_string())
+                .unwrap(),
+        ),
+        None => agent.run(rq.body(()).unwrap()),
     };
-    let r = match res {
-        Ok(r) => r,
-        Err(ureq::Error::Status(_, r)) => r,
-        Err(e) => panic!("{method} {path}: {e}"),
-    };
-    let status = r.status();
-    (status, r.into_json().unwrap_or(Value::Null))
+    let mut r = res.unwrap_or_else(|e| panic!("{method} {path}: {e}"));
+    let status = r.status().as_u16();
+    (status, r.body_mut().read_json().unwrap_or(Value::Null))
 }
 
 fn error_of(v: &Value) -> &str {
@@ -143,11 +149,8 @@ fn the_api_refuses_bad_input_with_clear_messages() {
     let (st, info) = call(&s, "GET", "/api/info", None, None);
     assert_eq!(st, 200);
     assert_eq!(info["splits"].as_array().unwrap().len(), 6, "{info}");
-    let (st, page) = (
-        ureq::get(&format!("{}/", s.url)).call().unwrap().status(),
-        (),
-    );
-    assert_eq!((st, page), (200, ()));
+    let page = ureq::get(&format!("{}/", s.url)).call().unwrap();
+    assert_eq!(page.status().as_u16(), 200);
 
     let post = |body: &str| call(&s, "POST", "/api/episodes", None, Some(body));
     let (st, v) = post("{not json");
