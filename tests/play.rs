@@ -1,7 +1,8 @@
 //! `hari play`: the person-in-the-loop episode driver and its HTTP API, run as a real server
 //! process on 127.0.0.1 (the page itself is driven in a browser by tests/play_browser.rs).
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
@@ -52,14 +53,7 @@ fn spawn(log: &Path) -> Server {
         .stderr(Stdio::inherit())
         .spawn()
         .expect("hari play starts");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .unwrap_or_else(|| panic!("no address in {line:?}"))
+    let url = common::serving_url(&mut child)
         .trim_end_matches('/')
         .to_string();
     Server { child, url }

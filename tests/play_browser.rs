@@ -4,6 +4,8 @@
 //!
 //! Needs `bash tests/browser/install.sh` once (README "Set-up"); `.ci/run` runs it.
 
+mod common;
+
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -63,15 +65,7 @@ fn serve(dir: &Path, port: u16) -> (Child, String) {
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .unwrap_or_else(|| panic!("no address in {line:?}"))
-        .to_string();
+    let url = common::serving_url(&mut server);
     (server, url)
 }
 

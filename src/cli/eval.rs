@@ -144,43 +144,32 @@ impl<'a> Runner<'a> {
         let record = a.trace.is_some() || a.render.is_some();
         // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
         let mut rng = split_rng(preset.seed, d.header.split);
-        let results = match &mut self.exec {
-            Executor::Learned(exec) => {
-                let mut policy: Box<dyn IntentionPolicy> =
-                    match (learned_decoding(name), self.learned) {
+        // ψθ reads the learned π̂'s outputs; every other ψ runs on whichever executor there is.
+        let (mut policy, exec): (Box<dyn IntentionPolicy>, &mut dyn ExecutionPolicy<World>) =
+            match &mut self.exec {
+                Executor::Learned(exec) => {
+                    let psi = match (learned_decoding(name), self.learned) {
                         (Some(decoding), Some(l)) => {
                             Box::new(l.policy(exec, decoding).context("ψθ was loaded with π̂")?)
+                                as Box<dyn IntentionPolicy>
                         }
                         _ => make_agent(name, preset)?,
                     };
-                let (world, assistant) = (self.world, &self.assistant);
-                run_agent(
-                    world,
-                    assistant,
-                    &preset.env,
-                    &tasks,
-                    exec,
-                    &mut *policy,
-                    &mut rng,
-                    preset.eval_batch,
-                    record,
-                )
-            }
-            Executor::Privileged(exec) => {
-                let mut policy = make_agent(name, preset)?;
-                run_agent(
-                    self.world,
-                    &self.assistant,
-                    &preset.env,
-                    &tasks,
-                    exec,
-                    &mut *policy,
-                    &mut rng,
-                    preset.eval_batch,
-                    record,
-                )
-            }
-        };
+                    (psi, &mut **exec)
+                }
+                Executor::Privileged(exec) => (make_agent(name, preset)?, &mut **exec),
+            };
+        let results = run_agent(
+            self.world,
+            &self.assistant,
+            &preset.env,
+            &tasks,
+            exec,
+            &mut *policy,
+            &mut rng,
+            preset.eval_batch,
+            record,
+        );
         if record {
             let eps = trace_episodes(name, d, &results, &preset.env, preset.l_max);
             write_trace(&mut self.trace, &eps)?;

@@ -88,6 +88,48 @@ pub struct EpisodeResult<E: ExecutionEnv> {
     pub steps: Vec<StepRecord<E>>,
 }
 
+impl<E: ExecutionEnv> StepRecord<E> {
+    /// The record of the step `ep` just took from `state`, its goals then being `stack`.
+    pub fn after(
+        ep: &IntentionEpisode<E>,
+        state: E::State,
+        stack: Vec<E::State>,
+        outcome: StepOutcome,
+    ) -> Self {
+        StepRecord {
+            t: ep.t - 1,
+            state,
+            next_state: ep.state,
+            stack,
+            next_stack: ep.stack.entries().iter().map(|g| g.goal).collect(),
+            outcome,
+        }
+    }
+}
+
+impl<E: ExecutionEnv> EpisodeResult<E> {
+    /// The result of `ep`, which has just ended with `end`; `totals` = (Σ c̄_t, Σ c̃_t).
+    pub fn of(
+        env: &E,
+        ep: &IntentionEpisode<E>,
+        end: EpisodeEnd,
+        totals: (f32, f32),
+        steps: Vec<StepRecord<E>>,
+    ) -> Self {
+        let task_error = env.task_error(ep.state, ep.main_goal);
+        EpisodeResult {
+            end,
+            final_state: ep.state,
+            task_error,
+            success: task_error == 0.0,
+            counts: ep.counts,
+            total_cost: totals.0,
+            total_shaped_cost: totals.1,
+            steps,
+        }
+    }
+}
+
 /// Reusable buffers for [`rollout`], so that repeated rollouts do not allocate per step.
 pub struct Rollout<E: ExecutionEnv> {
     pub episodes: Vec<IntentionEpisode<E>>,
@@ -192,27 +234,11 @@ impl<E: ExecutionEnv> Rollout<E> {
                 totals[i].0 += out.cost;
                 totals[i].1 += out.shaped_cost;
                 if let Some((state, stack)) = before {
-                    steps[i].push(StepRecord {
-                        t: ep.t - 1,
-                        state,
-                        next_state: ep.state,
-                        stack,
-                        next_stack: ep.stack.entries().iter().map(|g| g.goal).collect(),
-                        outcome: out,
-                    });
+                    steps[i].push(StepRecord::after(ep, state, stack, out));
                 }
                 if let Some(end) = out.end {
-                    let task_error = env.task_error(ep.state, ep.main_goal);
-                    results[i] = Some(EpisodeResult {
-                        end,
-                        final_state: ep.state,
-                        task_error,
-                        success: task_error == 0.0,
-                        counts: ep.counts,
-                        total_cost: totals[i].0,
-                        total_shaped_cost: totals[i].1,
-                        steps: std::mem::take(&mut steps[i]),
-                    });
+                    let recorded = std::mem::take(&mut steps[i]);
+                    results[i] = Some(EpisodeResult::of(env, ep, end, totals[i], recorded));
                 }
             }
             let episodes = &self.episodes;

@@ -237,27 +237,10 @@ impl PlayEpisode {
         let out = ep.step(world, assistant, &self.cfg, asked, a_do, &mut self.rng);
         self.totals.0 += out.cost;
         self.totals.1 += out.shaped_cost;
-        self.steps.push(StepRecord {
-            t: ep.t - 1,
-            state,
-            next_state: ep.state,
-            stack,
-            next_stack: ep.stack.entries().iter().map(|g| g.goal).collect(),
-            outcome: out,
-        });
+        self.steps.push(StepRecord::after(ep, state, stack, out));
         if let Some(end) = out.end {
-            let task_error =
-                crate::framework::ExecutionEnv::task_error(world, ep.state, ep.main_goal);
-            self.result = Some(EpisodeResult {
-                end,
-                final_state: ep.state,
-                task_error,
-                success: task_error == 0.0,
-                counts: ep.counts,
-                total_cost: self.totals.0,
-                total_shaped_cost: self.totals.1,
-                steps: self.steps.clone(),
-            });
+            let steps = self.steps.clone();
+            self.result = Some(EpisodeResult::of(world, ep, end, self.totals, steps));
         }
     }
 
