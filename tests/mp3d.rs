@@ -2,28 +2,13 @@
 //! public reconstruction on the real files of `../shared/data/mp3d` (required when `CI=true`),
 //! and clear errors or counted repairs for malformed input.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+mod common;
+
+use common::data_dir;
 use hari::han::mp3d::*;
 use hari::han::world::World;
-
-/// The real public data, if present; with `CI=true` its absence is a failure, not a skip.
-fn data_dir() -> Option<PathBuf> {
-    let candidates = [
-        std::env::var_os("HARI_MP3D_DIR").map(PathBuf::from),
-        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mp3d")),
-    ];
-    let found = candidates
-        .into_iter()
-        .flatten()
-        .find(|p| p.join("connectivity").is_dir() && p.join("objects").is_dir());
-    if found.is_none() && std::env::var("CI").as_deref() == Ok("true") {
-        panic!(
-            "CI=true but the Matterport3D public data is missing: set HARI_MP3D_DIR or provide ../shared/data/mp3d"
-        );
-    }
-    found
-}
 
 fn pose(x: f64, y: f64, z: f64) -> Vec<f64> {
     vec![

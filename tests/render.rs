@@ -2,7 +2,11 @@
 //! (eval's rows from a trace) and their errors. Traces come from `hari eval` with the oracle or
 //! noisy-oracle executor and rule agents, so nothing is trained.
 
+mod common;
+
 use std::path::{Path, PathBuf};
+
+use common::data_dir;
 
 use clap::Parser;
 use hari::cli::{Cli, run};
@@ -357,22 +361,6 @@ fn eval_render_draws_the_first_episodes_of_each_split() {
     }
     let (w, h, _) = read_png(&pics.join(&names[0]));
     assert_eq!((w, h), CANVAS);
-}
-
-/// The real public data, if present; with `CI=true` its absence is a failure, not a skip.
-fn data_dir() -> Option<PathBuf> {
-    let candidates = [
-        std::env::var_os("HARI_MP3D_DIR").map(PathBuf::from),
-        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mp3d")),
-    ];
-    let found = candidates
-        .into_iter()
-        .flatten()
-        .find(|p| p.join("connectivity").is_dir() && p.join("objects").is_dir());
-    if found.is_none() && std::env::var("CI").as_deref() == Ok("true") {
-        panic!("CI=true but the Matterport3D public data is missing: set HARI_MP3D_DIR");
-    }
-    found
 }
 
 #[test]
