@@ -1,20 +1,33 @@
-//! Training throughput at the `paper` model sizes on this machine's CPU (batch 32):
-//! DAgger update samples/s (one sample = one labelled (state, oracle action) pair), A2C
-//! environment steps/s including π̂ inference and the ψθ/V_φ update, and peak memory.
+//! Training throughput on this machine's CPU (default: `paper` model sizes, batch 32): DAgger
+//! update samples/s (one sample = one labelled (state, oracle action) pair), the same updates'
+//! tensor work replayed in burn and in PyTorch (the reference), A2C environment steps/s
+//! including π̂ inference and the ψθ/V_φ update, and peak memory.
 //!
-//! Usage: `cargo bench --bench training [-- PRESET [ITERS]]` (default `paper`, 3 iterations of
-//! each; the first of each is warm-up and is not counted).
+//! Usage: `cargo bench --bench training [-- PRESET [ITERS [THREADS]]]` (default `paper`, 3
+//! iterations of each, the first a warm-up that is not counted; THREADS sizes burn-flex's pool
+//! and PyTorch's, default 0 = one per core).
+//!
+//! The PyTorch reference: the timed DAgger iterations are recorded
+//! ([`hari::train::replay::DaggerTrace`]), replayed by burn without the rollout, and written as
+//! JSON for `benches/torch_dagger.py`, which runs the same π̂ on the same shapes in PyTorch
+//! (`python3` with `torch`; skipped with a note when it is missing).
 
+use std::path::Path;
+use std::process::Command;
 use std::time::Instant;
 
-use burn::optim::AdamConfig;
+use burn::module::Module as _;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::Device;
 use hari::config::Preset;
 use hari::experiment::{Pipeline, Variant};
 use hari::han::source::WorldSource;
 use hari::han::tasks::Split;
-use hari::model::BackendKind;
+use hari::model::features::EXTRA_ROWS;
+use hari::model::{BackendKind, ExecutionModel};
 use hari::train::a2c::{A2cStats, ActorCritic, Exec, TrainSpec, a2c_step};
-use hari::train::dagger::dagger_step;
+use hari::train::dagger::dagger_loss;
+use hari::train::replay::{DaggerTrace, ReplayFile, replay_loss};
 use rand::{Rng as _, SeedableRng};
 
 fn peak_rss_mib() -> f64 {
@@ -34,6 +47,8 @@ fn main() {
         .collect();
     let preset_name = args.first().cloned().unwrap_or_else(|| "paper".into());
     let iters: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3).max(2);
+    let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
+    hari::model::backend::set_cpu_threads(threads);
     let mut preset = Preset::load(&preset_name).unwrap();
     // The world and datasets only need to exist; the smallest procedural world is enough.
     preset.data = Preset::load("tiny").unwrap().data;
@@ -62,14 +77,15 @@ fn main() {
     let dcfg = p.preset.dagger.clone();
     let assistant = hari::han::assistant::HanAssistant::new(p.preset.l_max).unwrap();
     let (mut samples, mut secs) = (0usize, 0.0f64);
+    let mut traces = Vec::new();
     for i in 0..iters {
         let batch: Vec<_> = (0..dcfg.batch_size)
             .map(|_| pre[rng.random_range(0..pre.len())])
             .collect();
+        let mut trace = DaggerTrace::default();
         let t = Instant::now();
-        let (m, s) = dagger_step(
-            model,
-            &mut optim,
+        let (loss, s) = dagger_loss(
+            &model,
             &dcfg,
             world,
             &assistant,
@@ -78,16 +94,19 @@ fn main() {
             0.5,
             &ad,
             &mut rng,
+            Some(&mut trace),
         );
-        model = m;
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(dcfg.learning_rate, model, grads);
         if i > 0 {
             samples += s.states;
             secs += t.elapsed().as_secs_f64();
+            traces.push(trace);
         }
     }
     let dagger_rate = samples as f64 / secs;
     println!(
-        "dagger[{preset_name}]: hidden {} × {} layers, batch {}: {:.2} s/update, {:.1} samples/s; projected {} updates: {:.1} h",
+        "dagger[{preset_name}]: hidden {} × {} layers, batch {}: {:.3} s/update, {:.1} samples/s; projected {} updates: {:.1} h",
         cfg.hidden,
         cfg.layers,
         dcfg.batch_size,
@@ -96,8 +115,30 @@ fn main() {
         dcfg.iterations,
         secs / (iters - 1) as f64 * dcfg.iterations as f64 / 3600.0
     );
+    let (model, burn_replay) = replay_in_burn(model, &traces, dcfg.learning_rate, &ad);
+    let file = ReplayFile {
+        model: &cfg,
+        embedding_rows: cfg.vocab_size + EXTRA_ROWS,
+        learning_rate: dcfg.learning_rate,
+        iterations: &traces,
+    };
+    let states: usize = traces.iter().map(DaggerTrace::states).sum();
+    println!(
+        "dagger replay (tensor work only, same shapes), burn-flex: {:.3} s/update, {:.1} states/s",
+        burn_replay,
+        states as f64 / (burn_replay * traces.len() as f64)
+    );
+    match torch_reference(&file, threads) {
+        Ok((line, torch_s)) => println!(
+            "dagger replay, PyTorch reference: {line}\n  → burn-flex / PyTorch speed: {:.2}× (PyTorch {:.3} s, burn {:.3} s per update)",
+            torch_s / burn_replay,
+            torch_s,
+            burn_replay
+        ),
+        Err(why) => println!("dagger replay, PyTorch reference: skipped ({why})"),
+    }
 
-    let exec_model = burn::module::Module::valid(&model);
+    let exec_model = model.valid();
     let v = Variant::of(&p.preset);
     let spec = TrainSpec {
         world,
@@ -148,4 +189,60 @@ fn main() {
         per * total_it as f64 / 3600.0
     );
     println!("peak memory: {:.0} MiB", peak_rss_mib());
+}
+
+/// Burn's replay of the recorded iterations: the median seconds of one update (loss, backward,
+/// Adam step) over three passes.
+fn replay_in_burn(
+    mut model: ExecutionModel,
+    traces: &[DaggerTrace],
+    lr: f64,
+    ad: &Device,
+) -> (ExecutionModel, f64) {
+    let mut optim = AdamConfig::new().init();
+    let mut times = Vec::new();
+    for pass in 0..4 {
+        for trace in traces {
+            let t = Instant::now();
+            let loss = replay_loss(&model, trace, ad);
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(lr, model, grads);
+            if pass > 0 {
+                times.push(t.elapsed().as_secs_f64());
+            }
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    (model, times[times.len() / 2])
+}
+
+/// Runs `benches/torch_dagger.py` on the recorded iterations; its line and median s/update.
+fn torch_reference(file: &ReplayFile, threads: usize) -> Result<(String, f64), String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/torch_dagger.py");
+    let json = std::env::temp_dir().join("hari-bench-dagger-trace.json");
+    std::fs::write(&json, serde_json::to_vec(file).map_err(|e| e.to_string())?)
+        .map_err(|e| format!("writing {}: {e}", json.display()))?;
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&json)
+        .arg(threads.to_string())
+        .arg("3")
+        .output()
+        .map_err(|e| format!("python3 not runnable: {e}"))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or("").to_string();
+        return Err(format!(
+            "{} failed: {last}; `pip install torch` for the reference",
+            script.display()
+        ));
+    }
+    let line = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    let secs = line
+        .split_whitespace()
+        .zip(line.split_whitespace().skip(1))
+        .find(|(_, unit)| *unit == "s/update")
+        .and_then(|(v, _)| v.parse().ok())
+        .ok_or_else(|| format!("unexpected output {line:?}"))?;
+    Ok((line, secs))
 }

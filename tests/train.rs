@@ -16,9 +16,10 @@ use hari::han::tasks::{HanTask, Split};
 use hari::model::{BackendKind, ExecutionModelConfig};
 use hari::train::a2c::{Exec, TrainSpec, cost_to_go, train};
 use hari::train::dagger::{
-    DaggerConfig, GoalVariant, PretrainSpec, dagger_step, drop_features, goal_features,
-    goal_variant, oracle_index, pretrain,
+    DaggerConfig, GoalVariant, PretrainSpec, dagger_loss, dagger_step, drop_features,
+    goal_features, goal_variant, oracle_index, pretrain,
 };
+use hari::train::replay::{DaggerTrace, replay_loss};
 use hari::train::run::RunDir;
 use rand::SeedableRng;
 
@@ -262,6 +263,42 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         after >= 0.6 && after > before + 0.5,
         "untrained {before:.2} → trained {after:.2}"
     );
+}
+
+#[test]
+fn a_recorded_dagger_iteration_replays_to_the_same_loss() {
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let ad = BackendKind::Ndarray.device().autodiff();
+    ad.seed(5);
+    let model = small_exec(w.tokens.len()).init(&ad);
+    // β = 0.5 and events: episodes end at different steps and goals change mid-rollout, so the
+    // replay must follow the rollout's kept rows and goal re-encodings.
+    let cfg = DaggerConfig::new().with_max_events(3);
+    let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(12).collect();
+    let mut trace = DaggerTrace::default();
+    let (loss, stats) = dagger_loss(
+        &model,
+        &cfg,
+        w,
+        &HanAssistant::new(3).unwrap(),
+        &p.preset.env,
+        &batch,
+        0.5,
+        &ad,
+        &mut Rng::seed_from_u64(11),
+        Some(&mut trace),
+    );
+    assert_eq!(trace.states(), stats.states);
+    assert!(trace.steps.iter().any(|s| s.keep.len() < s.targets.len()));
+    assert!(trace.steps.iter().skip(1).any(|s| s.goal.is_some()));
+    let json = serde_json::to_string(&trace).unwrap();
+    let back: DaggerTrace = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, trace);
+    let value = |t: burn::tensor::Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap()[0];
+    let (a, b) = (value(loss), value(replay_loss(&model, &back, &ad)));
+    assert_eq!(a, b, "rollout loss {a} against replayed {b}");
 }
 
 #[test]
@@ -749,4 +786,65 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     p.reuse_only = true;
     let e = p.pretrained().unwrap_err().to_string();
     assert!(e.contains("--reuse-only") && e.contains("pretrain"), "{e}");
+}
+
+/// `hari experiment --jobs 2` trains an experiment's ψθ stages in child processes side by side
+/// and gives the same stages and tables as `--jobs 1` (one after another, in one process).
+#[test]
+fn experiment_jobs_train_the_same_stages_side_by_side() {
+    let root = tempfile::tempdir().unwrap();
+    let run = |jobs: &str| {
+        let (runs, out) = (
+            root.path().join(format!("runs{jobs}")),
+            root.path().join(format!("out{jobs}")),
+        );
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hari"))
+            .args([
+                "experiment",
+                "stack",
+                "--preset",
+                "tiny",
+                "--retrain",
+                "--jobs",
+                jobs,
+            ])
+            .arg("--runs")
+            .arg(&runs)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "--jobs {jobs}: {err}");
+        (out.join("tiny"), err)
+    };
+    let (one, _) = run("1");
+    let (two, log) = run("2");
+    assert!(
+        log.contains("training 3 ψθ stages, 2 side by side"),
+        "{log}"
+    );
+    let read = |p: std::path::PathBuf| {
+        std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    };
+    for f in [
+        "table2_val_stack_size.csv",
+        "table2_val_stack_size_long.csv",
+    ] {
+        assert_eq!(read(one.join(f)), read(two.join(f)), "{f}");
+    }
+    let stages: Vec<_> = std::fs::read_dir(one.join("stages"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(stages.len(), 4, "π̂ and three ψθ: {stages:?}");
+    for s in stages {
+        let m = std::path::Path::new(&s).join("metrics.csv");
+        assert_eq!(
+            read(one.join("stages").join(&m)),
+            read(two.join("stages").join(&m)),
+            "{}",
+            m.display()
+        );
+    }
 }

@@ -4,6 +4,7 @@ mod agents;
 pub mod choices;
 mod eval;
 mod play;
+mod side_by_side;
 mod stages;
 pub mod trace;
 mod world;
@@ -83,6 +84,10 @@ pub struct RunArgs {
     /// Never train: fail, naming the stage, when one is neither in `--runs` nor in the stages.
     #[arg(long, conflicts_with = "retrain")]
     pub reuse_only: bool,
+    /// CPU threads of the flex backend, overriding the preset's `threads` (0 = one per core).
+    /// Changes speed, never numbers.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -140,6 +145,9 @@ pub struct TrainArgs {
     pub run: RunArgs,
     #[command(flatten)]
     pub variant: VariantArgs,
+    /// Train (or find) the stage and print its run directory, without the validation table.
+    #[arg(long)]
+    pub no_table: bool,
 }
 
 #[derive(Args, Debug)]
@@ -154,6 +162,11 @@ pub struct ExperimentArgs {
     /// Folder for tables and figures (a subfolder per preset).
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// ψθ stages trained side by side, each by its own `hari train` process, once π̂ is
+    /// pre-trained (on every core); 0 = one per core, 1 = one after another in this process.
+    /// Every stage's numbers are the same either way.
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
 }
 
 fn pipeline(
@@ -204,7 +217,7 @@ impl WorldArgs {
     }
 
     fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
-        let preset = load_preset(&self.preset)?;
+        let preset = load_preset(&self.preset, None)?;
         let source = self.source()?;
         let world = load_world(&preset, &source)?;
         Ok((preset, world))
@@ -339,9 +352,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// Loads a preset and sizes the CPU thread pool as it says.
-fn load_preset(name: &str) -> anyhow::Result<Preset> {
+/// Loads a preset and sizes the CPU thread pool as it says, or as `threads` overrides.
+fn load_preset(name: &str, threads: Option<usize>) -> anyhow::Result<Preset> {
     let preset = Preset::load(name)?;
-    crate::model::backend::set_cpu_threads(preset.threads);
+    crate::model::backend::set_cpu_threads(threads.unwrap_or(preset.threads));
     Ok(preset)
 }

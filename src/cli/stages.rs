@@ -1,26 +1,30 @@
 //! `hari pretrain`, `hari train` and `hari experiment`: the training stages and the §6 runs.
 
 use super::choices::{self, ExperimentName};
-use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, load_preset, pipeline};
+use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, load_preset, pipeline, side_by_side};
 use crate::eval::table;
-use crate::experiment::{Agent, Evaluator, variant_name};
+use crate::experiment::{Agent, Evaluator, Study, variant_name};
 use crate::han::tasks::Split;
 
 pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
-    let preset = load_preset(&a.world.preset)?;
+    let preset = load_preset(&a.world.preset, a.run.threads)?;
     let p = pipeline(&a.world, &a.run, preset)?;
     p.pretrained()?;
     println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
     Ok(())
 }
 
-/// ψθ for one variant, then its validation table, sampled and greedy.
+/// ψθ for one variant, then (unless `--no-table`) its validation table, sampled and greedy.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
-    let mut preset = load_preset(&a.world.preset)?;
+    let mut preset = load_preset(&a.world.preset, a.run.threads)?;
     let v = a.variant.apply(&mut preset)?;
     let p = pipeline(&a.world, &a.run, preset)?;
     let exec = p.pretrained()?;
     let actor = p.trained(&exec, &v)?;
+    if a.no_table {
+        println!("ψθ ready: {}", p.train_dir(&v)?.path.display());
+        return Ok(());
+    }
     let mut ev = Evaluator::new(&p, &exec);
     let mut rows = Vec::new();
     for s in Split::VAL {
@@ -35,13 +39,21 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
 
 pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     use ExperimentName::*;
-    let preset = load_preset(&a.world.preset)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = if a.jobs == 0 { cores } else { a.jobs };
+    // Side by side, π̂ (trained first, alone) and the evaluation get every core.
+    let threads = a.run.threads.or((jobs > 1).then_some(0));
+    let preset = load_preset(&a.world.preset, threads)?;
     let names = match a.name {
         All => vec![Main, Stack, Cost, Horizon],
         n => vec![n],
     };
     let p = pipeline(&a.world, &a.run, preset)?;
     let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
+    if jobs > 1 && !p.reuse_only {
+        let studies: Vec<Study> = names.iter().map(study).collect();
+        side_by_side::train(&a, &p, &studies, jobs, (cores / jobs).max(1))?;
+    }
     for n in names {
         match n {
             Main => crate::experiment::main_experiment(&p, &out)?,
@@ -58,4 +70,13 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     // The trained stages behind the tables, so that they can be re-evaluated (and checked)
     // without retraining.
     p.export_stages(&out.join("stages"))
+}
+
+fn study(n: &ExperimentName) -> Study {
+    match n {
+        ExperimentName::Main => Study::Main,
+        ExperimentName::Stack => Study::Stack,
+        ExperimentName::Cost => Study::Cost,
+        ExperimentName::Horizon | ExperimentName::All => Study::Horizon,
+    }
 }

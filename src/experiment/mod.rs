@@ -66,6 +66,76 @@ impl Variant {
     }
 }
 
+/// The experiments of §6, by the ψθ variants they train.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Study {
+    /// Table 1 and Figure 2.
+    Main,
+    /// Table 2.
+    Stack,
+    /// Figure 3.
+    Cost,
+    /// The time limits.
+    Horizon,
+}
+
+impl Study {
+    /// The ψθ variants this experiment trains, in its order, each with its x value where it is
+    /// a sweep (L, the cost, H). The one list the experiments iterate over and `--jobs` trains
+    /// side by side beforehand.
+    pub fn variants(self, preset: &Preset) -> Vec<(f64, Variant)> {
+        let base = Variant::of(preset);
+        match self {
+            Study::Main => vec![
+                (0.0, base.clone()),
+                (
+                    0.0,
+                    Variant {
+                        uncooperative: true,
+                        ..base.clone()
+                    },
+                ),
+                (
+                    0.0,
+                    Variant {
+                        skyline: true,
+                        ..base
+                    },
+                ),
+            ],
+            Study::Stack => (1..=3)
+                .map(|l| {
+                    let v = Variant {
+                        stack_size: l,
+                        ..base.clone()
+                    };
+                    (l as f64, v)
+                })
+                .collect(),
+            Study::Cost => COSTS
+                .iter()
+                .map(|&c| {
+                    let v = Variant {
+                        costs: Costs::uniform(c as f32),
+                        ..base.clone()
+                    };
+                    (c, v)
+                })
+                .collect(),
+            Study::Horizon => HORIZONS
+                .iter()
+                .map(|&h| {
+                    let v = Variant {
+                        horizon: h,
+                        ..base.clone()
+                    };
+                    (h as f64, v)
+                })
+                .collect(),
+        }
+    }
+}
+
 pub fn variant_name(v: &Variant) -> String {
     let mut s = format!("L={} H={} cost={:?}", v.stack_size, v.horizon, v.costs);
     if v.uncooperative {

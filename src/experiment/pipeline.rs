@@ -189,12 +189,8 @@ impl Pipeline {
         .with_stack_context(self.preset.intent_model.stack_context)
     }
 
-    /// ψθ trained in `v` (or loaded).
-    pub fn trained(
-        &self,
-        exec_model: &ExecutionModel,
-        v: &Variant,
-    ) -> anyhow::Result<IntentionActor> {
+    /// The run directory of ψθ's training in `v`.
+    pub fn train_dir(&self, v: &Variant) -> anyhow::Result<RunDir> {
         let pre = self.pretrain_dir()?;
         let env = v.env(&self.preset);
         let cfg = serde_json::json!({
@@ -210,7 +206,17 @@ impl Pipeline {
             "seed": self.preset.seed,
             "backend": self.backend.name(),
         });
-        let dir = self.stage_dir("train", cfg)?;
+        self.stage_dir("train", cfg)
+    }
+
+    /// ψθ trained in `v` (or loaded).
+    pub fn trained(
+        &self,
+        exec_model: &ExecutionModel,
+        v: &Variant,
+    ) -> anyhow::Result<IntentionActor> {
+        let dir = self.train_dir(v)?;
+        let env = v.env(&self.preset);
         if !self.quiet {
             eprintln!(
                 "ψθ, {} (trained here unless finished): {}",

@@ -5,13 +5,12 @@ use std::path::Path;
 
 use crate::agents::learned::Decoding;
 use crate::eval::{EvalRow, table, write_csv};
-use crate::framework::Costs;
 use crate::han::tasks::Split;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
 use super::report::{PaperLine, SweepRow, csv_text_named};
-use super::{Variant, stamp, write_text};
+use super::{Study, Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
 pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
@@ -23,11 +22,8 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     // Success per split (series) and L (group), with one standard error.
     let mut success = vec![Vec::new(); Split::VAL.len()];
     let mut se = vec![Vec::new(); Split::VAL.len()];
-    for l in 1..=3 {
-        let v = Variant {
-            stack_size: l,
-            ..Variant::of(&p.preset)
-        };
+    for (x, v) in Study::Stack.variants(&p.preset) {
+        let l = x as usize;
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for s in Split::VAL {
@@ -91,17 +87,12 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
                 "figure3_config.txt",
             ],
         },
-        &COSTS,
-        |x| Variant {
-            costs: Costs::uniform(x as f32),
-            ..Variant::of(&p.preset)
-        },
+        Study::Cost.variants(&p.preset),
     )
 }
 
 /// The time-limit sweep of §6: H ∈ {10, 20, 30} at the preset's costs (validation).
 pub fn horizon_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
-    let xs: Vec<f64> = HORIZONS.iter().map(|&h| h as f64).collect();
     sweep(
         p,
         out,
@@ -116,11 +107,7 @@ pub fn horizon_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRo
                 "figure3_horizon_config.txt",
             ],
         },
-        &xs,
-        |x| Variant {
-            horizon: x as usize,
-            ..Variant::of(&p.preset)
-        },
+        Study::Horizon.variants(&p.preset),
     )
 }
 
@@ -140,8 +127,7 @@ fn sweep(
     p: &Pipeline,
     out: &Path,
     sw: &Sweep,
-    xs: &[f64],
-    variant: impl Fn(f64) -> Variant,
+    points: Vec<(f64, Variant)>,
 ) -> anyhow::Result<Vec<EvalRow>> {
     std::fs::create_dir_all(out)?;
     let exec = p.pretrained()?;
@@ -151,8 +137,8 @@ fn sweep(
     let mut success_se = vec![Vec::new(); 3];
     let mut actions = vec![Vec::new(); 4];
     let mut lines = Vec::new();
-    for &x in xs {
-        let v = variant(x);
+    let xs: Vec<f64> = points.iter().map(|(x, _)| *x).collect();
+    for (x, v) in points {
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
         for (k, s) in Split::VAL.into_iter().enumerate() {
@@ -186,7 +172,7 @@ fn sweep(
         }
         rows.extend(mine);
     }
-    draw_sweep(out, sw, xs, (&success, &success_se), &actions)?;
+    draw_sweep(out, sw, &xs, (&success, &success_se), &actions)?;
     let csv = csv_text_named(sw.name, &lines)?;
     write_text(&out.join(sw.files[2]), &csv)?;
     write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;

@@ -17,7 +17,7 @@ use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
 use super::report::{ShareRow, csv_text, paper_shape, paper_table};
 use super::tuning::{mean_budgets, tune_thresholds};
-use super::{Variant, stamp, write_text};
+use super::{Study, Variant, stamp, write_text};
 
 /// The three trained ψθ of Table 1, with their settings.
 struct Trained {
@@ -54,25 +54,20 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
 }
 
 fn train_all(p: &Pipeline, exec: &crate::model::ExecutionModel) -> anyhow::Result<Trained> {
-    let base = Variant::of(&p.preset);
-    let ours = p.trained(exec, &base)?;
-    let unco = Variant {
-        uncooperative: true,
-        ..base.clone()
-    };
-    let unco_actor = p.trained(exec, &unco)?;
-    let sky = Variant {
-        skyline: true,
-        ..base.clone()
-    };
-    let sky_actor = p.trained(exec, &sky)?;
+    let [base, unco, sky]: [Variant; 3] = Study::Main
+        .variants(&p.preset)
+        .into_iter()
+        .map(|(_, v)| v)
+        .collect::<Vec<_>>()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("the main experiment trains three variants"))?;
     Ok(Trained {
+        ours: p.trained(exec, &base)?,
+        unco_actor: p.trained(exec, &unco)?,
+        sky_actor: p.trained(exec, &sky)?,
         base,
-        ours,
         unco,
-        unco_actor,
         sky,
-        sky_actor,
     })
 }
 

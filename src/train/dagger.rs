@@ -35,6 +35,7 @@ use rand::{Rng as _, SeedableRng};
 use super::learner::{
     Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
 };
+use super::replay::{DaggerTrace, TraceStep};
 use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
 use crate::agents::learned::LearnedExec;
 use crate::framework::{
@@ -45,7 +46,7 @@ use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relati
 use crate::han::tasks::HanTask;
 use crate::han::world::{HanState, Tokens, World};
 use crate::model::{
-    DescTensors, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from, argmax_rows,
+    DescBatch, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from, argmax_rows,
 };
 use burn::tensor::ExecutionError;
 
@@ -270,7 +271,9 @@ pub fn dagger_step(
     device: &Device,
     rng: &mut Rng,
 ) -> (ExecutionModel, IterStats) {
-    let (loss, stats) = dagger_loss(&model, cfg, world, assistant, env, tasks, beta, device, rng);
+    let (loss, stats) = dagger_loss(
+        &model, cfg, world, assistant, env, tasks, beta, device, rng, None,
+    );
     let grads = GradientsParams::from_grads(loss.backward(), &model);
     (optim.step(cfg.learning_rate, model, grads), stats)
 }
@@ -281,7 +284,8 @@ pub fn dagger_step(
 /// Besides moves, an episode may meet the events π̂ meets under ψθ ([`Event`], with
 /// probability [`DaggerConfig::event_prob`] per step): belief updates without a move, a d^g
 /// replaced mid-episode, a subgoal pushed and popped. Every step, event or move, is labelled
-/// with π*'s action toward the top goal.
+/// with π*'s action toward the top goal. With `trace`, every step's tensor inputs are recorded
+/// (for [`super::replay`]'s like-for-like speed comparison; the numbers do not change).
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_loss(
     model: &ExecutionModel,
@@ -293,6 +297,7 @@ pub fn dagger_loss(
     beta: f64,
     device: &Device,
     rng: &mut Rng,
+    mut trace: Option<&mut DaggerTrace>,
 ) -> (Tensor<1>, IterStats) {
     let b = tasks.len();
     let vocab = model.vocab_size;
@@ -317,22 +322,23 @@ pub fn dagger_loss(
             eps[i].describe(world, &mut dense, &mut sbufs[k], rng);
         }
         let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
-        let enc_s = model.encode(DescTensors::from_descs(&srefs, vocab, device));
+        let state = DescBatch::new(&srefs, vocab);
+        let enc_s = model.encode(state.to_tensors(device));
         // Goals are encoded again only after an event or a pop changed one (or the first step).
+        let mut goal = None;
         let eg = enc_goal.take().unwrap_or_else(|| {
             let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| eps[i].goals.top().1).collect();
-            model.encode(DescTensors::from_descs(&grefs, vocab, device))
+            let g = DescBatch::new(&grefs, vocab);
+            let e = model.encode(g.to_tensors(device));
+            goal = Some(g);
+            e
         });
-        let cands: Vec<&[FeatureSet]> = live
+        let cand_refs: Vec<&[FeatureSet]> = live
             .iter()
             .map(|&i| world.candidates(eps[i].state))
             .collect();
-        let (new_belief, logits) = model.step(
-            belief,
-            &enc_s,
-            &eg,
-            DescTensors::from_descs(&cands, vocab, device),
-        );
+        let cands = DescBatch::new(&cand_refs, vocab);
+        let (new_belief, logits) = model.step(belief, &enc_s, &eg, cands.to_tensors(device));
         let targets: Vec<usize> = live
             .iter()
             .map(|&i| oracle_index(world, eps[i].state, eps[i].goals.top().0))
@@ -365,6 +371,15 @@ pub fn dagger_loss(
             });
         }
         belief = keep_rows(new_belief, &keep, live.len(), device);
+        if let Some(tr) = trace.as_deref_mut() {
+            tr.steps.push(TraceStep {
+                state,
+                goal,
+                cands,
+                targets,
+                keep: keep.clone(),
+            });
+        }
         live = keep.iter().map(|&k| live[k]).collect();
     }
     iteration_loss(losses, &weights, agreement)
@@ -423,7 +438,12 @@ fn iteration_loss(
 }
 
 /// The rows `keep` of the belief (all of it when every episode goes on or none does).
-fn keep_rows(belief: Tensor<2>, keep: &[usize], live: usize, device: &Device) -> Tensor<2> {
+pub(crate) fn keep_rows(
+    belief: Tensor<2>,
+    keep: &[usize],
+    live: usize,
+    device: &Device,
+) -> Tensor<2> {
     if keep.len() < live && !keep.is_empty() {
         let idx = Tensor::<1, Int>::from_data(
             TensorData::new(
@@ -440,7 +460,7 @@ fn keep_rows(belief: Tensor<2>, keep: &[usize], live: usize, device: &Device) ->
 
 /// The mean cross-entropy over the batch's labelled states: the steps' means weighted by their
 /// live episodes.
-fn weighted_mean(losses: Vec<Tensor<1>>, weights: &[f32]) -> Tensor<1> {
+pub(crate) fn weighted_mean(losses: Vec<Tensor<1>>, weights: &[f32]) -> Tensor<1> {
     let total: f32 = weights.iter().sum();
     losses
         .into_iter()
@@ -868,6 +888,7 @@ impl TrainStep for ExecutionModel {
             beta,
             &d.device,
             &mut rng,
+            None,
         );
         let grads = loss.backward();
         let row = DaggerRow {

@@ -1,0 +1,96 @@
+//! A recorded DAgger iteration, replayed: the same tensor computation without the rollout.
+//!
+//! [`super::dagger::dagger_loss`] can record, for every step of its rollout, what it fed π̂:
+//! the padded state descriptions, the goal descriptions when they were encoded anew, the action
+//! candidates, π*'s labels and the episodes that went on. [`replay_loss`] runs exactly those
+//! encoder and decoder calls again and returns the same loss, so that the tensor work of one
+//! DAgger update can be timed on its own and, from the JSON of [`DaggerTrace`], beside the
+//! equivalent PyTorch step (`benches/torch_dagger.py`, run by `cargo bench --bench training`)
+//! on identical shapes.
+
+use burn::tensor::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+use super::dagger::{keep_rows, weighted_mean};
+use crate::model::{
+    DescBatch, Encoded, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from,
+    argmax_rows,
+};
+
+/// One step of a recorded rollout.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceStep {
+    /// d^s of every live episode.
+    pub state: DescBatch,
+    /// d^g of every live episode when encoded anew at this step; `None` reuses the previous
+    /// step's encoding, restricted to the episodes it kept.
+    pub goal: Option<DescBatch>,
+    /// The live episodes' action candidates.
+    pub cands: DescBatch,
+    /// π*'s candidate index per live episode.
+    pub targets: Vec<usize>,
+    /// Rows (of this step's live episodes) that go on to the next step.
+    pub keep: Vec<usize>,
+}
+
+/// Every step of one DAgger iteration, with the model configuration it ran on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DaggerTrace {
+    /// Steps in order.
+    pub steps: Vec<TraceStep>,
+}
+
+impl DaggerTrace {
+    /// Labelled states (the sum of the steps' live episodes).
+    pub fn states(&self) -> usize {
+        self.steps.iter().map(|s| s.targets.len()).sum()
+    }
+}
+
+/// What `benches/torch_dagger.py` needs to build the same π̂ and run the same steps.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReplayFile<'a> {
+    /// π̂'s configuration (sizes, dropouts, LayerNorm epsilon).
+    pub model: &'a ExecutionModelConfig,
+    /// Rows of the fused feature-embedding table (vocabulary + bins).
+    pub embedding_rows: usize,
+    /// Adam's learning rate.
+    pub learning_rate: f64,
+    /// The recorded iterations.
+    pub iterations: &'a [DaggerTrace],
+}
+
+/// The loss of the recorded iteration under `model`: the same encoder and decoder calls, the
+/// same label sync per step and the same weighting as the rollout that recorded it.
+pub fn replay_loss(model: &ExecutionModel, trace: &DaggerTrace, device: &Device) -> Tensor<1> {
+    let first = trace.steps.first().expect("a trace has at least one step");
+    let mut belief = model.initial_belief(first.state.batch);
+    let mut enc_goal: Option<Encoded> = None;
+    let mut losses = Vec::with_capacity(trace.steps.len());
+    let mut weights = Vec::with_capacity(trace.steps.len());
+    for (i, step) in trace.steps.iter().enumerate() {
+        let live = step.state.batch;
+        let enc_s = model.encode(step.state.to_tensors(device));
+        let eg = match &step.goal {
+            Some(g) => model.encode(g.to_tensors(device)),
+            None => enc_goal
+                .take()
+                .expect("a step without goals follows one that kept its episodes"),
+        };
+        let (new_belief, logits) = model.step(belief, &enc_s, &eg, step.cands.to_tensors(device));
+        // The rollout reads the learner's actions back every step; so does the replay.
+        let _ = argmax_rows(&logits);
+        losses.push(action_cross_entropy_from(logits, &step.targets, None));
+        weights.push(live as f32);
+        // The rollout keeps the goals' encoding only when the next step does not encode anew.
+        if trace.steps.get(i + 1).is_some_and(|n| n.goal.is_none()) {
+            enc_goal = Some(if step.keep.len() < live {
+                eg.select(&step.keep)
+            } else {
+                eg
+            });
+        }
+        belief = keep_rows(new_belief, &step.keep, live, device);
+    }
+    weighted_mean(losses, &weights)
+}
