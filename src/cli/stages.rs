@@ -1,6 +1,6 @@
 //! `hari pretrain`, `hari train` and `hari experiment`: the training stages and the §6 runs.
 
-use super::choices::{self, ExperimentName};
+use super::choices::ExperimentName;
 use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, load_preset, pipeline, side_by_side};
 use crate::eval::table;
 use crate::experiment::{Agent, Evaluator, Study, variant_name};
@@ -44,39 +44,28 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     // Side by side, π̂ (trained first, alone) and the evaluation get every core.
     let threads = a.run.threads.or((jobs > 1).then_some(0));
     let preset = load_preset(&a.world.preset, threads)?;
-    let names = match a.name {
-        All => vec![Main, Stack, Cost, Horizon],
-        n => vec![n],
+    let studies = match a.name {
+        All => vec![Study::Main, Study::Stack, Study::Cost, Study::Horizon],
+        Main => vec![Study::Main],
+        Stack => vec![Study::Stack],
+        Cost => vec![Study::Cost],
+        Horizon => vec![Study::Horizon],
     };
     let p = pipeline(&a.world, &a.run, preset)?;
     let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
     if jobs > 1 && !p.reuse_only {
-        let studies: Vec<Study> = names.iter().map(study).collect();
         side_by_side::train(&a, &p, &studies, jobs, (cores / jobs).max(1))?;
     }
-    for n in names {
-        match n {
-            Main => crate::experiment::main_experiment(&p, &out)?,
-            Stack => crate::experiment::stack_experiment(&p, &out)?,
-            Cost => crate::experiment::cost_experiment(&p, &out)?,
-            Horizon | All => crate::experiment::horizon_experiment(&p, &out)?,
+    for st in studies {
+        match st {
+            Study::Main => crate::experiment::main_experiment(&p, &out)?,
+            Study::Stack => crate::experiment::stack_experiment(&p, &out)?,
+            Study::Cost => crate::experiment::cost_experiment(&p, &out)?,
+            Study::Horizon => crate::experiment::horizon_experiment(&p, &out)?,
         };
-        println!(
-            "experiment {}: results in {}",
-            choices::name(&n),
-            out.display()
-        );
+        println!("experiment {}: results in {}", st.name(), out.display());
     }
     // The trained stages behind the tables, so that they can be re-evaluated (and checked)
     // without retraining.
     p.export_stages(&out.join("stages"))
-}
-
-fn study(n: &ExperimentName) -> Study {
-    match n {
-        ExperimentName::Main => Study::Main,
-        ExperimentName::Stack => Study::Stack,
-        ExperimentName::Cost => Study::Cost,
-        ExperimentName::Horizon | ExperimentName::All => Study::Horizon,
-    }
 }

@@ -80,6 +80,16 @@ pub enum Study {
 }
 
 impl Study {
+    /// The experiment's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Study::Main => "main",
+            Study::Stack => "stack",
+            Study::Cost => "cost",
+            Study::Horizon => "horizon",
+        }
+    }
+
     /// The ψθ variants this experiment trains, in its order, each with its x value where it is
     /// a sweep (L, the cost, H). The one list the experiments iterate over and `--jobs` trains
     /// side by side beforehand.

@@ -46,7 +46,8 @@ use crate::han::description::{DescKind, FeatureSet, FeatureType, HanDesc, relati
 use crate::han::tasks::HanTask;
 use crate::han::world::{HanState, Tokens, World};
 use crate::model::{
-    DescBatch, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from, argmax_rows,
+    DescBatch, Encoded, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from,
+    argmax_rows,
 };
 use burn::tensor::ExecutionError;
 
@@ -323,28 +324,29 @@ pub fn dagger_loss(
         }
         let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
         let state = DescBatch::new(&srefs, vocab);
-        let enc_s = model.encode(state.to_tensors(device));
         // Goals are encoded again only after an event or a pop changed one (or the first step).
-        let mut goal = None;
-        let eg = enc_goal.take().unwrap_or_else(|| {
+        let goal = enc_goal.is_none().then(|| {
             let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| eps[i].goals.top().1).collect();
-            let g = DescBatch::new(&grefs, vocab);
-            let e = model.encode(g.to_tensors(device));
-            goal = Some(g);
-            e
+            DescBatch::new(&grefs, vocab)
         });
         let cand_refs: Vec<&[FeatureSet]> = live
             .iter()
             .map(|&i| world.candidates(eps[i].state))
             .collect();
         let cands = DescBatch::new(&cand_refs, vocab);
-        let (new_belief, logits) = model.step(belief, &enc_s, &eg, cands.to_tensors(device));
         let targets: Vec<usize> = live
             .iter()
             .map(|&i| oracle_index(world, eps[i].state, eps[i].goals.top().0))
             .collect();
-        let learner = argmax_rows(&logits);
-        losses.push(action_cross_entropy_from(logits, &targets, None));
+        let (new_belief, eg, loss, learner) = pi_hat_step(
+            model,
+            belief,
+            enc_goal.take(),
+            (&state, goal.as_ref(), &cands),
+            &targets,
+            device,
+        );
+        losses.push(loss);
         weights.push(live.len() as f32);
         let labelled: Vec<Labelled> = targets
             .iter()
@@ -363,14 +365,7 @@ pub fn dagger_loss(
             &mut agreement,
             rng,
         );
-        if !goal_changed && !keep.is_empty() {
-            enc_goal = Some(if keep.len() < live.len() {
-                eg.select(&keep)
-            } else {
-                eg
-            });
-        }
-        belief = keep_rows(new_belief, &keep, live.len(), device);
+        (belief, enc_goal) = carry_over(new_belief, eg, &keep, live.len(), !goal_changed, device);
         if let Some(tr) = trace.as_deref_mut() {
             tr.steps.push(TraceStep {
                 state,
@@ -383,6 +378,49 @@ pub fn dagger_loss(
         live = keep.iter().map(|&k| live[k]).collect();
     }
     iteration_loss(losses, &weights, agreement)
+}
+
+/// π̂'s tensor work in one DAgger step, the same for the rollout and its [`super::replay`]:
+/// d^s encoded, d^g encoded when given (else `carried`, the previous step's encoding), the
+/// decoder step, the learner's actions read back, and the step's mean cross-entropy against π*'s
+/// `targets`. Returns (b^s_t, the goals' encoding, the loss, the learner's actions).
+pub(crate) fn pi_hat_step(
+    model: &ExecutionModel,
+    belief: Tensor<2>,
+    carried: Option<Encoded>,
+    (state, goal, cands): (&DescBatch, Option<&DescBatch>, &DescBatch),
+    targets: &[usize],
+    device: &Device,
+) -> (Tensor<2>, Encoded, Tensor<1>, Vec<usize>) {
+    let enc_s = model.encode(state.to_tensors(device));
+    let eg = match goal {
+        Some(g) => model.encode(g.to_tensors(device)),
+        None => carried.expect("a step that encodes no goals carries the previous step's"),
+    };
+    let (new_belief, logits) = model.step(belief, &enc_s, &eg, cands.to_tensors(device));
+    let learner = argmax_rows(&logits);
+    let loss = action_cross_entropy_from(logits, targets, None);
+    (new_belief, eg, loss, learner)
+}
+
+/// What the next step starts from: the rows `keep` of b^s_t and, when `keep_goals` (no top goal
+/// changed), of the goals' encoding; otherwise the next step encodes its goals anew.
+pub(crate) fn carry_over(
+    belief: Tensor<2>,
+    goals: Encoded,
+    keep: &[usize],
+    live: usize,
+    keep_goals: bool,
+    device: &Device,
+) -> (Tensor<2>, Option<Encoded>) {
+    let goals = (keep_goals && !keep.is_empty()).then(|| {
+        if keep.len() < live {
+            goals.select(keep)
+        } else {
+            goals
+        }
+    });
+    (keep_rows(belief, keep, live, device), goals)
 }
 
 /// Every live episode takes its labelled step (a^β_t, or an event); returns the rows of `live`
@@ -438,12 +476,7 @@ fn iteration_loss(
 }
 
 /// The rows `keep` of the belief (all of it when every episode goes on or none does).
-pub(crate) fn keep_rows(
-    belief: Tensor<2>,
-    keep: &[usize],
-    live: usize,
-    device: &Device,
-) -> Tensor<2> {
+fn keep_rows(belief: Tensor<2>, keep: &[usize], live: usize, device: &Device) -> Tensor<2> {
     if keep.len() < live && !keep.is_empty() {
         let idx = Tensor::<1, Int>::from_data(
             TensorData::new(

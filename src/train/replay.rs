@@ -11,11 +11,8 @@
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::dagger::{keep_rows, weighted_mean};
-use crate::model::{
-    DescBatch, Encoded, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from,
-    argmax_rows,
-};
+use super::dagger::{carry_over, pi_hat_step, weighted_mean};
+use crate::model::{DescBatch, Encoded, ExecutionModel, ExecutionModelConfig};
 
 /// One step of a recorded rollout.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,8 +57,8 @@ pub struct ReplayFile<'a> {
     pub iterations: &'a [DaggerTrace],
 }
 
-/// The loss of the recorded iteration under `model`: the same encoder and decoder calls, the
-/// same label sync per step and the same weighting as the rollout that recorded it.
+/// The loss of the recorded iteration under `model`: the rollout's own step
+/// ([`pi_hat_step`], [`carry_over`]) on the recorded inputs, weighted as the rollout weights it.
 pub fn replay_loss(model: &ExecutionModel, trace: &DaggerTrace, device: &Device) -> Tensor<1> {
     let first = trace.steps.first().expect("a trace has at least one step");
     let mut belief = model.initial_belief(first.state.batch);
@@ -70,27 +67,19 @@ pub fn replay_loss(model: &ExecutionModel, trace: &DaggerTrace, device: &Device)
     let mut weights = Vec::with_capacity(trace.steps.len());
     for (i, step) in trace.steps.iter().enumerate() {
         let live = step.state.batch;
-        let enc_s = model.encode(step.state.to_tensors(device));
-        let eg = match &step.goal {
-            Some(g) => model.encode(g.to_tensors(device)),
-            None => enc_goal
-                .take()
-                .expect("a step without goals follows one that kept its episodes"),
-        };
-        let (new_belief, logits) = model.step(belief, &enc_s, &eg, step.cands.to_tensors(device));
-        // The rollout reads the learner's actions back every step; so does the replay.
-        let _ = argmax_rows(&logits);
-        losses.push(action_cross_entropy_from(logits, &step.targets, None));
+        let (new_belief, eg, loss, _) = pi_hat_step(
+            model,
+            belief,
+            enc_goal.take(),
+            (&step.state, step.goal.as_ref(), &step.cands),
+            &step.targets,
+            device,
+        );
+        losses.push(loss);
         weights.push(live as f32);
-        // The rollout keeps the goals' encoding only when the next step does not encode anew.
-        if trace.steps.get(i + 1).is_some_and(|n| n.goal.is_none()) {
-            enc_goal = Some(if step.keep.len() < live {
-                eg.select(&step.keep)
-            } else {
-                eg
-            });
-        }
-        belief = keep_rows(new_belief, &step.keep, live, device);
+        // The rollout kept the goals' encoding exactly when the next step encodes none.
+        let keep_goals = trace.steps.get(i + 1).is_some_and(|n| n.goal.is_none());
+        (belief, enc_goal) = carry_over(new_belief, eg, &step.keep, live, keep_goals, device);
     }
     weighted_mean(losses, &weights)
 }
