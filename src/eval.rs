@@ -324,9 +324,20 @@ pub fn read_trace(path: &Path) -> anyhow::Result<Vec<TraceEpisode>> {
 /// [`EvalRow`]s of a trace: one per (agent, split), in order of first appearance (the order in
 /// which `hari eval` runs and writes them), each aggregated by [`EvalRow::from_summaries`].
 pub fn score(episodes: &[TraceEpisode]) -> anyhow::Result<Vec<EvalRow>> {
-    let mut groups: Vec<((&str, &str), Vec<EpisodeSummary>)> = Vec::new();
+    score_grouped(episodes, false)
+}
+
+/// As [`score`], with one row per (agent, split, house) when `by_house`: such a row's split
+/// reads `<split>/<house>`. A split of 4 unseen houses averages houses that differ several-fold.
+pub fn score_grouped(episodes: &[TraceEpisode], by_house: bool) -> anyhow::Result<Vec<EvalRow>> {
+    let mut groups: Vec<((&str, String), Vec<EpisodeSummary>)> = Vec::new();
     for ep in episodes {
-        let key = (ep.agent.as_str(), ep.split.as_str());
+        let split = if by_house {
+            format!("{}/{}", ep.split, ep.house)
+        } else {
+            ep.split.clone()
+        };
+        let key = (ep.agent.as_str(), split);
         let summary = ep
             .summary()
             .with_context(|| format!("{} task {} on {}", ep.agent, ep.task_id, ep.split))?;
@@ -343,13 +354,19 @@ pub fn score(episodes: &[TraceEpisode]) -> anyhow::Result<Vec<EvalRow>> {
 
 /// The rows as an aligned text table.
 pub fn table(rows: &[EvalRow]) -> String {
+    let w = rows
+        .iter()
+        .map(|r| r.split.len())
+        .max()
+        .unwrap_or(0)
+        .max(16);
     let mut s = format!(
-        "{:<26} {:<16} {:>6} {:>8} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}\n",
+        "{:<26} {:<w$} {:>6} {:>8} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}\n",
         "agent", "split", "n", "success%", "cur", "goal", "sub", "do", "done", "err"
     );
     for r in rows {
         s += &format!(
-            "{:<26} {:<16} {:>6} {:>8.1} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2}\n",
+            "{:<26} {:<w$} {:>6} {:>8.1} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2}\n",
             r.agent,
             r.split,
             r.episodes,

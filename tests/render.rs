@@ -317,9 +317,33 @@ fn score_reproduces_eval_rows_exactly() {
     assert_eq!(a, b);
     assert_eq!(a.lines().count(), 1 + 5 * 6, "{a}");
     // Not trivially equal: some runs fail and cost something.
-    let rows = hari::eval::score(&read_trace(&t).unwrap()).unwrap();
+    let eps = read_trace(&t).unwrap();
+    let rows = hari::eval::score(&eps).unwrap();
     assert!(rows.iter().any(|r| r.success < 100.0 && r.task_error > 0.0));
     assert!(rows.iter().all(|r| r.total_cost > 0.0));
+    // `--by-house` splits every (agent, split) row into its houses: episodes and successes
+    // add up to the split's, and each house row holds only that house's episodes.
+    let by_house = hari::eval::score_grouped(&eps, true).unwrap();
+    assert!(by_house.len() > rows.len());
+    for r in &rows {
+        let parts: Vec<_> = by_house
+            .iter()
+            .filter(|h| h.agent == r.agent && h.split.starts_with(&format!("{}/", r.split)))
+            .collect();
+        let n: usize = parts.iter().map(|h| h.episodes).sum();
+        let won: f64 = parts.iter().map(|h| h.success * h.episodes as f64).sum();
+        assert_eq!(n, r.episodes, "{}", r.split);
+        assert!((won - r.success * r.episodes as f64).abs() < 1e-6);
+        for h in &parts {
+            let house = h.split.rsplit('/').next().unwrap();
+            let mine = eps
+                .iter()
+                .filter(|e| e.agent == r.agent && e.split == r.split && e.house == house)
+                .count();
+            assert_eq!(mine, h.episodes);
+        }
+    }
+    hari(&["score", s(&t), "--by-house"]).unwrap();
 }
 
 #[test]

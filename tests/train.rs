@@ -848,3 +848,27 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
         );
     }
 }
+
+#[test]
+fn a_psi_seed_names_its_own_stage_and_the_preset_seed_names_the_default_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = pipeline();
+    p.runs = dir.path().to_path_buf();
+    let base = Variant::of(&p.preset);
+    let same = Variant {
+        psi_seed: Some(p.preset.seed),
+        ..base.clone()
+    };
+    let other = Variant {
+        psi_seed: Some(p.preset.seed + 1),
+        ..base.clone()
+    };
+    let path = |v: &Variant| p.train_dir(v).unwrap().path;
+    assert_eq!(path(&base), path(&same));
+    assert_ne!(path(&base), path(&other));
+    // Only ψθ's stage moves: π̂ (and the world, datasets, evaluation) keep the preset's seed.
+    assert_eq!(other.train_seed(&p.preset), p.preset.seed + 1);
+    assert!(
+        hari::experiment::variant_name(&other).ends_with(&format!("ψθ seed {}", p.preset.seed + 1))
+    );
+}

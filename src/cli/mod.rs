@@ -116,6 +116,10 @@ pub struct VariantArgs {
     /// Horizon H.
     #[arg(long)]
     pub horizon: Option<usize>,
+    /// Seed of ψθ's training alone (default: the preset's seed); world, datasets, π̂ and the
+    /// evaluation episodes keep the preset's, so seeds compare on the same tasks.
+    #[arg(long)]
+    pub psi_seed: Option<u64>,
 }
 
 impl VariantArgs {
@@ -133,6 +137,7 @@ impl VariantArgs {
         preset.validate().context("command-line overrides")?;
         let mut v = crate::experiment::Variant::of(preset);
         v.skyline = self.skyline;
+        v.psi_seed = self.psi_seed;
         Ok(v)
     }
 }

@@ -168,6 +168,9 @@ fn child_args(
     if v.skyline {
         args.push("--skyline".into());
     }
+    if let Some(seed) = v.psi_seed {
+        args.extend(["--psi-seed".into(), seed.to_string().into()]);
+    }
     if v.costs != p.preset.env.costs {
         let c = v.costs.cur;
         anyhow::ensure!(

@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use super::WorldArgs;
-use crate::eval::{TraceEpisode, csv_string, read_trace, score, table, write_csv};
+use crate::eval::{TraceEpisode, csv_string, read_trace, score_grouped, table, write_csv};
 use crate::han::world::World;
 use crate::plot::episode::{EpisodeMap, draw_in};
 
@@ -43,6 +43,9 @@ pub struct ScoreArgs {
     /// Also write the table as CSV (the columns of `hari eval --csv`).
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// One row per (agent, split, house); the split column reads `<split>/<house>`.
+    #[arg(long)]
+    pub by_house: bool,
 }
 
 /// The distinct values of `f` over `eps`, in order of first appearance.
@@ -140,7 +143,8 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
 
 pub fn score_cmd(a: ScoreArgs) -> anyhow::Result<()> {
     let eps = read_trace(&a.trace)?;
-    let rows = score(&eps).with_context(|| format!("scoring {}", a.trace.display()))?;
+    let rows = score_grouped(&eps, a.by_house)
+        .with_context(|| format!("scoring {}", a.trace.display()))?;
     print!("{}", table(&rows));
     println!();
     print!("{}", csv_string(&rows));

@@ -43,6 +43,10 @@ pub struct Variant {
     pub stack_size: usize,
     pub horizon: usize,
     pub costs: Costs,
+    /// Seed of ψθ's training alone (critic pre-training and A2C); `None`: the preset's seed.
+    /// The world, the datasets, π̂ and the evaluation episodes keep the preset's seed, so ψθ
+    /// seeds are compared on the same tasks.
+    pub psi_seed: Option<u64>,
 }
 
 impl Variant {
@@ -53,7 +57,13 @@ impl Variant {
             stack_size: preset.env.stack_size,
             horizon: preset.env.horizon,
             costs: preset.env.costs.clone(),
+            psi_seed: None,
         }
+    }
+
+    /// The seed ψθ's training draws from.
+    pub fn train_seed(&self, preset: &Preset) -> u64 {
+        self.psi_seed.unwrap_or(preset.seed)
     }
 
     pub fn env(&self, preset: &Preset) -> IntentionEnvConfig {
@@ -147,12 +157,24 @@ impl Study {
 }
 
 pub fn variant_name(v: &Variant) -> String {
-    let mut s = format!("L={} H={} cost={:?}", v.stack_size, v.horizon, v.costs);
+    let c = &v.costs;
+    let costs = if Costs::uniform(c.cur) == *c {
+        format!("cost={}", c.cur)
+    } else {
+        format!(
+            "costs Cur={} Goal={} Sub={} Do={}",
+            c.cur, c.goal, c.sub, c.do_
+        )
+    };
+    let mut s = format!("L={} H={} {costs}", v.stack_size, v.horizon);
     if v.uncooperative {
         s.push_str(" uncooperative");
     }
     if v.skyline {
         s.push_str(" skyline");
+    }
+    if let Some(seed) = v.psi_seed {
+        s.push_str(&format!(" ψθ seed {seed}"));
     }
     s
 }

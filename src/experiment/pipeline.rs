@@ -203,7 +203,7 @@ impl Pipeline {
             "semantics": crate::agents::learned::TRAINING_SEMANTICS,
             "intent_model": self.preset.intent_model,
             "a2c": self.preset.a2c,
-            "seed": self.preset.seed,
+            "seed": v.train_seed(&self.preset),
             "backend": self.backend.name(),
         });
         self.stage_dir("train", cfg)
@@ -236,7 +236,7 @@ impl Pipeline {
             model: self.preset.intent_model.clone(),
             a2c: self.preset.a2c.clone(),
             skyline: v.skyline,
-            seed: self.preset.seed,
+            seed: v.train_seed(&self.preset),
             device: self.backend.device(),
             quiet: self.quiet,
             stop_after: None,

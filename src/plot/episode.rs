@@ -11,7 +11,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::{draw_err, render_sized};
-use crate::eval::{TraceEpisode, intention_named};
+use crate::eval::{TraceEpisode, TraceStep, intention_named};
 use crate::framework::Intention;
 use crate::han::house::House;
 use crate::han::world::World;
@@ -264,6 +264,8 @@ type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
 /// A floor panel: where it sits and how metres map to pixels.
 struct Panel {
+    /// The panel's cell (x, y, w, h): frame, header and map area.
+    cell: [i32; 4],
     /// Top-left pixel of the map area.
     x0: i32,
     y0: i32,
@@ -345,13 +347,14 @@ pub fn draw(path: &Path, house: &House, ep: &TraceEpisode) -> anyhow::Result<Epi
     })
 }
 
-type DrawResult =
-    Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
+type DrawError = DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+type DrawResult = Result<(), DrawError>;
 
 fn font(size: u32) -> TextStyle<'static> {
     ("sans-serif", size).into_font().color(&BLACK)
 }
 
+/// Draws the whole map: the title, one panel per floor and the legend column.
 fn draw_map(
     root: &Area,
     house: &House,
@@ -360,7 +363,29 @@ fn draw_map(
     floor: &[usize],
 ) -> DrawResult {
     let target = target_pos(house, ep);
-    // Bounding box of the house (and the target), 1 m of margin.
+    let panels = panels(house, target, levels.len());
+    let colors = room_colors(house);
+    draw_title(root, house, ep)?;
+    let tally = Tally::of(ep);
+    for (f, panel) in panels.iter().enumerate() {
+        let view = FloorView {
+            root,
+            house,
+            ep,
+            floor,
+            f,
+            panel,
+            colors: &colors,
+        };
+        view.draw(levels, &tally, target)?;
+    }
+    draw_legend(root, house, ep, tally.differed)
+}
+
+/// The floor panels for `floors` floors, laid out (see [`layout`]) in the canvas below the
+/// title and left of the legend, each showing the house's bounding box (and the target's), with
+/// 1 m of margin, centred in its cell.
+fn panels(house: &House, target: Option<[f32; 3]>, floors: usize) -> Vec<Panel> {
     let mut pts: Vec<[f32; 3]> = house.spec.pos.clone();
     pts.extend(target);
     let fold = |i: usize, f: fn(f64, f64) -> f64, init: f64| {
@@ -376,11 +401,10 @@ fn draw_map(
     );
     let span = ((max_x - min_x).max(2.0), (max_y - min_y).max(2.0));
     let (w, h) = (CANVAS.0 as i32, CANVAS.1 as i32);
-    let (cells, scale) = layout(levels.len(), span, (0, TITLE_H, w - LEGEND_W, h - TITLE_H));
-    let panels: Vec<Panel> = cells
+    let (cells, scale) = layout(floors, span, (0, TITLE_H, w - LEGEND_W, h - TITLE_H));
+    cells
         .iter()
         .map(|&[cx, cy, cw, ch]| {
-            // Centre the house in its cell.
             let (mw, mh) = (span.0 * scale, span.1 * scale);
             let ix = cx + MARGIN + ((f64::from(cw - 2 * MARGIN) - mw) / 2.0).max(0.0) as i32;
             let iy = cy
@@ -388,6 +412,7 @@ fn draw_map(
                 + MARGIN
                 + ((f64::from(ch - PANEL_HEADER - 2 * MARGIN) - mh) / 2.0).max(0.0) as i32;
             Panel {
+                cell: [cx, cy, cw, ch],
                 x0: ix,
                 y0: iy,
                 scale,
@@ -395,12 +420,11 @@ fn draw_map(
                 max_y,
             }
         })
-        .collect();
-    let colors = room_colors(house);
-    let n = house.len();
-    let on = |v: u16, f: usize| floor[v as usize] == f;
+        .collect()
+}
 
-    // Title.
+/// Draws the title: agent, split, task and outcome, then the task itself.
+fn draw_title(root: &Area, house: &House, ep: &TraceEpisode) -> DrawResult {
     let outcome = if ep.success { "SUCCESS" } else { "FAILURE" };
     let end = match ep.end {
         crate::framework::EpisodeEnd::Done => "done",
@@ -432,80 +456,150 @@ fn draw_map(
         ),
         (MARGIN, 40),
         font(15),
-    ))?;
+    ))
+}
 
-    // Marks per viewpoint (counted), moves (directed edges) and subgoal pushes (from, subgoal).
-    let mut marks: BTreeMap<(u16, Mark), u32> = BTreeMap::new();
-    let mut moves: BTreeSet<(u16, u16)> = BTreeSet::new();
-    let mut pushes: BTreeSet<(u16, u16)> = BTreeSet::new();
-    let mut differed = 0;
-    for s in &ep.steps {
-        let i = intention_named(&s.intention).unwrap_or(Intention::Do);
-        let do_stop = s.asked == "do" && s.intention == "done";
-        if s.asked != s.intention && !do_stop {
-            differed += 1;
-        }
-        if s.node != s.next_node {
-            moves.insert((s.node, s.next_node));
-        }
-        let mark = match i {
-            Intention::Cur => Some(Mark::Cur),
-            Intention::Goal => Some(Mark::Goal),
-            Intention::Sub => Some(Mark::Sub),
-            // Older traces recorded a Do that stopped as `do` (no move).
-            Intention::Done if do_stop => Some(Mark::DoStop),
-            Intention::Do if s.node == s.next_node => Some(Mark::DoStop),
-            Intention::Do => None,
-            Intention::Done => Some(Mark::Done),
+/// What an episode's steps leave on the map.
+struct Tally {
+    /// Marks per viewpoint, counted.
+    marks: BTreeMap<(u16, Mark), u32>,
+    /// Moves (directed edges).
+    moves: BTreeSet<(u16, u16)>,
+    /// Subgoal pushes (from, subgoal).
+    pushes: BTreeSet<(u16, u16)>,
+    /// Steps whose answer differed from the request.
+    differed: usize,
+}
+
+impl Tally {
+    fn of(ep: &TraceEpisode) -> Self {
+        let mut tally = Tally {
+            marks: BTreeMap::new(),
+            moves: BTreeSet::new(),
+            pushes: BTreeSet::new(),
+            differed: 0,
         };
-        if let Some(m) = mark {
-            *marks.entry((s.node, m)).or_default() += 1;
+        for s in &ep.steps {
+            let i = intention_named(&s.intention).unwrap_or(Intention::Do);
+            let do_stop = s.asked == "do" && s.intention == "done";
+            if s.asked != s.intention && !do_stop {
+                tally.differed += 1;
+            }
+            if s.node != s.next_node {
+                tally.moves.insert((s.node, s.next_node));
+            }
+            let mark = match i {
+                Intention::Cur => Some(Mark::Cur),
+                Intention::Goal => Some(Mark::Goal),
+                Intention::Sub => Some(Mark::Sub),
+                // Older traces recorded a Do that stopped as `do` (no move).
+                Intention::Done if do_stop => Some(Mark::DoStop),
+                Intention::Do if s.node == s.next_node => Some(Mark::DoStop),
+                Intention::Do => None,
+                Intention::Done => Some(Mark::Done),
+            };
+            if let Some(m) = mark {
+                *tally.marks.entry((s.node, m)).or_default() += 1;
+            }
+            if i == Intention::Sub
+                && s.next_stack.len() > s.stack.len()
+                && let Some(&g) = s.next_stack.last()
+            {
+                tally.pushes.insert((s.node, g));
+            }
+            if s.auto_pop {
+                *tally.marks.entry((s.next_node, Mark::AutoPop)).or_default() += 1;
+            }
         }
-        if i == Intention::Sub
-            && s.next_stack.len() > s.stack.len()
-            && let Some(&g) = s.next_stack.last()
-        {
-            pushes.insert((s.node, g));
-        }
-        if s.auto_pop {
-            *marks.entry((s.next_node, Mark::AutoPop)).or_default() += 1;
-        }
+        tally
+    }
+}
+
+/// One floor's panel as its drawing steps see it.
+struct FloorView<'a, 'b> {
+    root: &'a Area<'b>,
+    house: &'a House,
+    ep: &'a TraceEpisode,
+    /// Each viewpoint's floor (see [`floors`]).
+    floor: &'a [usize],
+    /// This panel's floor.
+    f: usize,
+    panel: &'a Panel,
+    /// Each room's colour (see [`room_colors`]).
+    colors: &'a [RGBColor],
+}
+
+impl FloorView<'_, '_> {
+    fn on(&self, v: u16) -> bool {
+        self.floor[v as usize] == self.f
     }
 
-    for (f, p) in panels.iter().enumerate() {
-        let [cx, cy, cw, ch] = cells[f];
-        root.draw(&Rectangle::new(
+    /// Viewpoint `v`'s pixel.
+    fn px(&self, v: u16) -> (i32, i32) {
+        self.panel.px(self.house.pos(v))
+    }
+
+    /// The viewpoints on this floor.
+    fn viewpoints(&self) -> impl Iterator<Item = u16> + '_ {
+        (0..self.house.len() as u16).filter(|&v| self.on(v))
+    }
+
+    /// Draws the panel, each layer over the ones before.
+    fn draw(&self, levels: &[f32], tally: &Tally, target: Option<[f32; 3]>) -> DrawResult {
+        self.draw_frame(levels)?;
+        self.draw_room_areas()?;
+        self.draw_edges()?;
+        self.draw_path(&tally.moves)?;
+        self.draw_viewpoints()?;
+        self.draw_pushes(&tally.pushes)?;
+        let mut busy = self.draw_landmarks(target)?;
+        self.draw_marks(&tally.marks, &mut busy)?;
+        self.draw_room_names(&mut busy)
+    }
+
+    /// The panel's frame and its header (which floor, how many viewpoints).
+    fn draw_frame(&self, levels: &[f32]) -> DrawResult {
+        let [cx, cy, cw, ch] = self.panel.cell;
+        self.root.draw(&Rectangle::new(
             [(cx + 2, cy + 2), (cx + cw - 2, cy + ch - 2)],
             RGBColor(120, 120, 120).stroke_width(1),
         ))?;
-        let count = floor.iter().filter(|&&k| k == f).count();
+        let count = self.floor.iter().filter(|&&k| k == self.f).count();
         let header = if levels.len() > 1 {
             format!(
                 "floor {} of {} · cameras at z ≈ {:.1} m · {count} viewpoints",
-                f + 1,
+                self.f + 1,
                 levels.len(),
-                levels[f]
+                levels[self.f]
             )
         } else {
             format!("one floor · {count} viewpoints")
         };
-        root.draw(&Text::new(header, (cx + 8, cy + 6), font(14)))?;
+        self.root
+            .draw(&Text::new(header, (cx + 8, cy + 6), font(14)))
+    }
 
-        // Room areas: a translucent disc around every viewpoint in its room's colour.
-        let blob = (0.9 * p.scale).clamp(4.0, 26.0) as i32;
-        for v in 0..n as u16 {
-            if on(v, f) {
-                let c = colors[house.room_of(v) as usize];
-                root.draw(&Circle::new(p.px(house.pos(v)), blob, c.mix(0.35).filled()))?;
-            }
+    /// Room areas: a translucent disc around every viewpoint in its room's colour.
+    fn draw_room_areas(&self) -> DrawResult {
+        let blob = (0.9 * self.panel.scale).clamp(4.0, 26.0) as i32;
+        for v in self.viewpoints() {
+            let c = self.colors[self.house.room_of(v) as usize];
+            self.root
+                .draw(&Circle::new(self.px(v), blob, c.mix(0.35).filled()))?;
         }
-        // Edges; an edge to another floor is dashed toward the other end's (x, y).
-        for &[a, b] in &house.spec.edges {
+        Ok(())
+    }
+
+    /// Edges; an edge to another floor is dashed toward the other end's (x, y).
+    fn draw_edges(&self) -> DrawResult {
+        for &[a, b] in &self.house.spec.edges {
             let (a, b) = (a as u16, b as u16);
-            let (pa, pb) = (p.px(house.pos(a)), p.px(house.pos(b)));
-            match (on(a, f), on(b, f)) {
-                (true, true) => root.draw(&PathElement::new(vec![pa, pb], EDGE.stroke_width(1)))?,
-                (true, false) | (false, true) => root.draw(&DashedPathElement::new(
+            let (pa, pb) = (self.px(a), self.px(b));
+            match (self.on(a), self.on(b)) {
+                (true, true) => self
+                    .root
+                    .draw(&PathElement::new(vec![pa, pb], EDGE.stroke_width(1)))?,
+                (true, false) | (false, true) => self.root.draw(&DashedPathElement::new(
                     vec![pa, pb],
                     3,
                     3,
@@ -514,64 +608,79 @@ fn draw_map(
                 _ => {}
             }
         }
-        // The path: every move once per direction, with an arrowhead at its middle.
-        for &(a, b) in &moves {
-            let (fa, fb) = (on(a, f), on(b, f));
+        Ok(())
+    }
+
+    /// The path: every move once per direction, with an arrowhead at its middle.
+    fn draw_path(&self, moves: &BTreeSet<(u16, u16)>) -> DrawResult {
+        for &(a, b) in moves {
+            let (fa, fb) = (self.on(a), self.on(b));
             if !fa && !fb {
                 continue;
             }
-            let (pa, pb) = (p.px(house.pos(a)), p.px(house.pos(b)));
+            let (pa, pb) = (self.px(a), self.px(b));
             if fa && fb {
-                root.draw(&PathElement::new(vec![pa, pb], PATH_COLOR.stroke_width(3)))?;
+                self.root
+                    .draw(&PathElement::new(vec![pa, pb], PATH_COLOR.stroke_width(3)))?;
+                self.root.draw(&arrowhead(pa, pb, 0.7, 9.0, PATH_COLOR))?;
             } else {
-                root.draw(&DashedPathElement::new(
+                self.root.draw(&DashedPathElement::new(
                     vec![pa, pb],
                     5,
                     4,
                     PATH_COLOR.stroke_width(3),
                 ))?;
             }
-            if fa && fb {
-                root.draw(&arrowhead(pa, pb, 0.7, 9.0, PATH_COLOR))?;
-            }
         }
-        // Viewpoints in their room's colour.
-        for v in 0..n as u16 {
-            if on(v, f) {
-                let c = colors[house.room_of(v) as usize];
-                let q = p.px(house.pos(v));
-                root.draw(&Circle::new(q, 4, c.filled()))?;
-                root.draw(&Circle::new(q, 4, RGBColor(90, 90, 90).stroke_width(1)))?;
-            }
+        Ok(())
+    }
+
+    /// Viewpoints in their room's colour.
+    fn draw_viewpoints(&self) -> DrawResult {
+        for v in self.viewpoints() {
+            let c = self.colors[self.house.room_of(v) as usize];
+            let q = self.px(v);
+            self.root.draw(&Circle::new(q, 4, c.filled()))?;
+            self.root
+                .draw(&Circle::new(q, 4, RGBColor(90, 90, 90).stroke_width(1)))?;
         }
-        // Subgoal arrows (dashed orange) and rings at the subgoals.
-        for &(a, g) in &pushes {
-            let (pa, pg) = (p.px(house.pos(a)), p.px(house.pos(g)));
-            if on(a, f) || on(g, f) {
-                if a != g {
-                    root.draw(&DashedPathElement::new(
-                        vec![pa, pg],
-                        6,
-                        4,
-                        SUB.stroke_width(2),
-                    ))?;
-                    if on(g, f) {
-                        root.draw(&arrowhead(pa, pg, 1.0, 10.0, SUB))?;
-                    }
+        Ok(())
+    }
+
+    /// Subgoal arrows (dashed orange) and rings at the subgoals.
+    fn draw_pushes(&self, pushes: &BTreeSet<(u16, u16)>) -> DrawResult {
+        for &(a, g) in pushes {
+            if !self.on(a) && !self.on(g) {
+                continue;
+            }
+            let (pa, pg) = (self.px(a), self.px(g));
+            if a != g {
+                self.root.draw(&DashedPathElement::new(
+                    vec![pa, pg],
+                    6,
+                    4,
+                    SUB.stroke_width(2),
+                ))?;
+                if self.on(g) {
+                    self.root.draw(&arrowhead(pa, pg, 1.0, 10.0, SUB))?;
                 }
-                if on(g, f) {
-                    root.draw(&Circle::new(pg, 9, SUB.stroke_width(2)))?;
-                }
+            }
+            if self.on(g) {
+                self.root.draw(&Circle::new(pg, 9, SUB.stroke_width(2)))?;
             }
         }
-        // Boxes (x0, y0, x1, y1) that room names must not cover: the marks, then placed names.
-        let mut busy: Vec<[i32; 4]> = Vec::new();
-        let around = |q: (i32, i32), r: i32| [q.0 - r, q.1 - r, q.0 + r, q.1 + r];
-        // Target object, start, goal and (on failure) the end.
+        Ok(())
+    }
+
+    /// Target object, start, goal and (on failure) the end. Returns their boxes (x0, y0, x1,
+    /// y1), which room names must not cover.
+    fn draw_landmarks(&self, target: Option<[f32; 3]>) -> Result<Vec<[i32; 4]>, DrawError> {
+        let (root, ep) = (self.root, self.ep);
+        let mut busy = Vec::new();
         if let Some(t) = target
-            && on(ep.goal, f)
+            && self.on(ep.goal)
         {
-            let (pt, pg) = (p.px(t), p.px(house.pos(ep.goal)));
+            let (pt, pg) = (self.panel.px(t), self.px(ep.goal));
             root.draw(&DashedPathElement::new(
                 vec![pt, pg],
                 2,
@@ -581,37 +690,46 @@ fn draw_map(
             star(root, pt, 9.0, TARGET)?;
             busy.push(around(pt, 10));
         }
-        if on(ep.start, f) {
-            let q = p.px(house.pos(ep.start));
+        if self.on(ep.start) {
+            let q = self.px(ep.start);
             busy.push(around(q, 10));
             root.draw(&Rectangle::new(
                 [(q.0 - 9, q.1 - 9), (q.0 + 9, q.1 + 9)],
                 START.stroke_width(3),
             ))?;
         }
-        if on(ep.goal, f) {
-            let q = p.px(house.pos(ep.goal));
+        if self.on(ep.goal) {
+            let q = self.px(ep.goal);
             busy.push(around(q, 13));
             root.draw(&Circle::new(q, 12, GOAL_VP.stroke_width(3)))?;
         }
-        if !ep.success && on(ep.final_node, f) {
-            let q = p.px(house.pos(ep.final_node));
+        if !ep.success && self.on(ep.final_node) {
+            let q = self.px(ep.final_node);
             busy.push(around(q, 10));
             cross(root, q, 9, BLACK, 3)?;
         }
-        // Intention marks, each in its slot around its viewpoint, with a count when > 1.
-        for (&(v, m), &k) in &marks {
-            if !on(v, f) {
+        Ok(busy)
+    }
+
+    /// Intention marks, each in its slot around its viewpoint, with a count when > 1; their
+    /// boxes join `busy`.
+    fn draw_marks(
+        &self,
+        marks: &BTreeMap<(u16, Mark), u32>,
+        busy: &mut Vec<[i32; 4]>,
+    ) -> DrawResult {
+        for (&(v, m), &k) in marks {
+            if !self.on(v) {
                 continue;
             }
-            let q = p.px(house.pos(v));
+            let q = self.px(v);
             let a = m.angle().to_radians();
             let r = 17.0;
             let c = (
                 q.0 + (r * a.cos()).round() as i32,
                 q.1 - (r * a.sin()).round() as i32,
             );
-            draw_mark(root, m, c)?;
+            draw_mark(self.root, m, c)?;
             busy.push(around(c, 7));
             if k > 1 {
                 let label = format!("{k}");
@@ -621,96 +739,158 @@ fn draw_map(
                     c.1 - (9.0 * a.sin()).round() as i32 - 6,
                 );
                 busy.push([o.0, o.1, o.0 + 8 * label.len() as i32, o.1 + 13]);
-                root.draw(&Text::new(label, o, font(12).color(&BLACK)))?;
+                self.root
+                    .draw(&Text::new(label, o, font(12).color(&BLACK)))?;
             }
         }
-        // Room names, once per room on this floor, where they cover no mark and no earlier
-        // name (or, when every place near the room does, as few as possible).
-        for (r, room) in house.spec.rooms.iter().enumerate() {
-            let vs: Vec<(i32, i32)> = (0..n as u16)
-                .filter(|&v| on(v, f) && house.room_of(v) as usize == r)
-                .map(|v| p.px(house.pos(v)))
+        Ok(())
+    }
+
+    /// Room names, once per room on this floor, near the room's centre (its viewpoints' mean
+    /// pixel) where they cover no mark and no earlier name (see [`name_box`]); their boxes join
+    /// `busy`.
+    fn draw_room_names(&self, busy: &mut Vec<[i32; 4]>) -> DrawResult {
+        for (r, room) in self.house.spec.rooms.iter().enumerate() {
+            let vs: Vec<(i32, i32)> = self
+                .viewpoints()
+                .filter(|&v| self.house.room_of(v) as usize == r)
+                .map(|v| self.px(v))
                 .collect();
             if vs.is_empty() {
                 continue;
             }
-            let cxy = (
+            let centre = (
                 vs.iter().map(|q| q.0).sum::<i32>() / vs.len() as i32,
                 vs.iter().map(|q| q.1).sum::<i32>() / vs.len() as i32,
             );
             let style = font(12);
-            let (tw, th) = root
+            let (tw, th) = self
+                .root
                 .estimate_text_size(&room.name, &style)
                 .unwrap_or((60, 12));
-            let (tw, th) = (tw as i32, th as i32);
-            let candidates = [
-                (0, 12),
-                (0, -12 - th),
-                (0, 24),
-                (0, -24 - th),
-                (tw / 2 + 12, -th / 2),
-                (-tw / 2 - 12, -th / 2),
-                (0, 36),
-                (0, -36 - th),
-            ];
-            let rect = |(dx, dy): (i32, i32)| {
-                let x = cxy.0 - tw / 2 + dx;
-                let y = cxy.1 + dy;
-                [x - 2, y - 1, x + tw + 2, y + th + 1]
-            };
-            let overlaps = |b: &[i32; 4]| {
-                busy.iter()
-                    .filter(|o| !(b[2] < o[0] || o[2] < b[0] || b[3] < o[1] || o[3] < b[1]))
-                    .count()
-            };
-            let b = candidates
-                .iter()
-                .map(|&d| rect(d))
-                .min_by_key(|b| overlaps(b))
-                .expect("candidates");
-            root.draw(&Rectangle::new(
+            let b = name_box(centre, (tw as i32, th as i32), busy);
+            self.root.draw(&Rectangle::new(
                 [(b[0], b[1]), (b[2], b[3])],
                 WHITE.mix(0.75).filled(),
             ))?;
-            root.draw(&Text::new(room.name.clone(), (b[0] + 2, b[1] + 1), style))?;
+            self.root
+                .draw(&Text::new(room.name.clone(), (b[0] + 2, b[1] + 1), style))?;
             busy.push(b);
         }
+        Ok(())
+    }
+}
+
+/// The box (x0, y0, x1, y1) of half-size `r` around `q`.
+fn around(q: (i32, i32), r: i32) -> [i32; 4] {
+    [q.0 - r, q.1 - r, q.0 + r, q.1 + r]
+}
+
+/// The box (x0, y0, x1, y1) of a `tw` × `th` name near `centre` that covers none of the boxes
+/// in `busy` (or, when every place near it does, as few as possible): below, above, further
+/// below and above, right, left, then furthest below and above.
+fn name_box(centre: (i32, i32), (tw, th): (i32, i32), busy: &[[i32; 4]]) -> [i32; 4] {
+    let candidates = [
+        (0, 12),
+        (0, -12 - th),
+        (0, 24),
+        (0, -24 - th),
+        (tw / 2 + 12, -th / 2),
+        (-tw / 2 - 12, -th / 2),
+        (0, 36),
+        (0, -36 - th),
+    ];
+    let rect = |(dx, dy): (i32, i32)| {
+        let x = centre.0 - tw / 2 + dx;
+        let y = centre.1 + dy;
+        [x - 2, y - 1, x + tw + 2, y + th + 1]
+    };
+    let overlaps = |b: &[i32; 4]| {
+        busy.iter()
+            .filter(|o| !(b[2] < o[0] || o[2] < b[0] || b[3] < o[1] || o[3] < b[1]))
+            .count()
+    };
+    candidates
+        .iter()
+        .map(|&d| rect(d))
+        .min_by_key(|b| overlaps(b))
+        .expect("candidates")
+}
+
+/// The legend column as it is written, top to bottom.
+struct Legend<'a, 'b> {
+    root: &'a Area<'b>,
+    /// Left edge of its text.
+    x: i32,
+    /// Top of its next line.
+    y: i32,
+}
+
+impl Legend<'_, '_> {
+    /// A line of text of `size` points, the next `advance` pixels lower.
+    fn line(&mut self, text: &str, size: u32, advance: i32) -> DrawResult {
+        self.root
+            .draw(&Text::new(text.to_string(), (self.x, self.y), font(size)))?;
+        self.y += advance;
+        Ok(())
     }
 
-    // Legend and counts.
-    let lx = w - LEGEND_W + 8;
-    let mut y = TITLE_H + 8;
+    /// A legend entry: the symbol `icon` draws centred at the point it is given, and its text.
+    fn entry(&mut self, text: &str, icon: &dyn Fn((i32, i32)) -> DrawResult) -> DrawResult {
+        icon((self.x + 14, self.y + 7))?;
+        self.root.draw(&Text::new(
+            text.to_string(),
+            (self.x + 34, self.y),
+            font(13),
+        ))?;
+        self.y += 22;
+        Ok(())
+    }
+}
+
+/// Draws the legend column: the map's symbols, the episode's counts and its steps in order.
+fn draw_legend(root: &Area, house: &House, ep: &TraceEpisode, differed: usize) -> DrawResult {
+    let (w, h) = (CANVAS.0 as i32, CANVAS.1 as i32);
     root.draw(&Rectangle::new(
         [(w - LEGEND_W, TITLE_H), (w - 4, h - 4)],
         RGBColor(120, 120, 120).stroke_width(1),
     ))?;
-    root.draw(&Text::new("legend", (lx, y), font(15)))?;
-    y += 26;
-    let icon = (lx + 14, 0);
-    let entry = |y: &mut i32, text: &str, f: &dyn Fn((i32, i32)) -> DrawResult| -> DrawResult {
-        f((icon.0, *y + 7))?;
-        root.draw(&Text::new(text.to_string(), (lx + 34, *y), font(13)))?;
-        *y += 22;
-        Ok(())
+    let mut legend = Legend {
+        root,
+        x: w - LEGEND_W + 8,
+        y: TITLE_H + 8,
     };
-    entry(&mut y, "start viewpoint", &|c| {
+    legend.line("legend", 15, 26)?;
+    legend_symbols(&mut legend, ep)?;
+    legend_marks(&mut legend)?;
+    legend_counts(&mut legend, house, ep, differed)?;
+    legend.y += 12;
+    legend.line("steps in order", 15, 26)?;
+    legend_steps(&mut legend, ep)
+}
+
+/// The legend's entries for the map's symbols: start, goal, target, end, viewpoints, edges
+/// and the path.
+fn legend_symbols(legend: &mut Legend, ep: &TraceEpisode) -> DrawResult {
+    let root = legend.root;
+    legend.entry("start viewpoint", &|c| {
         root.draw(&Rectangle::new(
             [(c.0 - 8, c.1 - 8), (c.0 + 8, c.1 + 8)],
             START.stroke_width(3),
         ))
     })?;
-    entry(&mut y, "goal viewpoint g₁", &|c| {
+    legend.entry("goal viewpoint g₁", &|c| {
         root.draw(&Circle::new(c, 9, GOAL_VP.stroke_width(3)))
     })?;
-    entry(&mut y, &format!("target: {}", ep.target_object), &|c| {
+    legend.entry(&format!("target: {}", ep.target_object), &|c| {
         star(root, c, 9.0, TARGET)
     })?;
-    entry(&mut y, "end (failure)", &|c| cross(root, c, 8, BLACK, 3))?;
-    entry(&mut y, "viewpoint (room colour)", &|c| {
+    legend.entry("end (failure)", &|c| cross(root, c, 8, BLACK, 3))?;
+    legend.entry("viewpoint (room colour)", &|c| {
         root.draw(&Circle::new(c, 4, ROOM_COLORS[0].filled()))?;
         root.draw(&Circle::new(c, 4, RGBColor(90, 90, 90).stroke_width(1)))
     })?;
-    entry(&mut y, "edge / edge to another floor", &|c| {
+    legend.entry("edge / edge to another floor", &|c| {
         root.draw(&PathElement::new(
             vec![(c.0 - 14, c.1 - 3), (c.0 + 14, c.1 - 3)],
             EDGE.stroke_width(1),
@@ -722,7 +902,7 @@ fn draw_map(
             EDGE.stroke_width(1),
         ))
     })?;
-    entry(&mut y, "path: Do moves (dashed: other floor)", &|c| {
+    legend.entry("path: Do moves (dashed: other floor)", &|c| {
         root.draw(&PathElement::new(
             vec![(c.0 - 14, c.1), (c.0 + 14, c.1)],
             PATH_COLOR.stroke_width(3),
@@ -734,9 +914,14 @@ fn draw_map(
             9.0,
             PATH_COLOR,
         ))
-    })?;
+    })
+}
+
+/// The legend's entries for the intention marks (Sub with its dashed arrow to a ring).
+fn legend_marks(legend: &mut Legend) -> DrawResult {
+    let root = legend.root;
     for m in Mark::ALL {
-        entry(&mut y, m.label(), &|c| {
+        legend.entry(m.label(), &|c| {
             if m == Mark::Sub {
                 root.draw(&DashedPathElement::new(
                     vec![(c.0 - 2, c.1), (c.0 + 16, c.1)],
@@ -751,12 +936,16 @@ fn draw_map(
             }
         })?;
     }
-    root.draw(&Text::new(
-        "a number beside a mark counts it",
-        (lx, y),
-        font(12),
-    ))?;
-    y += 30;
+    legend.line("a number beside a mark counts it", 12, 30)
+}
+
+/// The episode's counts: requests per intention, auto pops, costs and where it ended.
+fn legend_counts(
+    legend: &mut Legend,
+    house: &House,
+    ep: &TraceEpisode,
+    differed: usize,
+) -> DrawResult {
     let count = |i: Intention| {
         ep.steps
             .iter()
@@ -790,29 +979,29 @@ fn draw_map(
         ),
     ];
     for (k, l) in lines.iter().enumerate() {
-        root.draw(&Text::new(
-            l.clone(),
-            (lx, y),
-            font(if k == 0 { 15 } else { 13 }),
-        ))?;
-        y += if k == 0 { 24 } else { 20 };
+        if k == 0 {
+            legend.line(l, 15, 24)?;
+        } else {
+            legend.line(l, 13, 20)?;
+        }
     }
     if differed > 0 {
-        root.draw(&Text::new(
-            format!("{differed} answers differed from the request"),
-            (lx, y),
-            font(13),
-        ))?;
-        y += 20;
+        legend.line(
+            &format!("{differed} answers differed from the request"),
+            13,
+            20,
+        )?;
     }
-    // The steps in order, ten to a row: each step's intention as on the map (a Do that moved
-    // as an arrow; a ring for an automatic pop).
-    y += 12;
-    root.draw(&Text::new("steps in order", (lx, y), font(15)))?;
-    y += 26;
+    Ok(())
+}
+
+/// The steps in order, ten to a row, as many rows as fit above the legend's bottom (then how
+/// many more there were).
+fn legend_steps(legend: &mut Legend, ep: &TraceEpisode) -> DrawResult {
     const PER_ROW: usize = 10;
     const CELL: i32 = 22;
-    let rows_fit = ((h - 12 - y) / 28).max(0) as usize;
+    let (root, lx, y) = (legend.root, legend.x, legend.y);
+    let rows_fit = ((CANVAS.1 as i32 - 12 - y) / 28).max(0) as usize;
     let shown = ep.steps.len().min(rows_fit * PER_ROW);
     for (k, st) in ep.steps.iter().take(shown).enumerate() {
         let (row, col) = ((k / PER_ROW) as i32, (k % PER_ROW) as i32);
@@ -823,32 +1012,7 @@ fn draw_map(
                 font(12),
             ))?;
         }
-        let c = (lx + 36 + col * CELL, y + row * 28 + 7);
-        let moved = st.node != st.next_node;
-        match intention_named(&st.intention).unwrap_or(Intention::Do) {
-            Intention::Cur => draw_mark(root, Mark::Cur, c)?,
-            Intention::Goal => draw_mark(root, Mark::Goal, c)?,
-            Intention::Sub => draw_mark(root, Mark::Sub, c)?,
-            Intention::Done if st.asked == "do" => draw_mark(root, Mark::DoStop, c)?,
-            Intention::Done => draw_mark(root, Mark::Done, c)?,
-            Intention::Do if moved => {
-                root.draw(&PathElement::new(
-                    vec![(c.0 - 8, c.1), (c.0 + 2, c.1)],
-                    PATH_COLOR.stroke_width(3),
-                ))?;
-                root.draw(&arrowhead(
-                    (c.0 - 8, c.1),
-                    (c.0 + 8, c.1),
-                    0.99,
-                    9.0,
-                    PATH_COLOR,
-                ))?;
-            }
-            Intention::Do => draw_mark(root, Mark::DoStop, c)?,
-        }
-        if st.auto_pop {
-            root.draw(&Circle::new(c, 9, AUTO_POP.stroke_width(2)))?;
-        }
+        draw_step(root, st, (lx + 36 + col * CELL, y + row * 28 + 7))?;
     }
     if shown < ep.steps.len() {
         let row = shown.div_ceil(PER_ROW) as i32;
@@ -857,6 +1021,37 @@ fn draw_map(
             (lx, y + row * 28),
             font(12),
         ))?;
+    }
+    Ok(())
+}
+
+/// One step's intention centred at `c`, as on the map: a Do that moved as an arrow, in a ring
+/// when it popped its subgoal automatically.
+fn draw_step(root: &Area, st: &TraceStep, c: (i32, i32)) -> DrawResult {
+    let moved = st.node != st.next_node;
+    match intention_named(&st.intention).unwrap_or(Intention::Do) {
+        Intention::Cur => draw_mark(root, Mark::Cur, c)?,
+        Intention::Goal => draw_mark(root, Mark::Goal, c)?,
+        Intention::Sub => draw_mark(root, Mark::Sub, c)?,
+        Intention::Done if st.asked == "do" => draw_mark(root, Mark::DoStop, c)?,
+        Intention::Done => draw_mark(root, Mark::Done, c)?,
+        Intention::Do if moved => {
+            root.draw(&PathElement::new(
+                vec![(c.0 - 8, c.1), (c.0 + 2, c.1)],
+                PATH_COLOR.stroke_width(3),
+            ))?;
+            root.draw(&arrowhead(
+                (c.0 - 8, c.1),
+                (c.0 + 8, c.1),
+                0.99,
+                9.0,
+                PATH_COLOR,
+            ))?;
+        }
+        Intention::Do => draw_mark(root, Mark::DoStop, c)?,
+    }
+    if st.auto_pop {
+        root.draw(&Circle::new(c, 9, AUTO_POP.stroke_width(2)))?;
     }
     Ok(())
 }
