@@ -411,31 +411,109 @@ pub fn build_datasets(
             })
             .collect()
     };
-    let pre = index(&partition.pretrain)?;
-    let train_only = index(&partition.train_only)?;
-    let val_env = index(&partition.val_env)?;
-    let test_env = index(&partition.test_env)?;
-    let goals: HashMap<u16, Vec<Goal>> = pre
+    let houses = PartitionIndex {
+        pre: index(&partition.pretrain)?,
+        train_only: index(&partition.train_only)?,
+        val_env: index(&partition.val_env)?,
+        test_env: index(&partition.test_env)?,
+    };
+    let goals: HashMap<u16, Vec<Goal>> = houses
+        .pre
         .iter()
-        .chain(&train_only)
-        .chain(&val_env)
-        .chain(&test_env)
+        .chain(&houses.train_only)
+        .chain(&houses.val_env)
+        .chain(&houses.test_env)
         .map(|&h| (h, goal_candidates(world, h)))
         .collect();
+    // The order of the draws below is part of the datasets' definition (same seed → same tasks).
+    let held = held_out_types(&houses.pre, &goals, cfg, &mut rng);
+    let mut pools = seen_pools(world, &houses, &goals, &held, cfg, &mut rng);
+    env_pools(world, &houses, &goals, cfg, &mut pools);
+    let header = |split: Split, count: usize| -> anyhow::Result<DatasetHeader> {
+        Ok(DatasetHeader {
+            hari_dataset: DATASET_FORMAT,
+            split,
+            seed,
+            world: world_name.to_string(),
+            world_config: world_config.clone(),
+            dataset_config: serde_json::to_value(cfg)?,
+            count,
+        })
+    };
+    sample_splits(world, &goals, pools, cfg, &mut rng)
+        .into_iter()
+        .map(|(split, tasks)| {
+            Ok(Dataset {
+                header: header(split, tasks.len())?,
+                tasks,
+            })
+        })
+        .collect()
+}
 
-    // Target types held out for UnseenObj: a share of the categories that are targets in the
-    // pre-training houses (where the UnseenObj tasks lie).
+/// The partition's houses as world indices.
+struct PartitionIndex {
+    pre: Vec<u16>,
+    train_only: Vec<u16>,
+    val_env: Vec<u16>,
+    test_env: Vec<u16>,
+}
+
+/// Target types held out for UnseenObj (validation, test): a share of the categories that are
+/// targets in the pre-training houses (where the UnseenObj tasks lie).
+struct HeldOut {
+    val: HashSet<u32>,
+    test: HashSet<u32>,
+}
+
+impl HeldOut {
+    /// The UnseenObj split a target type is held out for, if any.
+    fn split_of(&self, category: u32) -> Option<Split> {
+        if self.val.contains(&category) {
+            Some(Split::ValUnseenObj)
+        } else if self.test.contains(&category) {
+            Some(Split::TestUnseenObj)
+        } else {
+            None
+        }
+    }
+}
+
+fn held_out_types(
+    pre: &[u16],
+    goals: &HashMap<u16, Vec<Goal>>,
+    cfg: &DatasetConfig,
+    rng: &mut Rng,
+) -> HeldOut {
     let mut cats: Vec<u32> = pre
         .iter()
         .flat_map(|h| goals[h].iter().map(|g| g.category))
         .collect();
     cats.sort_unstable();
     cats.dedup();
-    cats.shuffle(&mut rng);
+    cats.shuffle(rng);
     let n_held = ((cats.len() as f64) * cfg.unseen_obj_share).round() as usize;
-    let val_obj: HashSet<u32> = cats[..n_held / 2].iter().copied().collect();
-    let test_obj: HashSet<u32> = cats[n_held / 2..n_held].iter().copied().collect();
+    HeldOut {
+        val: cats[..n_held / 2].iter().copied().collect(),
+        test: cats[n_held / 2..n_held].iter().copied().collect(),
+    }
+}
 
+/// The candidate pools of the splits in seen houses: pre-training, training, UnseenStr and
+/// UnseenObj. Task lengths are compared in hops (nodes − 1).
+///
+/// Seen-environment evaluation (UnseenStr, UnseenObj) lies in π̂'s pre-training houses only:
+/// "seen" means seen by π̂. Training-only houses give ψθ training tasks (§5: ψθ trains in houses
+/// "previously seen as well as unseen during the pre-training phase"), never evaluation tasks.
+/// Pairs are visited in a fixed order (house, goal, start) so the triple roles are reproducible.
+fn seen_pools(
+    world: &World,
+    houses: &PartitionIndex,
+    goals: &HashMap<u16, Vec<Goal>>,
+    held: &HeldOut,
+    cfg: &DatasetConfig,
+    rng: &mut Rng,
+) -> HashMap<Split, Vec<Cand>> {
     // UnseenStr: every (pre-training house, target type, start room) triple is train, val or test.
     let mut triple_role: HashMap<(u16, u32, u32), Split> = HashMap::new();
     let mut role_of = |key: (u16, u32, u32), rng: &mut Rng| -> Split {
@@ -450,30 +528,18 @@ pub fn build_datasets(
             }
         })
     };
-
-    // Task lengths are compared in hops (nodes − 1).
     let (lo, hi) = (cfg.min_path_nodes - 1, cfg.max_path_nodes - 1);
     let plo = cfg.pretrain_min_path_nodes - 1;
     let mut pools: HashMap<Split, Vec<Cand>> = HashMap::new();
-    // Seen-environment evaluation (UnseenStr, UnseenObj) lies in π̂'s pre-training houses only:
-    // "seen" means seen by π̂. Training-only houses give ψθ training tasks (§5: ψθ trains in
-    // houses "previously seen as well as unseen during the pre-training phase"), never
-    // evaluation tasks. Pairs are visited in a fixed order (house, goal, start) so the triple
-    // roles are reproducible.
-    for (&h, in_pre) in pre
+    for (&h, in_pre) in houses
+        .pre
         .iter()
         .map(|h| (h, true))
-        .chain(train_only.iter().map(|h| (h, false)))
+        .chain(houses.train_only.iter().map(|h| (h, false)))
     {
         let house = world.house(h);
         for (gi, g) in goals[&h].iter().enumerate() {
-            let held = if val_obj.contains(&g.category) {
-                Some(Split::ValUnseenObj)
-            } else if test_obj.contains(&g.category) {
-                Some(Split::TestUnseenObj)
-            } else {
-                None
-            };
+            let held = held.split_of(g.category);
             for s in 0..house.len() as u16 {
                 let d = house.dist(s, g.node);
                 if d == UNREACHABLE || d < plo || d > hi {
@@ -491,7 +557,7 @@ pub fn build_datasets(
                     (Some(_), _) => {}
                     (None, false) if d >= lo => push(Split::Train),
                     (None, false) => {}
-                    (None, true) => match role_of((h, g.category, house.room_of(s)), &mut rng) {
+                    (None, true) => match role_of((h, g.category, house.room_of(s)), rng) {
                         Split::Train => {
                             push(Split::Pretrain);
                             if d >= lo {
@@ -505,12 +571,25 @@ pub fn build_datasets(
             }
         }
     }
-    for (split, houses) in [
-        (Split::ValUnseenEnv, &val_env),
-        (Split::TestUnseenEnv, &test_env),
+    pools
+}
+
+/// Adds the UnseenEnv pools: every (goal, start) pair of the right length in the val / test
+/// houses.
+fn env_pools(
+    world: &World,
+    houses: &PartitionIndex,
+    goals: &HashMap<u16, Vec<Goal>>,
+    cfg: &DatasetConfig,
+    pools: &mut HashMap<Split, Vec<Cand>>,
+) {
+    let (lo, hi) = (cfg.min_path_nodes - 1, cfg.max_path_nodes - 1);
+    for (split, hs) in [
+        (Split::ValUnseenEnv, &houses.val_env),
+        (Split::TestUnseenEnv, &houses.test_env),
     ] {
         let pool = pools.entry(split).or_default();
-        for &h in houses.iter() {
+        for &h in hs.iter() {
             let house = world.house(h);
             for (gi, g) in goals[&h].iter().enumerate() {
                 for s in 0..house.len() as u16 {
@@ -526,69 +605,67 @@ pub fn build_datasets(
             }
         }
     }
+}
 
-    let mut out = Vec::new();
+/// Draws every split's tasks from its pool, in [`Split::ALL`]'s order. Pre-training validation
+/// takes from what pre-training left; UnseenStr needs its (house, target type) to be a target of
+/// the sampled pre-training or training tasks (not merely of their pools).
+fn sample_splits(
+    world: &World,
+    goals: &HashMap<u16, Vec<Goal>>,
+    mut pools: HashMap<Split, Vec<Cand>>,
+    cfg: &DatasetConfig,
+    rng: &mut Rng,
+) -> Vec<(Split, Vec<HanTask>)> {
     let mut pretrain_rest: Vec<Cand> = Vec::new();
-    // UnseenStr needs its (house, target type) to be a target of the sampled pre-training or
-    // training tasks (not merely of their pools).
     let mut sampled: HashSet<(u16, u32)> = HashSet::new();
+    let category = |c: &Cand| goals[&c.house][c.goal as usize].category;
     debug_assert!(
         Split::ALL.iter().position(|&s| s == Split::Train)
             < Split::ALL.iter().position(|&s| s == Split::ValUnseenStr)
     );
+    let mut out = Vec::new();
     for split in Split::ALL {
         let mut pool = match split {
             Split::PretrainVal => std::mem::take(&mut pretrain_rest),
             _ => pools.remove(&split).unwrap_or_default(),
         };
         if matches!(split, Split::ValUnseenStr | Split::TestUnseenStr) {
-            pool.retain(|c| {
-                sampled.contains(&(c.house, goals[&c.house][c.goal as usize].category))
-            });
+            pool.retain(|c| sampled.contains(&(c.house, category(c))));
         }
-        pool.shuffle(&mut rng);
+        pool.shuffle(rng);
         let n = split.size(cfg).min(pool.len());
         if split == Split::Pretrain {
             pretrain_rest = pool.split_off(n);
         }
         pool.truncate(n);
         if matches!(split, Split::Pretrain | Split::Train) {
-            sampled.extend(
-                pool.iter()
-                    .map(|c| (c.house, goals[&c.house][c.goal as usize].category)),
-            );
+            sampled.extend(pool.iter().map(|c| (c.house, category(c))));
         }
-        let tasks: Vec<HanTask> = pool
+        let tasks = pool
             .iter()
             .enumerate()
-            .map(|(id, c)| {
-                let g = &goals[&c.house][c.goal as usize];
-                let house = world.house(c.house);
-                let room = house.room_of(g.node) as usize;
-                HanTask {
-                    id: id as u32,
-                    house: house.id().to_string(),
-                    start: c.start,
-                    goal: g.node,
-                    target: g.target,
-                    target_object: house.spec.objects[g.target as usize].name.clone(),
-                    goal_room: house.spec.rooms[room].name.clone(),
-                    path_nodes: house.dist(c.start, g.node) + 1,
-                }
-            })
+            .map(|(id, c)| han_task(world, &goals[&c.house][c.goal as usize], id, c))
             .collect();
-        let header = DatasetHeader {
-            hari_dataset: DATASET_FORMAT,
-            split,
-            seed,
-            world: world_name.to_string(),
-            world_config: world_config.clone(),
-            dataset_config: serde_json::to_value(cfg)?,
-            count: tasks.len(),
-        };
-        out.push(Dataset { header, tasks });
+        out.push((split, tasks));
     }
-    Ok(out)
+    out
+}
+
+/// The task of candidate `c` (goal `g`), numbered `id` in its split.
+fn han_task(world: &World, g: &Goal, id: usize, c: &Cand) -> HanTask {
+    let house = world.house(c.house);
+    let room = house.room_of(g.node) as usize;
+    HanTask {
+        id: id as u32,
+        house: house.id().to_string(),
+        start: c.start,
+        goal: g.node,
+        target: g.target,
+        target_object: house.spec.objects[g.target as usize].name.clone(),
+        goal_room: house.spec.rooms[room].name.clone(),
+        path_nodes: house.dist(c.start, g.node) + 1,
+    }
 }
 
 impl Dataset {
