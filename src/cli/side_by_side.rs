@@ -83,8 +83,7 @@ fn run_pool(
         while running.len() < jobs {
             let Some(t) = queue.next() else { break };
             let args = child_args(a, p, &t.variant, threads)?;
-            let exe =
-                std::env::current_exe().context("finding this program to run `hari train`")?;
+            let exe = this_program()?;
             let child = Command::new(&exe)
                 .args(&args)
                 .stdout(Stdio::null())
@@ -123,6 +122,17 @@ fn run_pool(
             }
         }
     }
+}
+
+/// The program the children run: this very one. On Linux `/proc/self/exe` names it even after
+/// a rebuild replaced the file on disk (`current_exe` then names a deleted file, and a new binary
+/// there could differ from the one that built this pipeline).
+fn this_program() -> anyhow::Result<std::path::PathBuf> {
+    let proc_exe = std::path::Path::new("/proc/self/exe");
+    if proc_exe.exists() {
+        return Ok(proc_exe.to_path_buf());
+    }
+    std::env::current_exe().context("finding this program to run `hari train`")
 }
 
 /// `hari train` arguments that open the run directory this process would for `v`.
