@@ -321,6 +321,68 @@ struct Slot {
     public: bool,
 }
 
+/// What the main floor has at its entrance (nothing on the other floors).
+#[derive(Clone, Copy, Default)]
+struct Entrance {
+    /// An entryway at the east end of the hallway spine.
+    entry: bool,
+    porch: bool,
+    /// An outdoor yard beyond the porch (or the spine).
+    yard: bool,
+    garage: bool,
+}
+
+impl Entrance {
+    fn draw(rng: &mut Pcg64) -> Self {
+        let entry = rng.random_bool(0.65);
+        let porch = rng.random_bool(0.6);
+        let yard = rng.random_bool(0.45);
+        let garage = rng.random_bool(0.3);
+        Entrance {
+            entry,
+            porch,
+            yard,
+            garage,
+        }
+    }
+}
+
+/// A floor being laid out: its level, hallway width, spine length and spine rooms (west to east).
+struct Floor {
+    z: f32,
+    cw: f32,
+    len: f32,
+    spine: Vec<usize>,
+}
+
+/// One side of the hallway: side 0 (y > cw) or side 1 (y < 0), and the depth of its rooms.
+#[derive(Clone, Copy)]
+struct SideFrame {
+    side: usize,
+    /// y of the hallway wall the side's rooms start at.
+    y_in: f32,
+    /// +1 when the rooms extend towards +y, −1 towards −y.
+    sign: f32,
+    depth: f32,
+}
+
+impl SideFrame {
+    fn new(side: usize, cw: f32, depth: f32) -> Self {
+        let (y_in, sign) = if side == 0 { (cw, 1.0) } else { (0.0, -1.0) };
+        SideFrame {
+            side,
+            y_in,
+            sign,
+            depth,
+        }
+    }
+
+    /// y at distance `k` from the hallway wall, into the side.
+    fn y(&self, k: f32) -> f32 {
+        self.y_in + self.sign * k
+    }
+}
+
 struct Builder<'a> {
     cfg: &'a GeneratorConfig,
     vocab: &'a Vocabulary,
@@ -389,11 +451,31 @@ impl<'a> Builder<'a> {
     }
 
     fn build(&mut self, rng: &mut Pcg64) {
-        let cfg = self.cfg;
-        let t = self.t;
-        let floors = 1 + sample_weighted(&cfg.floor_probs, rng);
+        let floors = 1 + sample_weighted(&self.cfg.floor_probs, rng);
         // Floor index of the main (ground-entrance) level; a 3-floor house has a basement.
         let main = if floors == 3 { 1 } else { 0 };
+        let plan = self.plan_floors(rng, floors, main);
+        let entrance = Entrance::draw(rng);
+        let floor_z = self.floor_levels(rng, floors);
+        // First hallway viewpoint of every floor, for the stairs.
+        let mut stair_feet: Vec<u32> = Vec::with_capacity(floors);
+        for f in 0..floors {
+            let outside = if f == main {
+                entrance
+            } else {
+                Entrance::default()
+            };
+            let foot = self.build_floor(rng, &plan[f], floor_z[f], outside, f > main);
+            stair_feet.push(foot);
+        }
+        self.add_stairs(&floor_z, &stair_feet);
+    }
+
+    /// The room types of every floor: bedrooms mostly upstairs, bathrooms, the public rooms on
+    /// the main floor, optional extras by their floor preference, closets.
+    fn plan_floors(&self, rng: &mut Pcg64, floors: usize, main: usize) -> Vec<Vec<usize>> {
+        let cfg = self.cfg;
+        let t = self.t;
         let mut plan: Vec<Vec<usize>> = vec![Vec::new(); floors];
         let upper: Vec<usize> = (main + 1..floors).collect();
         let pick_upper = |rng: &mut Pcg64| {
@@ -454,43 +536,33 @@ impl<'a> Builder<'a> {
                 rooms.push(t.closet);
             }
         }
-        let entry = rng.random_bool(0.65);
-        let porch = rng.random_bool(0.6);
-        let yard = rng.random_bool(0.45);
-        let garage = rng.random_bool(0.3);
+        plan
+    }
 
+    /// Floor levels (z of each floor), storeys of jittered height.
+    fn floor_levels(&self, rng: &mut Pcg64, floors: usize) -> Vec<f32> {
         let mut z = 0.0f32;
         let mut floor_z = Vec::with_capacity(floors);
         for _ in 0..floors {
             floor_z.push(z);
-            z += cfg.floor_height * uni(rng, 0.93, 1.1);
+            z += self.cfg.floor_height * uni(rng, 0.93, 1.1);
         }
-        // First hallway viewpoint of every floor, for the stairs.
-        let mut stair_feet: Vec<u32> = Vec::with_capacity(floors);
-        for f in 0..floors {
-            let ground = f == main;
-            let foot = self.build_floor(
-                rng,
-                &plan[f],
-                floor_z[f],
-                ground && entry,
-                ground && porch,
-                ground && yard,
-                ground && garage,
-                f > main,
-            );
-            stair_feet.push(foot);
-        }
-        // U-shaped flights at the west end (x < 0), stacked.
+        floor_z
+    }
+
+    /// U-shaped flights at the west end (x < 0), stacked: flight `f` joins the stair feet of
+    /// floors `f` and `f + 1`, and the top of one flight joins the bottom of the next.
+    fn add_stairs(&mut self, floor_z: &[f32], stair_feet: &[u32]) {
+        let cfg = self.cfg;
         let cw_mid = 0.9;
         let mut prev_top: Option<u32> = None;
-        for f in 0..floors.saturating_sub(1) {
+        for f in 0..floor_z.len().saturating_sub(1) {
             let (z0, z1) = (floor_z[f], floor_z[f + 1]);
             let h = z1 - z0;
             let rect = Rect::new(-4.0, cw_mid - 1.3, 0.0, cw_mid + 1.3);
             let r = self.rooms.len() as u32;
             self.rooms.push(RoomGeo {
-                ty: t.stairs,
+                ty: self.t.stairs,
                 rect,
                 floor_z: z0 + 0.5 * h - 0.5 * cfg.camera_height,
                 nodes: Vec::new(),
@@ -518,21 +590,43 @@ impl<'a> Builder<'a> {
     }
 
     /// Lays out one floor; returns the westmost hallway viewpoint (the foot of the stairs).
-    #[allow(clippy::too_many_arguments)]
     fn build_floor(
         &mut self,
         rng: &mut Pcg64,
         program: &[usize],
         z: f32,
-        entry: bool,
-        porch: bool,
-        yard: bool,
-        garage: bool,
+        outside: Entrance,
         upper: bool,
     ) -> u32 {
-        let t = self.t;
         let cw = uni(rng, 1.4, 2.2);
         let depth = [uni(rng, 3.5, 5.5), uni(rng, 3.5, 5.5)];
+        let (sides, used) = self.arrange_sides(rng, program, outside.garage);
+        let entry_len = if outside.entry {
+            uni(rng, 2.5, 4.0)
+        } else {
+            0.0
+        };
+        let len = used[0].max(used[1]).max(4.0) + entry_len;
+        let spine = self.lay_spine(rng, len - entry_len, len, cw, z, outside.entry);
+        let floor = Floor { z, cw, len, spine };
+        let foot = self.westmost_node(floor.spine[0]);
+        let mut balcony_done = !upper || !rng.random_bool(0.35);
+        for (side, list) in sides.iter().enumerate() {
+            let frame = SideFrame::new(side, cw, depth[side]);
+            self.lay_side(rng, &floor, frame, list, &mut balcony_done);
+        }
+        self.add_outdoors(rng, &floor, outside);
+        foot
+    }
+
+    /// Splits a floor's rooms between the two sides of the hallway (the garage, if any, on side
+    /// 1); returns the sides and the width each fills.
+    fn arrange_sides(
+        &self,
+        rng: &mut Pcg64,
+        program: &[usize],
+        garage: bool,
+    ) -> ([Vec<Slot>; 2], [f32; 2]) {
         let mut slots: Vec<Slot> = program.iter().map(|&ty| self.slot(ty, rng)).collect();
         // Shuffle, then keep the public rooms contiguous (open plan).
         for i in (1..slots.len()).rev() {
@@ -549,15 +643,25 @@ impl<'a> Builder<'a> {
             sides[side].push(s);
         }
         if garage {
-            let g = self.slot(t.garage, rng);
+            let g = self.slot(self.t.garage, rng);
             used[1] += g.width;
             sides[1].push(g);
         }
-        let entry_len = if entry { uni(rng, 2.5, 4.0) } else { 0.0 };
-        let len = used[0].max(used[1]).max(4.0) + entry_len;
+        (sides, used)
+    }
 
-        // Hallway spine, split into regions of at most hallway_max metres.
-        let hall_len = len - entry_len;
+    /// The hallway spine from x = 0 to `hall_len`, split into regions of at most hallway_max
+    /// metres, then the entryway up to `len` when there is one; returns the rooms west to east.
+    fn lay_spine(
+        &mut self,
+        rng: &mut Pcg64,
+        hall_len: f32,
+        len: f32,
+        cw: f32,
+        z: f32,
+        entry: bool,
+    ) -> Vec<usize> {
+        let t = self.t;
         let n_seg = (hall_len / self.cfg.hallway_max).ceil().max(1.0) as usize;
         let mut spine: Vec<usize> = Vec::new();
         for k in 0..n_seg {
@@ -571,112 +675,163 @@ impl<'a> Builder<'a> {
         for w in spine.windows(2) {
             self.connect_open(w[0], w[1]);
         }
-        let foot = self.rooms[spine[0]]
+        spine
+    }
+
+    /// The viewpoint of `room` with the smallest x.
+    fn westmost_node(&self, room: usize) -> u32 {
+        self.rooms[room]
             .nodes
             .iter()
             .copied()
             .min_by(|&a, &b| self.pos[a as usize][0].total_cmp(&self.pos[b as usize][0]))
-            .expect("hallway has viewpoints");
-        let spine_at = |b: &Builder, x: f32| -> usize {
-            *spine
-                .iter()
-                .min_by(|&&a, &&c| {
-                    dist_to_rect(&b.rooms[a].rect, x).total_cmp(&dist_to_rect(&b.rooms[c].rect, x))
-                })
-                .expect("spine")
-        };
+            .expect("hallway has viewpoints")
+    }
 
-        let mut balcony_done = !upper || !rng.random_bool(0.35);
-        for (side, list) in sides.iter().enumerate() {
-            let mut x = 0.0;
-            let mut prev: Option<(usize, bool)> = None;
-            for s in list {
-                let (x0, x1) = (x, x + s.width);
-                x = x1;
-                let d = depth[side];
-                let small = s.ty == t.closet || s.ty == t.toilet;
-                let d_front = if small { d.min(uni(rng, 1.6, 2.6)) } else { d };
-                let (y_in, sign) = if side == 0 { (cw, 1.0) } else { (0.0, -1.0) };
-                let ry = |k: f32| y_in + sign * k;
-                // Bedrooms may have a closet and/or an ensuite bathroom at their back.
-                let mut back: Vec<(usize, Rect)> = Vec::new();
-                let mut front_d = d_front;
-                if s.ty == t.bedroom && d_front >= 4.0 {
-                    let bath = rng.random_bool(0.35) && s.width >= 2.4;
-                    let closet = rng.random_bool(0.5);
-                    if bath || closet {
-                        let bd = if bath {
-                            uni(rng, 1.8, 2.2)
-                        } else {
-                            uni(rng, 1.2, 1.6)
-                        };
-                        front_d = d_front - bd;
-                        if bath && closet && s.width >= 4.0 {
-                            let mid = x0 + uni(rng, 2.2, s.width - 1.4);
-                            back.push((t.bathroom, Rect::new(x0, ry(front_d), mid, ry(d_front))));
-                            back.push((t.closet, Rect::new(mid, ry(front_d), x1, ry(d_front))));
-                        } else {
-                            back.push((
-                                if bath { t.bathroom } else { t.closet },
-                                Rect::new(x0, ry(front_d), x1, ry(d_front)),
-                            ));
-                        }
-                    }
+    /// The spine room nearest to `x` along the hallway.
+    fn spine_at(&self, floor: &Floor, x: f32) -> usize {
+        *floor
+            .spine
+            .iter()
+            .min_by(|&&a, &&c| {
+                dist_to_rect(&self.rooms[a].rect, x)
+                    .total_cmp(&dist_to_rect(&self.rooms[c].rect, x))
+            })
+            .expect("spine")
+    }
+
+    /// The rooms of one side of the hallway, west to east: each opens or has a door onto the
+    /// hallway and may have a door to its western neighbour and back rooms; side 0 may get the
+    /// floor's one balcony (upper floors only).
+    fn lay_side(
+        &mut self,
+        rng: &mut Pcg64,
+        floor: &Floor,
+        frame: SideFrame,
+        list: &[Slot],
+        balcony_done: &mut bool,
+    ) {
+        let t = self.t;
+        let d = frame.depth;
+        let mut x = 0.0;
+        let mut prev: Option<(usize, bool)> = None;
+        for s in list {
+            let (x0, x1) = (x, x + s.width);
+            x = x1;
+            let small = s.ty == t.closet || s.ty == t.toilet;
+            let d_front = if small { d.min(uni(rng, 1.6, 2.6)) } else { d };
+            let (front_d, back) = self.plan_back_rooms(rng, s, x0, d_front, frame);
+            let r = self.add_room(
+                rng,
+                s.ty,
+                Rect::new(x0, frame.y(0.0), x1, frame.y(front_d)),
+                floor.z,
+            );
+            // Door (or open plan) to the hallway.
+            let hall = self.spine_at(floor, 0.5 * (x0 + x1));
+            if s.public {
+                self.connect_open(r, hall);
+            } else {
+                let dx = uni(rng, x0 + 0.4, (x1 - 0.4).max(x0 + 0.4));
+                self.connect_door(r, hall, [dx, frame.y_in]);
+            }
+            if let Some((p, p_public)) = prev {
+                if s.public && p_public {
+                    self.connect_open(p, r);
+                } else if rng.random_bool(0.1) {
+                    let dy = frame.y(uni(rng, 0.3, 0.3 + (front_d - 0.6).max(0.0)));
+                    self.connect_door(p, r, [x0, dy]);
                 }
-                let r = self.add_room(rng, s.ty, Rect::new(x0, ry(0.0), x1, ry(front_d)), z);
-                // Door (or open plan) to the hallway.
-                let hall = spine_at(self, 0.5 * (x0 + x1));
-                if s.public {
-                    self.connect_open(r, hall);
+            }
+            for (bty, rect) in back {
+                let b = self.add_room(rng, bty, rect, floor.z);
+                let dx = 0.5 * (rect.x0 + rect.x1);
+                self.connect_door(b, r, [dx, frame.y(front_d)]);
+            }
+            if !*balcony_done
+                && frame.side == 0
+                && s.width >= 3.0
+                && (s.ty == t.bedroom || s.public)
+                && front_d == d
+            {
+                *balcony_done = true;
+                self.add_balcony(rng, floor, frame, r, x0, s.width);
+            }
+            prev = Some((r, s.public));
+        }
+    }
+
+    /// Bedrooms may have a closet and/or an ensuite bathroom at their back: returns the depth
+    /// left to the front room and the back rooms (type, rect) to add behind it.
+    fn plan_back_rooms(
+        &self,
+        rng: &mut Pcg64,
+        s: &Slot,
+        x0: f32,
+        d_front: f32,
+        frame: SideFrame,
+    ) -> (f32, Vec<(usize, Rect)>) {
+        let t = self.t;
+        let x1 = x0 + s.width;
+        let mut back: Vec<(usize, Rect)> = Vec::new();
+        let mut front_d = d_front;
+        if s.ty == t.bedroom && d_front >= 4.0 {
+            let bath = rng.random_bool(0.35) && s.width >= 2.4;
+            let closet = rng.random_bool(0.5);
+            if bath || closet {
+                let bd = if bath {
+                    uni(rng, 1.8, 2.2)
                 } else {
-                    let dx = uni(rng, x0 + 0.4, (x1 - 0.4).max(x0 + 0.4));
-                    self.connect_door(r, hall, [dx, y_in]);
+                    uni(rng, 1.2, 1.6)
+                };
+                front_d = d_front - bd;
+                let (y0, y1) = (frame.y(front_d), frame.y(d_front));
+                if bath && closet && s.width >= 4.0 {
+                    let mid = x0 + uni(rng, 2.2, s.width - 1.4);
+                    back.push((t.bathroom, Rect::new(x0, y0, mid, y1)));
+                    back.push((t.closet, Rect::new(mid, y0, x1, y1)));
+                } else {
+                    let ty = if bath { t.bathroom } else { t.closet };
+                    back.push((ty, Rect::new(x0, y0, x1, y1)));
                 }
-                if let Some((p, p_public)) = prev {
-                    if s.public && p_public {
-                        self.connect_open(p, r);
-                    } else if rng.random_bool(0.1) {
-                        let dy = ry(uni(rng, 0.3, 0.3 + (front_d - 0.6).max(0.0)));
-                        self.connect_door(p, r, [x0, dy]);
-                    }
-                }
-                for (bty, rect) in back {
-                    let b = self.add_room(rng, bty, rect, z);
-                    let dx = 0.5 * (rect.x0 + rect.x1);
-                    self.connect_door(b, r, [dx, ry(front_d)]);
-                }
-                if !balcony_done
-                    && side == 0
-                    && s.width >= 3.0
-                    && (s.ty == t.bedroom || s.public)
-                    && front_d == d
-                {
-                    balcony_done = true;
-                    let bw = uni(rng, 2.5, s.width.min(4.5));
-                    let bx = x0 + uni(rng, 0.0, s.width - bw);
-                    let depth = uni(rng, 1.4, 2.2);
-                    let b = self.add_room(
-                        rng,
-                        t.balcony,
-                        Rect::new(bx, ry(d), bx + bw, ry(d + depth)),
-                        z,
-                    );
-                    self.connect_door(b, r, [bx + 0.5 * bw, ry(d)]);
-                }
-                prev = Some((r, s.public));
             }
         }
-        // Entrance side: porch and yard beyond the east end of the spine.
-        let mut outer = *spine.last().expect("spine");
-        let mut east = len;
-        if porch {
+        (front_d, back)
+    }
+
+    /// A balcony beyond the full-depth room `r` (x from `x0`, `width` wide), with a door to it.
+    fn add_balcony(
+        &mut self,
+        rng: &mut Pcg64,
+        floor: &Floor,
+        frame: SideFrame,
+        r: usize,
+        x0: f32,
+        width: f32,
+    ) {
+        let d = frame.depth;
+        let bw = uni(rng, 2.5, width.min(4.5));
+        let bx = x0 + uni(rng, 0.0, width - bw);
+        let depth = uni(rng, 1.4, 2.2);
+        let rect = Rect::new(bx, frame.y(d), bx + bw, frame.y(d + depth));
+        let b = self.add_room(rng, self.t.balcony, rect, floor.z);
+        self.connect_door(b, r, [bx + 0.5 * bw, frame.y(d)]);
+    }
+
+    /// Entrance side: porch and yard beyond the east end of the spine.
+    fn add_outdoors(&mut self, rng: &mut Pcg64, floor: &Floor, outside: Entrance) {
+        let t = self.t;
+        let (cw, z) = (floor.cw, floor.z);
+        let mut outer = *floor.spine.last().expect("spine");
+        let mut east = floor.len;
+        if outside.porch {
             let pl = uni(rng, 2.0, 3.5);
             let p = self.add_room(rng, t.porch, Rect::new(east, -1.0, east + pl, cw + 1.0), z);
             self.connect_door(p, outer, [east, 0.5 * cw]);
             outer = p;
             east += pl;
         }
-        if yard {
+        if outside.yard {
             let yl = uni(rng, 4.0, 8.0);
             let y = self.add_room(
                 rng,
@@ -684,13 +839,12 @@ impl<'a> Builder<'a> {
                 Rect::new(east, -3.0, east + yl, cw + 3.0),
                 z,
             );
-            if porch {
+            if outside.porch {
                 self.connect_open(y, outer);
             } else {
                 self.connect_door(y, outer, [east, 0.5 * cw]);
             }
         }
-        foot
     }
 
     fn add_node(&mut self, room: u32, p: [f32; 3]) -> u32 {

@@ -100,84 +100,9 @@ pub enum HouseError {
 impl House {
     /// Validates `spec`, removes duplicate edges and precomputes all-pairs shortest paths (BFS).
     pub fn new(mut spec: HouseSpec) -> Result<Self, HouseError> {
+        check_spec(&spec)?;
         let n = spec.pos.len();
-        let house = spec.id.clone();
-        if n == 0 {
-            return Err(HouseError::Empty { house });
-        }
-        if n > u16::MAX as usize {
-            return Err(HouseError::TooLarge { house, n });
-        }
-        if spec.pos.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(HouseError::NonFinite {
-                house,
-                field: "pos",
-            });
-        }
-        if spec
-            .objects
-            .iter()
-            .flat_map(|o| o.pos)
-            .any(|v| !v.is_finite())
-        {
-            return Err(HouseError::NonFinite {
-                house,
-                field: "objects.pos",
-            });
-        }
-        if spec.node_room.len() != n {
-            return Err(HouseError::RoomCount {
-                house,
-                got: spec.node_room.len(),
-                expected: n,
-            });
-        }
-        let rooms = spec.rooms.len();
-        if let Some((node, &room)) = spec
-            .node_room
-            .iter()
-            .enumerate()
-            .find(|(_, r)| **r as usize >= rooms)
-        {
-            return Err(HouseError::BadRoom {
-                house,
-                node,
-                room,
-                rooms,
-            });
-        }
-        for (index, o) in spec.objects.iter().enumerate() {
-            if let Some(room) = o.room.filter(|r| *r as usize >= rooms) {
-                return Err(HouseError::BadObjectRoom {
-                    house,
-                    index,
-                    name: o.name.clone(),
-                    room,
-                    rooms,
-                });
-            }
-        }
-        let mut neigh: Vec<Vec<u16>> = vec![Vec::new(); n];
-        for (index, &[a, b]) in spec.edges.iter().enumerate() {
-            if a as usize >= n || b as usize >= n {
-                return Err(HouseError::BadEdge {
-                    house,
-                    index,
-                    a,
-                    b,
-                    n,
-                });
-            }
-            if a == b {
-                return Err(HouseError::SelfLoop { house, index, a });
-            }
-            neigh[a as usize].push(b as u16);
-            neigh[b as usize].push(a as u16);
-        }
-        for l in &mut neigh {
-            l.sort_unstable();
-            l.dedup();
-        }
+        let neigh = neighbour_lists(&spec)?;
         spec.edges = (0..n)
             .flat_map(|a| {
                 neigh[a]
@@ -193,45 +118,8 @@ impl House {
             adj.extend_from_slice(l);
             adj_start.push(adj.len() as u32);
         }
-        let mut dist = vec![UNREACHABLE; n * n];
-        let mut next = vec![0u16; n * n];
-        let mut queue = Vec::with_capacity(n);
-        // BFS from every target b: the next hop from a toward b is a neighbour of a one step closer to b.
-        for b in 0..n {
-            let row = &mut dist[b * n..(b + 1) * n];
-            row[b] = 0;
-            queue.clear();
-            queue.push(b as u16);
-            let mut head = 0;
-            while head < queue.len() {
-                let u = queue[head] as usize;
-                head += 1;
-                let du = row[u];
-                for &v in &adj[adj_start[u] as usize..adj_start[u + 1] as usize] {
-                    if row[v as usize] == UNREACHABLE {
-                        if du >= UNREACHABLE - 1 {
-                            return Err(HouseError::TooDeep { house });
-                        }
-                        row[v as usize] = du + 1;
-                        queue.push(v);
-                    }
-                }
-            }
-        }
-        // dist is symmetric; next[a][b] = smallest-id neighbour of a with dist[b][nbr] = dist[b][a] - 1.
-        for a in 0..n {
-            for b in 0..n {
-                let d = dist[b * n + a];
-                next[a * n + b] = if a == b || d == UNREACHABLE {
-                    a as u16
-                } else {
-                    *adj[adj_start[a] as usize..adj_start[a + 1] as usize]
-                        .iter()
-                        .find(|&&v| dist[b * n + v as usize] + 1 == d)
-                        .expect("BFS layers are consistent")
-                };
-            }
-        }
+        let dist = hop_distances(&spec.id, &adj_start, &adj)?;
+        let next = next_hops(&adj_start, &adj, &dist);
         Ok(House {
             spec,
             adj_start,
@@ -308,4 +196,152 @@ impl House {
     pub fn pos(&self, a: u16) -> [f32; 3] {
         self.spec.pos[a as usize]
     }
+}
+
+/// Checks everything of `spec` but its edges: size, finite coordinates, room references.
+fn check_spec(spec: &HouseSpec) -> Result<(), HouseError> {
+    let n = spec.pos.len();
+    let house = spec.id.clone();
+    if n == 0 {
+        return Err(HouseError::Empty { house });
+    }
+    if n > u16::MAX as usize {
+        return Err(HouseError::TooLarge { house, n });
+    }
+    if spec.pos.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(HouseError::NonFinite {
+            house,
+            field: "pos",
+        });
+    }
+    if spec
+        .objects
+        .iter()
+        .flat_map(|o| o.pos)
+        .any(|v| !v.is_finite())
+    {
+        return Err(HouseError::NonFinite {
+            house,
+            field: "objects.pos",
+        });
+    }
+    if spec.node_room.len() != n {
+        return Err(HouseError::RoomCount {
+            house,
+            got: spec.node_room.len(),
+            expected: n,
+        });
+    }
+    let rooms = spec.rooms.len();
+    if let Some((node, &room)) = spec
+        .node_room
+        .iter()
+        .enumerate()
+        .find(|(_, r)| **r as usize >= rooms)
+    {
+        return Err(HouseError::BadRoom {
+            house,
+            node,
+            room,
+            rooms,
+        });
+    }
+    for (index, o) in spec.objects.iter().enumerate() {
+        if let Some(room) = o.room.filter(|r| *r as usize >= rooms) {
+            return Err(HouseError::BadObjectRoom {
+                house,
+                index,
+                name: o.name.clone(),
+                room,
+                rooms,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Sorted, duplicate-free neighbours of every viewpoint; errors on an edge to a missing
+/// viewpoint or a self loop.
+fn neighbour_lists(spec: &HouseSpec) -> Result<Vec<Vec<u16>>, HouseError> {
+    let n = spec.pos.len();
+    let mut neigh: Vec<Vec<u16>> = vec![Vec::new(); n];
+    for (index, &[a, b]) in spec.edges.iter().enumerate() {
+        if a as usize >= n || b as usize >= n {
+            return Err(HouseError::BadEdge {
+                house: spec.id.clone(),
+                index,
+                a,
+                b,
+                n,
+            });
+        }
+        if a == b {
+            return Err(HouseError::SelfLoop {
+                house: spec.id.clone(),
+                index,
+                a,
+            });
+        }
+        neigh[a as usize].push(b as u16);
+        neigh[b as usize].push(a as u16);
+    }
+    for l in &mut neigh {
+        l.sort_unstable();
+        l.dedup();
+    }
+    Ok(neigh)
+}
+
+/// Row-major n × n hop counts of the CSR graph (`adj_start`, `adj`), [`UNREACHABLE`] when
+/// disconnected; errors when a path is too long for a `u8`.
+fn hop_distances(house: &str, adj_start: &[u32], adj: &[u16]) -> Result<Vec<u8>, HouseError> {
+    let n = adj_start.len() - 1;
+    let mut dist = vec![UNREACHABLE; n * n];
+    let mut queue = Vec::with_capacity(n);
+    // BFS from every target b: the next hop from a toward b is a neighbour of a one step closer to b.
+    for b in 0..n {
+        let row = &mut dist[b * n..(b + 1) * n];
+        row[b] = 0;
+        queue.clear();
+        queue.push(b as u16);
+        let mut head = 0;
+        while head < queue.len() {
+            let u = queue[head] as usize;
+            head += 1;
+            let du = row[u];
+            for &v in &adj[adj_start[u] as usize..adj_start[u + 1] as usize] {
+                if row[v as usize] == UNREACHABLE {
+                    if du >= UNREACHABLE - 1 {
+                        return Err(HouseError::TooDeep {
+                            house: house.to_string(),
+                        });
+                    }
+                    row[v as usize] = du + 1;
+                    queue.push(v);
+                }
+            }
+        }
+    }
+    Ok(dist)
+}
+
+/// Row-major n × n next hops from the hop counts `dist` of the CSR graph (`adj_start`, `adj`).
+fn next_hops(adj_start: &[u32], adj: &[u16], dist: &[u8]) -> Vec<u16> {
+    let n = adj_start.len() - 1;
+    let mut next = vec![0u16; n * n];
+    // dist is symmetric; next[a][b] = smallest-id neighbour of a with dist[b][nbr] = dist[b][a] - 1.
+    for a in 0..n {
+        for b in 0..n {
+            let d = dist[b * n + a];
+            next[a * n + b] = if a == b || d == UNREACHABLE {
+                a as u16
+            } else {
+                *adj[adj_start[a] as usize..adj_start[a + 1] as usize]
+                    .iter()
+                    .find(|&&v| dist[b * n + v as usize] + 1 == d)
+                    .expect("BFS layers are consistent")
+            };
+        }
+    }
+    next
 }

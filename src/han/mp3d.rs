@@ -292,17 +292,31 @@ pub fn official_house(
     house_file: &Path,
     repairs: &mut Repairs,
 ) -> Result<HouseSpec, Mp3dError> {
-    let pano: HashMap<&str, Option<u32>> = house
-        .panoramas
-        .iter()
-        .map(|p| (p.name.as_str(), p.region))
-        .collect();
     let mut rooms: Vec<Room> = house
         .regions
         .iter()
         .map(|r| Room {
             name: r.name.to_string(),
         })
+        .collect();
+    let regions = panorama_regions(&graph, house, graph_file, house_file)?;
+    let node_room = fill_missing_regions(&graph, regions, &mut rooms, repairs);
+    let objects = official_objects(house, repairs);
+    Ok(graph.into_house(node_room, rooms, objects))
+}
+
+/// The region of every viewpoint's panorama (`None`: the panorama has none); an error when a
+/// viewpoint has no panorama.
+fn panorama_regions(
+    graph: &Graph,
+    house: &HouseFile,
+    graph_file: &Path,
+    house_file: &Path,
+) -> Result<Vec<Option<u32>>, Mp3dError> {
+    let pano: HashMap<&str, Option<u32>> = house
+        .panoramas
+        .iter()
+        .map(|p| (p.name.as_str(), p.region))
         .collect();
     let mut node_room: Vec<Option<u32>> = Vec::with_capacity(graph.ids.len());
     for id in &graph.ids {
@@ -318,6 +332,17 @@ pub fn official_house(
             }
         }
     }
+    Ok(node_room)
+}
+
+/// Gives each viewpoint without a region the room of the nearest viewpoint (3D) that has one,
+/// or a `no label` room (added to `rooms`) when none has; returns every viewpoint's room.
+fn fill_missing_regions(
+    graph: &Graph,
+    mut node_room: Vec<Option<u32>>,
+    rooms: &mut Vec<Room>,
+    repairs: &mut Repairs,
+) -> Vec<u32> {
     let missing: Vec<usize> = (0..node_room.len())
         .filter(|&v| node_room[v].is_none())
         .collect();
@@ -346,6 +371,14 @@ pub fn official_house(
             }),
         });
     }
+    node_room
+        .into_iter()
+        .map(|r| r.expect("every viewpoint has a room"))
+        .collect()
+}
+
+/// The `O` objects named by their category; those without one are dropped (counted).
+fn official_objects(house: &HouseFile, repairs: &mut Repairs) -> Vec<Object> {
     let mut objects = Vec::with_capacity(house.objects.len());
     for o in &house.objects {
         let Some(c) = o.category else {
@@ -358,18 +391,7 @@ pub fn official_house(
             room: o.region,
         });
     }
-    Ok(HouseSpec {
-        id: graph.scan,
-        pos: graph.pos,
-        node_room: node_room
-            .into_iter()
-            .map(|r| r.expect("every viewpoint has a room"))
-            .collect(),
-        edges: graph.edges,
-        rooms,
-        objects,
-        node_names: graph.ids,
-    })
+    objects
 }
 
 /// Loads houses from the public files only (see the module docs); `scans = None` loads every scan

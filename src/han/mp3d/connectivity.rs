@@ -34,6 +34,24 @@ pub struct Graph {
 }
 
 impl Graph {
+    /// The house of this graph, its viewpoints labelled with `node_room` (indices into `rooms`).
+    pub fn into_house(
+        self,
+        node_room: Vec<u32>,
+        rooms: Vec<crate::han::house::Room>,
+        objects: Vec<crate::han::house::Object>,
+    ) -> crate::han::house::HouseSpec {
+        crate::han::house::HouseSpec {
+            id: self.scan,
+            pos: self.pos,
+            node_room,
+            edges: self.edges,
+            rooms,
+            objects,
+            node_names: self.ids,
+        }
+    }
+
     /// Adjacency lists (sorted).
     pub fn neighbours(&self) -> Vec<Vec<u32>> {
         let mut n = vec![Vec::new(); self.ids.len()];
@@ -70,22 +88,58 @@ pub fn parse_connectivity(
         source,
         expected: "a JSON list of viewpoints {image_id, pose: [16 numbers], included, unobstructed: [bools], ...}",
     })?;
-    let n = raw.len();
-    let field = |index: usize, id: &str, field: &'static str, problem: String, expected: String| {
-        Mp3dError::Field {
+    let (mut g, new_index) = included_viewpoints(&raw, Source { file, scan }, repairs)?;
+    if g.ids.is_empty() {
+        return Err(Mp3dError::NoViewpoints {
             file: file.to_path_buf(),
             scan: scan.to_string(),
+        });
+    }
+    add_edges(&raw, &new_index, &mut g, repairs);
+    Ok(g)
+}
+
+/// The connectivity file being parsed, for errors.
+#[derive(Clone, Copy)]
+struct Source<'a> {
+    file: &'a Path,
+    scan: &'a str,
+}
+
+impl Source<'_> {
+    /// A malformed `field` of viewpoint #`index` (`id`).
+    fn field(
+        &self,
+        index: usize,
+        id: &str,
+        field: &'static str,
+        problem: String,
+        expected: String,
+    ) -> Mp3dError {
+        Mp3dError::Field {
+            file: self.file.to_path_buf(),
+            scan: self.scan.to_string(),
             index,
             id: id.to_string(),
             field,
             problem,
             expected,
         }
-    };
+    }
+}
+
+/// Checks every viewpoint and keeps the included ones: a graph without edges yet, and each
+/// file entry's index in it (`u32::MAX` for an excluded one).
+fn included_viewpoints(
+    raw: &[RawViewpoint],
+    src: Source,
+    repairs: &mut Repairs,
+) -> Result<(Graph, Vec<u32>), Mp3dError> {
+    let n = raw.len();
     let mut seen: HashMap<&str, usize> = HashMap::with_capacity(n);
     let mut new_index = vec![u32::MAX; n];
     let mut g = Graph {
-        scan: scan.to_string(),
+        scan: src.scan.to_string(),
         ids: Vec::new(),
         pos: Vec::new(),
         height: Vec::new(),
@@ -95,8 +149,8 @@ pub fn parse_connectivity(
     for (i, v) in raw.iter().enumerate() {
         if let Some(&first) = seen.get(v.image_id.as_str()) {
             return Err(Mp3dError::DuplicateViewpoint {
-                file: file.to_path_buf(),
-                scan: scan.to_string(),
+                file: src.file.to_path_buf(),
+                scan: src.scan.to_string(),
                 id: v.image_id.clone(),
                 first,
                 second: i,
@@ -104,7 +158,7 @@ pub fn parse_connectivity(
         }
         seen.insert(&v.image_id, i);
         if v.pose.len() != 16 {
-            return Err(field(
+            return Err(src.field(
                 i,
                 &v.image_id,
                 "pose",
@@ -113,7 +167,7 @@ pub fn parse_connectivity(
             ));
         }
         if v.unobstructed.len() != n {
-            return Err(field(
+            return Err(src.field(
                 i,
                 &v.image_id,
                 "unobstructed",
@@ -127,7 +181,7 @@ pub fn parse_connectivity(
         }
         let p = [v.pose[3], v.pose[7], v.pose[11]];
         if p.iter().any(|x| !x.is_finite() || x.abs() > 1e5) {
-            return Err(field(
+            return Err(src.field(
                 i,
                 &v.image_id,
                 "pose",
@@ -142,12 +196,12 @@ pub fn parse_connectivity(
         g.height
             .push(v.height.filter(|h| h.is_finite()).map(|h| h as f32));
     }
-    if g.ids.is_empty() {
-        return Err(Mp3dError::NoViewpoints {
-            file: file.to_path_buf(),
-            scan: scan.to_string(),
-        });
-    }
+    Ok((g, new_index))
+}
+
+/// The symmetrised `unobstructed` edges between included viewpoints (see [`parse_connectivity`]
+/// for the repairs), sorted and unique.
+fn add_edges(raw: &[RawViewpoint], new_index: &[u32], g: &mut Graph, repairs: &mut Repairs) {
     for (i, v) in raw.iter().enumerate() {
         for (j, &u) in v.unobstructed.iter().enumerate() {
             if !u || j == i {
@@ -173,5 +227,4 @@ pub fn parse_connectivity(
     }
     g.edges.sort_unstable();
     g.edges.dedup();
-    Ok(g)
 }

@@ -175,48 +175,10 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
             continue;
         }
         let Some(counts) = declared else {
-            if l.tok[0] != "H" {
-                return Err(l.err(
-                    format!("`{}` line before the `H` header", l.tok[0]),
-                    H_FORMAT,
-                ));
-            }
-            l.need(13, H_FORMAT)?;
-            out.name = l.tok[1].to_string();
-            let mut c = [0usize; 10];
-            // H name label #images(3) #panoramas(4) #vertices(5) #surfaces(6) #segments(7)
-            // #objects(8) #categories(9) #regions(10) #portals(11) #levels(12)
-            for (slot, i) in [12, 10, 11, 6, 5, 4, 3, 9, 8, 7].into_iter().enumerate() {
-                let v = l.int(i, "count")?;
-                if v < 0 {
-                    return Err(l.err(format!("count field {i} is {v}"), "a count >= 0"));
-                }
-                c[slot] = v as usize;
-            }
-            declared = Some(c);
+            declared = Some(parse_header(&l, &mut out)?);
             continue;
         };
-        let slot = match l.tok[0] {
-            "L" => 0,
-            "R" => 1,
-            "P" => {
-                p_lines += 1;
-                if p_lines <= counts[2] { 2 } else { 5 }
-            }
-            "S" => 3,
-            "V" => 4,
-            "I" => 6,
-            "C" => 7,
-            "O" => 8,
-            "E" => 9,
-            "H" => return Err(l.err("a second `H` line", "one header per file")),
-            other => {
-                return Err(l.err(
-                    format!("unknown line type `{other}`"),
-                    "one of H L R P S V I C O E",
-                ));
-            }
-        };
+        let slot = section_of(&l, &mut p_lines, counts[2])?;
         let index = found[slot];
         found[slot] += 1;
         if found[slot] > counts[slot] {
@@ -228,52 +190,7 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
                 "the counts of the `H` line",
             ));
         }
-        match slot {
-            1 => {
-                l.need(9, R_FORMAT)?;
-                let code = l.tok[5];
-                let name = region_label_name(code).ok_or_else(|| Mp3dError::UnknownRegionCode {
-                    file: file.to_path_buf(),
-                    line: no,
-                    region: index,
-                    code: code.to_string(),
-                })?;
-                out.regions.push(Region {
-                    code: code.to_string(),
-                    name,
-                    pos: l.point(6, "px py pz")?,
-                });
-            }
-            5 => {
-                l.need(8, P_FORMAT)?;
-                let region = l.reference(3, "region_index", counts[1], "R")?;
-                out.panoramas.push(Panorama {
-                    name: l.tok[1].to_string(),
-                    region,
-                    pos: l.point(5, "px py pz")?,
-                });
-            }
-            7 => {
-                l.need(6, C_FORMAT)?;
-                out.categories.push(Category {
-                    mapping_index: l.int(2, "category_mapping_index")?,
-                    name: l.tok[3].replace('#', " "),
-                    mpcat40_index: l.int(4, "mpcat40_index")?,
-                    mpcat40_name: l.tok[5].replace('#', " "),
-                });
-            }
-            8 => {
-                l.need(7, O_FORMAT)?;
-                let region = l.reference(2, "region_index", counts[1], "R")?;
-                let category = l.reference(3, "category_index", counts[7], "C")?;
-                out.objects.push(HouseObject {
-                    region,
-                    category,
-                    pos: l.point(4, "px py pz")?,
-                });
-            }
-            _ => {}
-        }
+        parse_entry(&l, slot, index, &counts, &mut out)?;
     }
     let Some(counts) = declared else {
         return Err(Mp3dError::HouseLine {
@@ -283,6 +200,125 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
             expected: H_FORMAT.into(),
         });
     };
+    check_counts(file, last_line, &counts, &found)?;
+    Ok(out)
+}
+
+/// The `H` line (the first line after `ASCII 1.1`): sets the house name and returns the
+/// section counts in the order of [`SECTIONS`].
+fn parse_header(l: &Line, out: &mut HouseFile) -> Result<[usize; 10], Mp3dError> {
+    if l.tok[0] != "H" {
+        return Err(l.err(
+            format!("`{}` line before the `H` header", l.tok[0]),
+            H_FORMAT,
+        ));
+    }
+    l.need(13, H_FORMAT)?;
+    out.name = l.tok[1].to_string();
+    let mut c = [0usize; 10];
+    // H name label #images(3) #panoramas(4) #vertices(5) #surfaces(6) #segments(7)
+    // #objects(8) #categories(9) #regions(10) #portals(11) #levels(12)
+    for (slot, i) in [12, 10, 11, 6, 5, 4, 3, 9, 8, 7].into_iter().enumerate() {
+        let v = l.int(i, "count")?;
+        if v < 0 {
+            return Err(l.err(format!("count field {i} is {v}"), "a count >= 0"));
+        }
+        c[slot] = v as usize;
+    }
+    Ok(c)
+}
+
+/// The section (index into [`SECTIONS`]) of a line after the header; `P` lines are portals
+/// for the first `portals` of them, panoramas after.
+fn section_of(l: &Line, p_lines: &mut usize, portals: usize) -> Result<usize, Mp3dError> {
+    Ok(match l.tok[0] {
+        "L" => 0,
+        "R" => 1,
+        "P" => {
+            *p_lines += 1;
+            if *p_lines <= portals { 2 } else { 5 }
+        }
+        "S" => 3,
+        "V" => 4,
+        "I" => 6,
+        "C" => 7,
+        "O" => 8,
+        "E" => 9,
+        "H" => return Err(l.err("a second `H` line", "one header per file")),
+        other => {
+            return Err(l.err(
+                format!("unknown line type `{other}`"),
+                "one of H L R P S V I C O E",
+            ));
+        }
+    })
+}
+
+/// Interprets line `l`, entry `index` of section `slot`, into `out` (regions, panoramas,
+/// categories and objects; the other sections are only counted).
+fn parse_entry(
+    l: &Line,
+    slot: usize,
+    index: usize,
+    counts: &[usize; 10],
+    out: &mut HouseFile,
+) -> Result<(), Mp3dError> {
+    match slot {
+        1 => {
+            l.need(9, R_FORMAT)?;
+            let code = l.tok[5];
+            let name = region_label_name(code).ok_or_else(|| Mp3dError::UnknownRegionCode {
+                file: l.file.to_path_buf(),
+                line: l.no,
+                region: index,
+                code: code.to_string(),
+            })?;
+            out.regions.push(Region {
+                code: code.to_string(),
+                name,
+                pos: l.point(6, "px py pz")?,
+            });
+        }
+        5 => {
+            l.need(8, P_FORMAT)?;
+            let region = l.reference(3, "region_index", counts[1], "R")?;
+            out.panoramas.push(Panorama {
+                name: l.tok[1].to_string(),
+                region,
+                pos: l.point(5, "px py pz")?,
+            });
+        }
+        7 => {
+            l.need(6, C_FORMAT)?;
+            out.categories.push(Category {
+                mapping_index: l.int(2, "category_mapping_index")?,
+                name: l.tok[3].replace('#', " "),
+                mpcat40_index: l.int(4, "mpcat40_index")?,
+                mpcat40_name: l.tok[5].replace('#', " "),
+            });
+        }
+        8 => {
+            l.need(7, O_FORMAT)?;
+            let region = l.reference(2, "region_index", counts[1], "R")?;
+            let category = l.reference(3, "category_index", counts[7], "C")?;
+            out.objects.push(HouseObject {
+                region,
+                category,
+                pos: l.point(4, "px py pz")?,
+            });
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Every section has as many lines as the header declares (a short one: a truncated file).
+fn check_counts(
+    file: &Path,
+    last_line: usize,
+    counts: &[usize; 10],
+    found: &[usize; 10],
+) -> Result<(), Mp3dError> {
     for slot in 0..10 {
         if found[slot] != counts[slot] {
             return Err(Mp3dError::HouseLine {
@@ -296,5 +332,5 @@ pub fn parse_house_file(text: &str, file: &Path) -> Result<HouseFile, Mp3dError>
             });
         }
     }
-    Ok(out)
+    Ok(())
 }

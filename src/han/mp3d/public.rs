@@ -150,11 +150,30 @@ pub(super) fn reconstruct(
         source,
         expected: "a JSON object: viewpoint id -> object id -> {name, visible_pos: [view indices], bbox2d: [[x, y, w, h]]}",
     })?;
-    // Object id -> (name votes, rays); ordered by numeric id when ids are numbers.
-    // (object id, name) → (name votes, viewing rays).
-    type Sightings = (HashMap<String, usize>, Vec<Ray>);
+    let objects = collect_sightings(&raw, file, graph_file, graph, excluded, opts, report)?;
+    let mut out = Vec::with_capacity(objects.len());
+    for (names, rays) in objects.into_values() {
+        out.push(place_object(names, &rays, opts, report));
+    }
+    Ok(out)
+}
+
+/// The sightings of one object: name votes and viewing rays.
+type Sightings = (HashMap<String, usize>, Vec<Ray>);
+
+/// Groups the usable sightings of `raw` by object, keyed (numeric id, id) so that numeric ids
+/// come in numeric order.
+fn collect_sightings(
+    raw: &RawObjects,
+    file: &Path,
+    graph_file: &Path,
+    graph: &Graph,
+    excluded: &[String],
+    opts: &PublicOptions,
+    report: &mut PublicReport,
+) -> Result<BTreeMap<(u64, String), Sightings>, Mp3dError> {
     let mut objects: BTreeMap<(u64, String), Sightings> = BTreeMap::new();
-    for (vp, sightings) in &raw {
+    for (vp, sightings) in raw {
         let Some(&node) = graph.index.get(vp) else {
             if excluded.iter().any(|e| e == vp) {
                 report.repairs.sightings_at_excluded_viewpoints += sightings.len();
@@ -169,135 +188,179 @@ pub(super) fn reconstruct(
         };
         let origin = graph.pos[node as usize].map(f64::from);
         for (oid, s) in sightings {
-            let bad = |field: &'static str, problem: String, expected: &str| Mp3dError::Sighting {
-                file: file.to_path_buf(),
-                scan: graph.scan.clone(),
-                viewpoint: vp.clone(),
-                object: oid.clone(),
-                field,
-                problem,
-                expected: expected.to_string(),
+            let at = SightingAt {
+                file,
+                scan: &graph.scan,
+                viewpoint: vp,
+                object: oid,
             };
-            if s.visible_pos.len() != s.bbox2d.len() {
-                return Err(bad(
-                    "bbox2d",
-                    format!(
-                        "has {} boxes for {} visible views",
-                        s.bbox2d.len(),
-                        s.visible_pos.len()
-                    ),
-                    "one box per entry of visible_pos",
-                ));
-            }
-            let mut sum = [0.0f64; 3];
-            let mut total = 0.0;
-            for (&view, bbox) in s.visible_pos.iter().zip(&s.bbox2d) {
-                if !(0..VIEWS as i64).contains(&view) {
-                    return Err(bad(
-                        "visible_pos",
-                        format!("holds view {view}"),
-                        "view indices 0..35",
-                    ));
-                }
-                if bbox.len() != 4 || bbox.iter().any(|v| !v.is_finite()) {
-                    return Err(bad(
-                        "bbox2d",
-                        format!("holds {bbox:?}"),
-                        "[x, y, w, h] (4 finite numbers)",
-                    ));
-                }
-                let bb = [bbox[0], bbox[1], bbox[2], bbox[3]];
-                let d = view_ray(view as usize, bb, opts.heading_sign);
-                // A box cut by the image border has a biased centre: trust it less.
-                let clipped = bb[0] <= 0.0
-                    || bb[1] <= 0.0
-                    || bb[0] + bb[2] >= IMAGE_WIDTH
-                    || bb[1] + bb[3] >= IMAGE_HEIGHT;
-                let w = if clipped { CLIPPED_WEIGHT } else { 1.0 };
-                total += w;
-                for k in 0..3 {
-                    sum[k] += w * d[k];
-                }
-            }
-            if total == 0.0 {
+            let Some((dir, weight)) = sighting_direction(s, &at, opts.heading_sign)? else {
                 report.repairs.empty_sightings += 1;
                 continue;
-            }
-            let mean = sum.map(|v| v / total);
-            let len = dot(mean, mean).sqrt();
-            if len < 1e-6 {
-                report.repairs.empty_sightings += 1;
-                continue;
-            }
+            };
             let key = (oid.parse::<u64>().unwrap_or(u64::MAX), oid.clone());
             let e = objects.entry(key).or_default();
             *e.0.entry(s.name.clone()).or_default() += 1;
-            // Views spread around the viewer (a large or enclosing object) give a short mean:
-            // its length is the ray's confidence.
             e.1.push(Ray {
                 node,
                 origin,
-                dir: normalise(mean),
-                weight: len,
+                dir,
+                weight,
             });
         }
     }
-    let mut out = Vec::with_capacity(objects.len());
-    for ((_, _oid), (names, rays)) in objects {
-        if names.len() > 1 {
-            report.repairs.inconsistent_object_names += 1;
+    Ok(objects)
+}
+
+/// Where a sighting is listed, for errors.
+struct SightingAt<'a> {
+    file: &'a Path,
+    scan: &'a str,
+    viewpoint: &'a str,
+    object: &'a str,
+}
+
+impl SightingAt<'_> {
+    fn bad(&self, field: &'static str, problem: String, expected: &str) -> Mp3dError {
+        Mp3dError::Sighting {
+            file: self.file.to_path_buf(),
+            scan: self.scan.to_string(),
+            viewpoint: self.viewpoint.to_string(),
+            object: self.object.to_string(),
+            field,
+            problem,
+            expected: expected.to_string(),
         }
-        // Most frequent name; ties broken by the name itself.
-        let name = names
-            .into_iter()
-            .max_by(|a, b| a.1.cmp(&b.1).then_with(|| b.0.cmp(&a.0)))
-            .map(|(n, _)| n.replace('#', " "))
-            .unwrap_or_default();
-        let pos = triangulate(&rays, opts.single_sighting_distance);
-        if rays.len() >= 2 {
-            let wsum: f64 = rays.iter().map(|r| r.weight).sum();
-            let res: f64 = rays
-                .iter()
-                .map(|r| r.weight * ray_distance(r, pos))
-                .sum::<f64>()
-                / wsum;
-            report.multi_sighting_objects += 1;
-            report.residual_sum += res;
-            let behind = rays.iter().any(|r| {
-                dot(
-                    [
-                        pos[0] - r.origin[0],
-                        pos[1] - r.origin[1],
-                        pos[2] - r.origin[2],
-                    ],
-                    r.dir,
-                ) <= 0.0
-            });
-            if behind {
-                report.objects_behind_a_camera += 1;
-            }
-        } else {
-            report.single_sighting_objects += 1;
-        }
-        let mut seen: Vec<(f64, u32)> = rays
-            .iter()
-            .map(|r| {
-                let v = [
-                    pos[0] - r.origin[0],
-                    pos[1] - r.origin[1],
-                    pos[2] - r.origin[2],
-                ];
-                (dot(v, v), r.node)
-            })
-            .collect();
-        seen.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        out.push(Reconstructed {
-            name,
-            pos,
-            seen_from: seen.into_iter().map(|(_, n)| n).collect(),
-        });
     }
-    Ok(out)
+}
+
+/// One sighting reduced to one ray: the unit mean of its views' directions and, as weight,
+/// the length of that mean; `None` when no view is usable.
+fn sighting_direction(
+    s: &RawSighting,
+    at: &SightingAt,
+    heading_sign: f64,
+) -> Result<Option<([f64; 3], f64)>, Mp3dError> {
+    if s.visible_pos.len() != s.bbox2d.len() {
+        return Err(at.bad(
+            "bbox2d",
+            format!(
+                "has {} boxes for {} visible views",
+                s.bbox2d.len(),
+                s.visible_pos.len()
+            ),
+            "one box per entry of visible_pos",
+        ));
+    }
+    let mut sum = [0.0f64; 3];
+    let mut total = 0.0;
+    for (&view, bbox) in s.visible_pos.iter().zip(&s.bbox2d) {
+        if !(0..VIEWS as i64).contains(&view) {
+            return Err(at.bad(
+                "visible_pos",
+                format!("holds view {view}"),
+                "view indices 0..35",
+            ));
+        }
+        if bbox.len() != 4 || bbox.iter().any(|v| !v.is_finite()) {
+            return Err(at.bad(
+                "bbox2d",
+                format!("holds {bbox:?}"),
+                "[x, y, w, h] (4 finite numbers)",
+            ));
+        }
+        let bb = [bbox[0], bbox[1], bbox[2], bbox[3]];
+        let d = view_ray(view as usize, bb, heading_sign);
+        // A box cut by the image border has a biased centre: trust it less.
+        let clipped = bb[0] <= 0.0
+            || bb[1] <= 0.0
+            || bb[0] + bb[2] >= IMAGE_WIDTH
+            || bb[1] + bb[3] >= IMAGE_HEIGHT;
+        let w = if clipped { CLIPPED_WEIGHT } else { 1.0 };
+        total += w;
+        for k in 0..3 {
+            sum[k] += w * d[k];
+        }
+    }
+    if total == 0.0 {
+        return Ok(None);
+    }
+    let mean = sum.map(|v| v / total);
+    let len = dot(mean, mean).sqrt();
+    if len < 1e-6 {
+        return Ok(None);
+    }
+    // Views spread around the viewer (a large or enclosing object) give a short mean: its
+    // length is the ray's confidence.
+    Ok(Some((normalise(mean), len)))
+}
+
+/// One object from its sightings: the most voted name, the triangulated position and the
+/// viewpoints that see it, nearest first.
+fn place_object(
+    names: HashMap<String, usize>,
+    rays: &[Ray],
+    opts: &PublicOptions,
+    report: &mut PublicReport,
+) -> Reconstructed {
+    if names.len() > 1 {
+        report.repairs.inconsistent_object_names += 1;
+    }
+    // Most frequent name; ties broken by the name itself.
+    let name = names
+        .into_iter()
+        .max_by(|a, b| a.1.cmp(&b.1).then_with(|| b.0.cmp(&a.0)))
+        .map(|(n, _)| n.replace('#', " "))
+        .unwrap_or_default();
+    let pos = triangulate(rays, opts.single_sighting_distance);
+    if rays.len() >= 2 {
+        record_triangulation(rays, pos, report);
+    } else {
+        report.single_sighting_objects += 1;
+    }
+    let mut seen: Vec<(f64, u32)> = rays
+        .iter()
+        .map(|r| {
+            let v = [
+                pos[0] - r.origin[0],
+                pos[1] - r.origin[1],
+                pos[2] - r.origin[2],
+            ];
+            (dot(v, v), r.node)
+        })
+        .collect();
+    seen.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    Reconstructed {
+        name,
+        pos,
+        seen_from: seen.into_iter().map(|(_, n)| n).collect(),
+    }
+}
+
+/// Counts a triangulated object in `report`: its weighted mean ray residual and whether it
+/// lies behind one of its cameras.
+fn record_triangulation(rays: &[Ray], pos: [f64; 3], report: &mut PublicReport) {
+    let wsum: f64 = rays.iter().map(|r| r.weight).sum();
+    let res: f64 = rays
+        .iter()
+        .map(|r| r.weight * ray_distance(r, pos))
+        .sum::<f64>()
+        / wsum;
+    report.multi_sighting_objects += 1;
+    report.residual_sum += res;
+    let behind = rays.iter().any(|r| {
+        dot(
+            [
+                pos[0] - r.origin[0],
+                pos[1] - r.origin[1],
+                pos[2] - r.origin[2],
+            ],
+            r.dir,
+        ) <= 0.0
+    });
+    if behind {
+        report.objects_behind_a_camera += 1;
+    }
 }
 
 /// Weight of a view whose box touches the image border.
@@ -463,17 +526,69 @@ pub(super) fn label_rooms(
     report: &mut PublicReport,
 ) -> (Vec<u32>, Vec<Room>, Vec<Object>) {
     let n = graph.ids.len();
+    let labels = rule_labels();
+    let nl = labels.len();
+    let (evidence, furniture) = viewpoint_evidence(graph, objects, &labels);
+    let own: Vec<(Option<usize>, f64)> = (0..n)
+        .map(|v| own_label(&evidence[v * nl..(v + 1) * nl]))
+        .collect();
+    let label: Vec<Option<usize>> = own.iter().map(|o| o.0).collect();
+    report.from_evidence += label.iter().filter(|l| l.is_some()).count();
+    let neigh = graph.neighbours();
+    let label = smooth_labels(&neigh, &own, label, nl, opts.smoothing_rounds, report);
+    let names: Vec<&'static str> = (0..n)
+        .map(|v| match label[v] {
+            Some(l) => labels[l],
+            None => {
+                report.defaulted += 1;
+                if furniture[v] < HALLWAY_MAX_OBJECTS {
+                    HALLWAY
+                } else {
+                    OTHER_ROOM
+                }
+            }
+        })
+        .collect();
+    for name in &names {
+        *report.label_counts.entry(name.to_string()).or_default() += 1;
+    }
+    let (node_room, rooms) = cut_rooms(&neigh, &names);
+    report.rooms += rooms.len();
+    let objects = objects
+        .iter()
+        .map(|o| Object {
+            name: o.name.clone(),
+            pos: o.pos.map(|v| v as f32),
+            room: o.seen_from.first().map(|&v| node_room[v as usize]),
+        })
+        .collect();
+    (node_room, rooms, objects)
+}
+
+/// The labels of [`LABEL_RULES`], each once, in rule order.
+fn rule_labels() -> Vec<&'static str> {
     let mut labels: Vec<&'static str> = Vec::new();
     for &(l, _, _) in LABEL_RULES {
         if !labels.contains(&l) {
             labels.push(l);
         }
     }
+    labels
+}
+
+/// Row-major (viewpoint × label) evidence from the objects each viewpoint sees, weighted by
+/// closeness, and the number of non-structural objects each sees.
+fn viewpoint_evidence(
+    graph: &Graph,
+    objects: &[Reconstructed],
+    labels: &[&'static str],
+) -> (Vec<f64>, Vec<usize>) {
+    let n = graph.ids.len();
     let nl = labels.len();
     let mut evidence = vec![0.0f64; n * nl];
     let mut furniture = vec![0usize; n];
     for o in objects {
-        let ev = name_evidence(&o.name, &labels);
+        let ev = name_evidence(&o.name, labels);
         let is_structural = structural(&o.name);
         for &node in &o.seen_from {
             let c = graph.pos[node as usize].map(f64::from);
@@ -490,30 +605,40 @@ pub(super) fn label_rooms(
             }
         }
     }
-    let best = |v: usize| -> (Option<usize>, f64) {
-        let row = &evidence[v * nl..(v + 1) * nl];
-        let (l, &s) = row
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
-            .expect("at least one label");
-        if s >= EVIDENCE_THRESHOLD {
-            (Some(l), s)
-        } else {
-            (None, s)
-        }
-    };
-    let own: Vec<(Option<usize>, f64)> = (0..n).map(best).collect();
-    let mut label: Vec<Option<usize>> = own.iter().map(|o| o.0).collect();
-    report.from_evidence += label.iter().filter(|l| l.is_some()).count();
-    let neigh = graph.neighbours();
+    (evidence, furniture)
+}
+
+/// A viewpoint's label from its own evidence `row` (none below [`EVIDENCE_THRESHOLD`]) and
+/// that label's evidence.
+fn own_label(row: &[f64]) -> (Option<usize>, f64) {
+    let (l, &s) = row
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+        .expect("at least one label");
+    if s >= EVIDENCE_THRESHOLD {
+        (Some(l), s)
+    } else {
+        (None, s)
+    }
+}
+
+/// Smooths the labels over the graph `neigh`, starting from the own labels.
+fn smooth_labels(
+    neigh: &[Vec<u32>],
+    own: &[(Option<usize>, f64)],
+    mut label: Vec<Option<usize>>,
+    nl: usize,
+    rounds: usize,
+    report: &mut PublicReport,
+) -> Vec<Option<usize>> {
     // Majority vote among neighbours, a few synchronous rounds: an unlabelled viewpoint takes the
     // label held by more than half of its neighbours (at least 2, or its only neighbour); a weakly
     // labelled one whose label no neighbour shares switches to such a majority label.
     let mut counts = vec![0usize; nl];
-    for _ in 0..opts.smoothing_rounds {
+    for _ in 0..rounds {
         let mut next = label.clone();
-        for v in 0..n {
+        for v in 0..label.len() {
             let deg = neigh[v].len();
             if deg == 0 {
                 continue;
@@ -547,23 +672,13 @@ pub(super) fn label_rooms(
         }
         label = next;
     }
-    let names: Vec<&'static str> = (0..n)
-        .map(|v| match label[v] {
-            Some(l) => labels[l],
-            None => {
-                report.defaulted += 1;
-                if furniture[v] < HALLWAY_MAX_OBJECTS {
-                    HALLWAY
-                } else {
-                    OTHER_ROOM
-                }
-            }
-        })
-        .collect();
-    for name in &names {
-        *report.label_counts.entry(name.to_string()).or_default() += 1;
-    }
-    // Rooms: connected components of same-label viewpoints.
+    label
+}
+
+/// Rooms: connected components of same-label viewpoints, numbered from the lowest viewpoint;
+/// returns (node_room, rooms).
+fn cut_rooms(neigh: &[Vec<u32>], names: &[&'static str]) -> (Vec<u32>, Vec<Room>) {
+    let n = names.len();
     let mut node_room = vec![u32::MAX; n];
     let mut rooms = Vec::new();
     let mut stack = Vec::new();
@@ -587,16 +702,7 @@ pub(super) fn label_rooms(
             }
         }
     }
-    report.rooms += rooms.len();
-    let objects = objects
-        .iter()
-        .map(|o| Object {
-            name: o.name.clone(),
-            pos: o.pos.map(|v| v as f32),
-            room: o.seen_from.first().map(|&v| node_room[v as usize]),
-        })
-        .collect();
-    (node_room, rooms, objects)
+    (node_room, rooms)
 }
 
 /// Assembles one public house.
@@ -607,13 +713,5 @@ pub(super) fn build(
     report: &mut PublicReport,
 ) -> HouseSpec {
     let (node_room, rooms, objects) = label_rooms(&graph, objects, opts, report);
-    HouseSpec {
-        id: graph.scan,
-        pos: graph.pos,
-        node_room,
-        edges: graph.edges,
-        rooms,
-        objects,
-        node_names: graph.ids,
-    }
+    graph.into_house(node_room, rooms, objects)
 }
