@@ -84,7 +84,11 @@ fn run_pool(
             let Some(t) = queue.next() else { break };
             let args = child_args(a, p, &t.variant, threads)?;
             let exe = this_program()?;
-            let child = Command::new(&exe)
+            let mut cmd = Command::new(&exe);
+            // `ps` shows `hari train …`, not `/proc/self/exe train …`.
+            #[cfg(unix)]
+            std::os::unix::process::CommandExt::arg0(&mut cmd, "hari");
+            let child = cmd
                 .args(&args)
                 .stdout(Stdio::null())
                 .spawn()
