@@ -504,15 +504,13 @@ pub fn load_public_scan(
         Vec::new()
     };
     let ofile = dir.join("objects").join(format!("{scan}.json"));
-    let objects = public::reconstruct(
-        &read(&ofile)?,
-        &ofile,
-        &cfile,
-        &graph,
-        &excluded,
-        opts,
-        &mut report,
-    )?;
+    let src = public::ObjectFile {
+        file: &ofile,
+        graph_file: &cfile,
+        graph: &graph,
+        excluded: &excluded,
+    };
+    let objects = public::reconstruct(&read(&ofile)?, &src, opts, &mut report)?;
     report.houses = 1;
     report.viewpoints = graph.ids.len();
     report.objects = objects.len();

@@ -135,22 +135,30 @@ pub(super) struct Reconstructed {
     pub seen_from: Vec<u32>,
 }
 
-/// Parses the object file of `graph`'s scan and triangulates every object.
+/// A scan's object file and the connectivity graph its sightings refer to.
+pub(super) struct ObjectFile<'a> {
+    /// The object file (for errors).
+    pub file: &'a Path,
+    /// The connectivity file `graph` was read from (for errors).
+    pub graph_file: &'a Path,
+    pub graph: &'a Graph,
+    /// Viewpoints the connectivity file lists but excludes: their sightings are dropped.
+    pub excluded: &'a [String],
+}
+
+/// Parses the object file `text` of `graph`'s scan and triangulates every object.
 pub(super) fn reconstruct(
     text: &str,
-    file: &Path,
-    graph_file: &Path,
-    graph: &Graph,
-    excluded: &[String],
+    src: &ObjectFile,
     opts: &PublicOptions,
     report: &mut PublicReport,
 ) -> Result<Vec<Reconstructed>, Mp3dError> {
     let raw: RawObjects = serde_json::from_str(text).map_err(|source| Mp3dError::Json {
-        file: file.to_path_buf(),
+        file: src.file.to_path_buf(),
         source,
         expected: "a JSON object: viewpoint id -> object id -> {name, visible_pos: [view indices], bbox2d: [[x, y, w, h]]}",
     })?;
-    let objects = collect_sightings(&raw, file, graph_file, graph, excluded, opts, report)?;
+    let objects = collect_sightings(&raw, src, opts, report)?;
     let mut out = Vec::with_capacity(objects.len());
     for (names, rays) in objects.into_values() {
         out.push(place_object(names, &rays, opts, report));
@@ -165,13 +173,16 @@ type Sightings = (HashMap<String, usize>, Vec<Ray>);
 /// come in numeric order.
 fn collect_sightings(
     raw: &RawObjects,
-    file: &Path,
-    graph_file: &Path,
-    graph: &Graph,
-    excluded: &[String],
+    src: &ObjectFile,
     opts: &PublicOptions,
     report: &mut PublicReport,
 ) -> Result<BTreeMap<(u64, String), Sightings>, Mp3dError> {
+    let ObjectFile {
+        file,
+        graph_file,
+        graph,
+        excluded,
+    } = *src;
     let mut objects: BTreeMap<(u64, String), Sightings> = BTreeMap::new();
     for (vp, sightings) in raw {
         let Some(&node) = graph.index.get(vp) else {
