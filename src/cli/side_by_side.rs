@@ -35,7 +35,7 @@ pub fn train(
 ) -> anyhow::Result<()> {
     let mut todo: Vec<Todo> = Vec::new();
     for st in studies {
-        for (_, variant) in st.variants(&p.preset) {
+        for variant in st.variants(&p.preset) {
             let dir = p.train_dir(&variant)?;
             if !dir.progress()?.done && !todo.iter().any(|t| t.dir == dir.path) {
                 todo.push(Todo {

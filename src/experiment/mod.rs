@@ -100,29 +100,32 @@ impl Study {
         }
     }
 
-    /// The ψθ variants this experiment trains, in its order, each with its x value where it is
-    /// a sweep (L, the cost, H). The one list the experiments iterate over and `--jobs` trains
-    /// side by side beforehand.
-    pub fn variants(self, preset: &Preset) -> Vec<(f64, Variant)> {
+    /// The ψθ variants this experiment trains, in its order: the one list the experiments
+    /// iterate over and `--jobs` trains side by side beforehand.
+    pub fn variants(self, preset: &Preset) -> Vec<Variant> {
         let base = Variant::of(preset);
         match self {
             Study::Main => vec![
-                (0.0, base.clone()),
-                (
-                    0.0,
-                    Variant {
-                        uncooperative: true,
-                        ..base.clone()
-                    },
-                ),
-                (
-                    0.0,
-                    Variant {
-                        skyline: true,
-                        ..base
-                    },
-                ),
+                base.clone(),
+                Variant {
+                    uncooperative: true,
+                    ..base.clone()
+                },
+                Variant {
+                    skyline: true,
+                    ..base
+                },
             ],
+            _ => self.sweep(preset).into_iter().map(|(_, v)| v).collect(),
+        }
+    }
+
+    /// A sweep's points: each x value (L, the cost, H) with its variant, in order. Table 1
+    /// sweeps nothing: empty for [`Study::Main`].
+    pub fn sweep(self, preset: &Preset) -> Vec<(f64, Variant)> {
+        let base = Variant::of(preset);
+        match self {
+            Study::Main => Vec::new(),
             Study::Stack => (1..=3)
                 .map(|l| {
                     let v = Variant {

@@ -22,7 +22,7 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     // Success per split (series) and L (group), with one standard error.
     let mut success = vec![Vec::new(); Split::VAL.len()];
     let mut se = vec![Vec::new(); Split::VAL.len()];
-    for (x, v) in Study::Stack.variants(&p.preset) {
+    for (x, v) in Study::Stack.sweep(&p.preset) {
         let l = x as usize;
         let actor = p.trained(&exec, &v)?;
         let mut mine = Vec::new();
@@ -87,7 +87,7 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
                 "figure3_config.txt",
             ],
         },
-        Study::Cost.variants(&p.preset),
+        Study::Cost.sweep(&p.preset),
     )
 }
 
@@ -107,7 +107,7 @@ pub fn horizon_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRo
                 "figure3_horizon_config.txt",
             ],
         },
-        Study::Horizon.variants(&p.preset),
+        Study::Horizon.sweep(&p.preset),
     )
 }
 

@@ -56,9 +56,6 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
 fn train_all(p: &Pipeline, exec: &crate::model::ExecutionModel) -> anyhow::Result<Trained> {
     let [base, unco, sky]: [Variant; 3] = Study::Main
         .variants(&p.preset)
-        .into_iter()
-        .map(|(_, v)| v)
-        .collect::<Vec<_>>()
         .try_into()
         .map_err(|_| anyhow::anyhow!("the main experiment trains three variants"))?;
     Ok(Trained {

@@ -321,7 +321,6 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             asked
         };
         let costs = &cfg.costs;
-        let mut auto_pop = false;
         let mut cost = match asked {
             Intention::Cur => costs.cur,
             Intention::Goal => costs.goal,
@@ -329,6 +328,44 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             Intention::Do => costs.do_,
             Intention::Done => 0.0,
         };
+        let auto_pop = self.carry_out(env, assistant, cfg, intention, a_do, &mut cost, rng);
+        self.counts[asked.index()] += 1;
+        self.prev = Some(intention);
+        self.t += 1;
+        if self.end.is_none() && self.t as usize >= cfg.horizon {
+            cost += env.task_error(self.state, self.main_goal);
+            self.end = Some(EpisodeEnd::Horizon);
+        }
+        let phi_after = self.potential(env);
+        let carried = match (intention, a_do) {
+            (Intention::Do, None) => Intention::Done,
+            _ => intention,
+        };
+        StepOutcome {
+            asked,
+            intention: carried,
+            cost,
+            shaped_cost: shaped_cost(cost, phi_before, phi_after),
+            auto_pop,
+            end: self.end,
+        }
+    }
+
+    /// Carries out `intention` (what the assistant answered, or Do / Done); a termination adds
+    /// its task error to `cost` (a_done's replaces Do's cost). Returns whether a subgoal's Do
+    /// budget ran out (its automatic pop).
+    #[allow(clippy::too_many_arguments)]
+    fn carry_out<A: Assistant<E>>(
+        &mut self,
+        env: &E,
+        assistant: &A,
+        cfg: &IntentionEnvConfig,
+        intention: Intention,
+        a_do: Option<E::Action>,
+        cost: &mut f32,
+        rng: &mut Rng,
+    ) -> bool {
+        let mut auto_pop = false;
         match intention {
             Intention::Cur => {
                 self.state_desc = assistant.describe_state(env, self.state, self.state_desc, rng);
@@ -359,30 +396,11 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
                     }
                 }
                 // a^do = a_done: executing it costs c(s_t, a_done), the task error (on g₁ only).
-                None => cost = self.terminate_top(env),
+                None => *cost = self.terminate_top(env),
             },
-            Intention::Done => cost += self.terminate_top(env),
+            Intention::Done => *cost += self.terminate_top(env),
         }
-        self.counts[asked.index()] += 1;
-        self.prev = Some(intention);
-        self.t += 1;
-        if self.end.is_none() && self.t as usize >= cfg.horizon {
-            cost += env.task_error(self.state, self.main_goal);
-            self.end = Some(EpisodeEnd::Horizon);
-        }
-        let phi_after = self.potential(env);
-        let carried = match (intention, a_do) {
-            (Intention::Do, None) => Intention::Done,
-            _ => intention,
-        };
-        StepOutcome {
-            asked,
-            intention: carried,
-            cost,
-            shaped_cost: shaped_cost(cost, phi_before, phi_after),
-            auto_pop,
-            end: self.end,
-        }
+        auto_pop
     }
 
     /// The uncooperative assistant's choice: a uniformly random legal request.

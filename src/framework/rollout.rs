@@ -130,6 +130,23 @@ impl<E: ExecutionEnv> EpisodeResult<E> {
     }
 }
 
+/// What the episodes of one rollout have gathered: costs (true, shaped), step records, results.
+struct Ends<E: ExecutionEnv> {
+    results: Vec<Option<EpisodeResult<E>>>,
+    totals: Vec<(f32, f32)>,
+    steps: Vec<Vec<StepRecord<E>>>,
+}
+
+impl<E: ExecutionEnv> Ends<E> {
+    fn new(n: usize) -> Self {
+        Ends {
+            results: (0..n).map(|_| None).collect(),
+            totals: vec![(0.0, 0.0); n],
+            steps: (0..n).map(|_| Vec::new()).collect(),
+        }
+    }
+}
+
 /// Reusable buffers for [`rollout`], so that repeated rollouts do not allocate per step.
 pub struct Rollout<E: ExecutionEnv> {
     pub episodes: Vec<IntentionEpisode<E>>,
@@ -173,26 +190,10 @@ impl<E: ExecutionEnv> Rollout<E> {
         Q: IntentionPolicy,
     {
         let n = tasks.len();
-        self.episodes.truncate(n);
-        for (i, task) in tasks.iter().enumerate() {
-            if i < self.episodes.len() {
-                self.episodes[i].reset(env, task, rng);
-            } else {
-                self.episodes
-                    .push(IntentionEpisode::new(env, cfg, task, rng));
-            }
-        }
-        // A stack built for another L must be rebuilt.
-        for (ep, task) in self.episodes.iter_mut().zip(tasks) {
-            if ep.stack.capacity() != cfg.stack_size {
-                *ep = IntentionEpisode::new(env, cfg, task, rng);
-            }
-        }
+        self.start(env, cfg, tasks, rng);
         exec.reset(n);
         policy.reset(n, rng);
-        let mut results: Vec<Option<EpisodeResult<E>>> = (0..n).map(|_| None).collect();
-        let mut totals = vec![(0.0f32, 0.0f32); n];
-        let mut steps: Vec<Vec<StepRecord<E>>> = (0..n).map(|_| Vec::new()).collect();
+        let mut ends = Ends::new(n);
         self.live.clear();
         self.live.extend(0..n);
         while !self.live.is_empty() {
@@ -210,44 +211,75 @@ impl<E: ExecutionEnv> Rollout<E> {
             }
             self.chosen.resize(m, Intention::Done);
             policy.act(&self.obs, rng, &mut self.chosen[..m]);
-            for k in 0..m {
-                let i = self.live[k];
-                let ep = &mut self.episodes[i];
-                let before = record_steps.then(|| {
-                    (
-                        ep.state,
-                        ep.stack
-                            .entries()
-                            .iter()
-                            .map(|g| g.goal)
-                            .collect::<Vec<_>>(),
-                    )
-                });
-                let out = ep.step(
-                    env,
-                    assistant,
-                    cfg,
-                    self.chosen[k],
-                    self.views[k].a_do(),
-                    rng,
-                );
-                totals[i].0 += out.cost;
-                totals[i].1 += out.shaped_cost;
-                if let Some((state, stack)) = before {
-                    steps[i].push(StepRecord::after(ep, state, stack, out));
-                }
-                if let Some(end) = out.end {
-                    let recorded = std::mem::take(&mut steps[i]);
-                    results[i] = Some(EpisodeResult::of(env, ep, end, totals[i], recorded));
-                }
-            }
+            self.carry_out(env, assistant, cfg, rng, record_steps, &mut ends);
             let episodes = &self.episodes;
             self.live.retain(|&i| !episodes[i].is_over());
         }
-        results
+        ends.results
             .into_iter()
             .map(|r| r.expect("every episode ends by the horizon"))
             .collect()
+    }
+
+    /// One episode per task, reset (or built: an episode built for another L is rebuilt).
+    fn start(&mut self, env: &E, cfg: &IntentionEnvConfig, tasks: &[Task<E>], rng: &mut Rng) {
+        self.episodes.truncate(tasks.len());
+        for (i, task) in tasks.iter().enumerate() {
+            if i < self.episodes.len() {
+                self.episodes[i].reset(env, task, rng);
+            } else {
+                self.episodes
+                    .push(IntentionEpisode::new(env, cfg, task, rng));
+            }
+        }
+        for (ep, task) in self.episodes.iter_mut().zip(tasks) {
+            if ep.stack.capacity() != cfg.stack_size {
+                *ep = IntentionEpisode::new(env, cfg, task, rng);
+            }
+        }
+    }
+
+    /// Steps every live episode with its chosen intention; records the ones that end.
+    fn carry_out<A: Assistant<E>>(
+        &mut self,
+        env: &E,
+        assistant: &A,
+        cfg: &IntentionEnvConfig,
+        rng: &mut Rng,
+        record_steps: bool,
+        ends: &mut Ends<E>,
+    ) {
+        for k in 0..self.live.len() {
+            let i = self.live[k];
+            let ep = &mut self.episodes[i];
+            let before = record_steps.then(|| {
+                (
+                    ep.state,
+                    ep.stack
+                        .entries()
+                        .iter()
+                        .map(|g| g.goal)
+                        .collect::<Vec<_>>(),
+                )
+            });
+            let out = ep.step(
+                env,
+                assistant,
+                cfg,
+                self.chosen[k],
+                self.views[k].a_do(),
+                rng,
+            );
+            ends.totals[i].0 += out.cost;
+            ends.totals[i].1 += out.shaped_cost;
+            if let Some((state, stack)) = before {
+                ends.steps[i].push(StepRecord::after(ep, state, stack, out));
+            }
+            if let Some(end) = out.end {
+                let recorded = std::mem::take(&mut ends.steps[i]);
+                ends.results[i] = Some(EpisodeResult::of(env, ep, end, ends.totals[i], recorded));
+            }
+        }
     }
 }
 

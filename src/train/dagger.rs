@@ -319,25 +319,16 @@ pub fn dagger_loss(
         if live.is_empty() {
             break;
         }
-        for (k, &i) in live.iter().enumerate() {
-            eps[i].describe(world, &mut dense, &mut sbufs[k], rng);
-        }
-        let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
-        let state = DescBatch::new(&srefs, vocab);
         // Goals are encoded again only after an event or a pop changed one (or the first step).
-        let goal = enc_goal.is_none().then(|| {
-            let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| eps[i].goals.top().1).collect();
-            DescBatch::new(&grefs, vocab)
-        });
-        let cand_refs: Vec<&[FeatureSet]> = live
-            .iter()
-            .map(|&i| world.candidates(eps[i].state))
-            .collect();
-        let cands = DescBatch::new(&cand_refs, vocab);
-        let targets: Vec<usize> = live
-            .iter()
-            .map(|&i| oracle_index(world, eps[i].state, eps[i].goals.top().0))
-            .collect();
+        let (state, goal, cands, targets) = step_inputs(
+            world,
+            &mut eps,
+            &live,
+            enc_goal.is_none(),
+            vocab,
+            (&mut dense, &mut sbufs),
+            rng,
+        );
         let (new_belief, eg, loss, learner) = pi_hat_step(
             model,
             belief,
@@ -378,6 +369,39 @@ pub fn dagger_loss(
         live = keep.iter().map(|&k| live[k]).collect();
     }
     iteration_loss(losses, &weights, agreement)
+}
+
+/// The live episodes' inputs to one DAgger step: d^s (drawn into `bufs.1`), d^g when
+/// `encode_goal`, the candidates' descriptions, and π*'s action at each.
+fn step_inputs(
+    world: &World,
+    eps: &mut [Episode],
+    live: &[usize],
+    encode_goal: bool,
+    vocab: usize,
+    bufs: (&mut Vec<FeatureSet>, &mut [Vec<FeatureSet>]),
+    rng: &mut Rng,
+) -> (DescBatch, Option<DescBatch>, DescBatch, Vec<usize>) {
+    let (dense, sbufs) = bufs;
+    for (k, &i) in live.iter().enumerate() {
+        eps[i].describe(world, dense, &mut sbufs[k], rng);
+    }
+    let srefs: Vec<&[FeatureSet]> = sbufs[..live.len()].iter().map(Vec::as_slice).collect();
+    let state = DescBatch::new(&srefs, vocab);
+    let goal = encode_goal.then(|| {
+        let grefs: Vec<&[FeatureSet]> = live.iter().map(|&i| eps[i].goals.top().1).collect();
+        DescBatch::new(&grefs, vocab)
+    });
+    let cand_refs: Vec<&[FeatureSet]> = live
+        .iter()
+        .map(|&i| world.candidates(eps[i].state))
+        .collect();
+    let cands = DescBatch::new(&cand_refs, vocab);
+    let targets: Vec<usize> = live
+        .iter()
+        .map(|&i| oracle_index(world, eps[i].state, eps[i].goals.top().0))
+        .collect();
+    (state, goal, cands, targets)
 }
 
 /// π̂'s tensor work in one DAgger step, the same for the rollout and its [`super::replay`]:
