@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use hari::han::generator::{GeneratorConfig, generate_house, generate_houses};
+use hari::han::generator::{GeneratorConfig, StairPlacement, generate_house, generate_houses};
 use hari::han::house::{House, UNREACHABLE};
 use hari::han::stats::world_stats;
 use hari::han::vocabulary::{CAMERA_HEIGHT, Vocabulary, room_name_for_code};
@@ -83,6 +83,92 @@ fn houses_valid_connected_and_sized() {
             );
         }
     }
+}
+
+/// Stairs viewpoints of a house grouped by flight (room), bottom first.
+fn flights(h: &House) -> Vec<Vec<u16>> {
+    let mut by_room: HashMap<u32, Vec<u16>> = HashMap::new();
+    for (v, &r) in h.spec.node_room.iter().enumerate() {
+        if h.spec.rooms[r as usize].name == "stairs" {
+            by_room.entry(r).or_default().push(v as u16);
+        }
+    }
+    let mut out: Vec<Vec<u16>> = by_room.into_values().collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn stairwell_along_the_hallway_joins_the_floors_anywhere_along_it() {
+    assert_eq!(GeneratorConfig::new().stairs, StairPlacement::AlongHallway);
+    let mut west_x = Vec::new();
+    for h in world(5) {
+        let n = h.len();
+        assert!((40..=250).contains(&n), "{}: {n} viewpoints", h.id());
+        assert!(
+            (0..n as u16).all(|b| h.dist(0, b) != UNREACHABLE),
+            "{}",
+            h.id()
+        );
+        for flight in flights(&h) {
+            assert_eq!(flight.len(), 4, "{}: a flight has four viewpoints", h.id());
+            let (bottom, top) = (h.pos(flight[0]), h.pos(flight[3]));
+            // It rises one storey, and each end meets a hallway viewpoint of its own floor.
+            assert!(top[2] - bottom[2] > 2.5, "{}: {bottom:?} → {top:?}", h.id());
+            for (end, z) in [(flight[0], bottom[2]), (flight[3], top[2])] {
+                assert!(
+                    h.neighbours(end).iter().any(|&u| {
+                        let room = &h.spec.rooms[h.spec.node_room[u as usize] as usize].name;
+                        room == "hallway" && (h.pos(u)[2] - z).abs() < 0.2
+                    }),
+                    "{}: stairs viewpoint {end} has no hallway beside it",
+                    h.id()
+                );
+            }
+            // The stairwell is off the hallway (side 1, y < 0), not beyond its west end.
+            assert!(flight.iter().all(|&v| h.pos(v)[1] < 0.0), "{}", h.id());
+            west_x.push(h.pos(flight[0])[0]);
+        }
+    }
+    // Its place along the hallway differs from house to house: from the west end to over 8 m in.
+    assert!(west_x.len() > N / 3, "{} flights", west_x.len());
+    let (lo, hi) = west_x
+        .iter()
+        .fold((f32::INFINITY, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(lo < 2.0 && hi > 8.0, "stairwell x from {lo} to {hi}");
+    let far = west_x.iter().filter(|&&x| x > 4.0).count();
+    assert!(
+        far > west_x.len() / 3,
+        "{far} of {} flights beyond 4 m",
+        west_x.len()
+    );
+}
+
+#[test]
+fn west_end_stairs_stand_beyond_the_hallway_and_stay_out_of_the_stamp() {
+    let west = GeneratorConfig {
+        stairs: StairPlacement::WestEnd,
+        ..GeneratorConfig::new()
+    };
+    // Stages trained on the west-end layout, before the option existed, keep their run hashes.
+    assert!(west.stamp().get("stairs").is_none());
+    assert!(west.stamp().get("spacing").is_some());
+    assert_eq!(GeneratorConfig::new().stamp()["stairs"], "along_hallway");
+    let vocab = Vocabulary::builtin();
+    let mut flights_seen = 0;
+    for spec in generate_houses(&west, &vocab, N, 0) {
+        let h = House::new(spec).expect("generated house is valid");
+        assert!(
+            (0..h.len() as u16).all(|b| h.dist(0, b) != UNREACHABLE),
+            "{}",
+            h.id()
+        );
+        for flight in flights(&h) {
+            assert!(flight.iter().all(|&v| h.pos(v)[0] < 0.0), "{}", h.id());
+            flights_seen += 1;
+        }
+    }
+    assert!(flights_seen > N / 3, "{flights_seen} flights");
 }
 
 #[test]

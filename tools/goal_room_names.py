@@ -13,7 +13,9 @@ Usage:
   python3 tools/goal_room_names.py HOUSES.json DATA_DIR [TRACE.jsonl ...]
 
 Prints one line per evaluation split (tasks, share with a unique goal-room name), then, per trace
-and agent, success on unique and shared names per split kind (str / obj / env).
+and agent, success on unique and shared names per split kind (str / obj / env), and on UnseenEnv
+by goal-room name (where π̂'s successes in unseen houses come from: e.g. stairs that stand at the
+same place in every house).
 """
 
 import collections
@@ -45,6 +47,10 @@ def load_houses(path):
 def unique_goal_room(houses, house, goal):
     node_room, count = houses[house]
     return count[node_room[goal]] == 1
+
+
+def goal_room(houses, house, goal):
+    return houses[house][0][goal]
 
 
 def read_jsonl(path, skip_header):
@@ -80,6 +86,21 @@ def main(argv):
                 pct = lambda t: f"{100.0 * t[0] / t[1]:.1f}" if t[1] else "-"
                 cells.append(f"{kind} {pct(u)} / {pct(s)} ({u[1]}/{s[1]})")
             print(f"  {agent:<26} " + "   ".join(cells))
+        by_room = collections.defaultdict(lambda: [0, 0])
+        for e in read_jsonl(trace, skip_header=False):
+            if e["split"].endswith("_env"):
+                t = by_room[(e["agent"], goal_room(houses, e["house"], e["goal"]))]
+                t[0] += bool(e["success"])
+                t[1] += 1
+        print(f"\n{trace}: UnseenEnv (val + test) by goal-room name: tasks, success %, share of successes")
+        for agent in sorted({k[0] for k in by_room}):
+            rows = [(room, t) for (a, room), t in by_room.items() if a == agent]
+            wins = max(sum(t[0] for _, t in rows), 1)
+            print(f"  {agent}")
+            for room, t in sorted(rows, key=lambda r: (-r[1][0], -r[1][1], r[0])):
+                print(
+                    f"    {room:<16} {t[1]:>5} {100.0 * t[0] / t[1]:>6.1f} {100.0 * t[0] / wins:>6.1f}"
+                )
 
 
 if __name__ == "__main__":

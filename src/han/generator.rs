@@ -3,12 +3,14 @@
 //! Every floor is a hallway spine with rooms on both sides; public rooms (living, dining, kitchen)
 //! open onto each other, bedrooms may carry a closet or an ensuite bathroom at their back, the
 //! ground floor may end in an entryway, porch, yard and garage, and floors are joined by U-shaped
-//! stair flights at the west end. Viewpoints sit on a jittered grid about
-//! [`GeneratorConfig::spacing`] metres apart at camera height; edges join near viewpoints of a
-//! room (a spanning tree plus most other pairs within [`GeneratorConfig::edge_radius`]) and pass
-//! through doorways and open plans between rooms, so the graph is connected. Objects are drawn
-//! per room by category weight × room affinity and placed inside the room at the category's
-//! height. Everything is a pure function of `(config, vocabulary, seed, house index)`.
+//! stair flights in a stairwell off the hallway, at a place drawn per house (or, with
+//! [`StairPlacement::WestEnd`], beyond the hallway's west end in every house). Viewpoints sit
+//! on a jittered grid about [`GeneratorConfig::spacing`] metres apart at camera height; edges
+//! join near viewpoints of a room (a spanning tree plus most other pairs within
+//! [`GeneratorConfig::edge_radius`]) and pass through doorways and open plans between rooms, so
+//! the graph is connected. Objects are drawn per room by category weight × room affinity and
+//! placed inside the room at the category's height. Everything is a pure function of
+//! `(config, vocabulary, seed, house index)`.
 
 use burn::config::Config;
 use rand::Rng;
@@ -65,7 +67,43 @@ pub struct GeneratorConfig {
     /// Most viewpoints of a house.
     #[config(default = 250)]
     pub max_nodes: usize,
+    /// Where the stairwell joining the floors stands: `along_hallway` (the default: a room off
+    /// the hallway at a random distance along it, the same on every floor) or `west_end` (in
+    /// line with the hallway, beyond its west end, beside the public rooms: the same place in
+    /// every house, which made stairs tasks the easiest of unseen houses). See README "Worlds".
+    #[config(default = "StairPlacement::AlongHallway")]
+    pub stairs: StairPlacement,
 }
+
+/// Where a house's stairwell stands ([`GeneratorConfig::stairs`]).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StairPlacement {
+    /// In line with the hallway spine, beyond its west end (x < 0): every house alike.
+    WestEnd,
+    /// On side 1 of the hallway, `STAIRWELL_W` metres wide, starting at a uniformly drawn
+    /// distance along it; side 1's rooms are laid out around it.
+    AlongHallway,
+}
+
+impl GeneratorConfig {
+    /// The configuration as recorded in a world's stamp (and so in every run hash). `stairs`
+    /// is left out when it is `west_end`, so that the stages trained before the option existed
+    /// (on that layout) keep their names.
+    pub fn stamp(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).expect("generator config serialises");
+        if self.stairs == StairPlacement::WestEnd
+            && let Some(m) = v.as_object_mut()
+        {
+            m.remove("stairs");
+        }
+        v
+    }
+}
+
+/// Width (along the hallway) and depth of a stairwell off the hallway, metres.
+const STAIRWELL_W: f32 = 4.0;
+const STAIRWELL_D: f32 = 2.6;
 
 impl Default for GeneratorConfig {
     fn default() -> Self {
@@ -347,6 +385,31 @@ impl Entrance {
     }
 }
 
+/// A floor's rooms as drawn, before they are placed: hallway width, side depths, the rooms of
+/// each side west to east and the width each side fills.
+struct FloorLayout {
+    cw: f32,
+    depth: [f32; 2],
+    sides: [Vec<Slot>; 2],
+    used: [f32; 2],
+}
+
+/// Where a room `w` wide that would start at `x` starts when it may not overlap `gap`.
+fn past_gap(x: f32, w: f32, gap: Option<(f32, f32)>) -> f32 {
+    match gap {
+        Some((a, b)) if x < b && x + w > a => b,
+        _ => x,
+    }
+}
+
+/// The width a side's rooms fill when they are laid out around `gap` (at least up to its end).
+fn side_extent(list: &[Slot], gap: (f32, f32)) -> f32 {
+    let x = list
+        .iter()
+        .fold(0.0, |x, s| past_gap(x, s.width, Some(gap)) + s.width);
+    x.max(gap.1)
+}
+
 /// A floor being laid out: its level, hallway width, spine length and spine rooms (west to east).
 struct Floor {
     z: f32,
@@ -457,18 +520,45 @@ impl<'a> Builder<'a> {
         let plan = self.plan_floors(rng, floors, main);
         let entrance = Entrance::draw(rng);
         let floor_z = self.floor_levels(rng, floors);
-        // First hallway viewpoint of every floor, for the stairs.
-        let mut stair_feet: Vec<u32> = Vec::with_capacity(floors);
-        for f in 0..floors {
-            let outside = if f == main {
+        let outside = |f: usize| {
+            if f == main {
                 entrance
             } else {
                 Entrance::default()
-            };
-            let foot = self.build_floor(rng, &plan[f], floor_z[f], outside, f > main);
-            stair_feet.push(foot);
+            }
+        };
+        match self.cfg.stairs {
+            StairPlacement::WestEnd => {
+                // First hallway viewpoint of every floor, for the stairs.
+                let mut stair_feet: Vec<u32> = Vec::with_capacity(floors);
+                for f in 0..floors {
+                    let spine = self.build_floor(rng, &plan[f], floor_z[f], outside(f), f > main);
+                    stair_feet.push(self.westmost_node(spine[0]));
+                }
+                self.add_stairs(&floor_z, &stair_feet);
+            }
+            StairPlacement::AlongHallway => {
+                // Every floor's rooms are drawn first: the stairwell stands at the same place
+                // on all floors, anywhere along the longest one's rooms (a shorter floor's
+                // hallway runs on to it).
+                let layouts: Vec<FloorLayout> = (0..floors)
+                    .map(|f| self.draw_layout(rng, &plan[f], outside(f).garage))
+                    .collect();
+                let longest = layouts
+                    .iter()
+                    .map(|l| l.used[0].max(l.used[1]))
+                    .fold(0.0, f32::max);
+                let x0 = uni(rng, 0.0, (longest - STAIRWELL_W).max(0.0));
+                let well = (x0, x0 + STAIRWELL_W);
+                let mut spines = Vec::with_capacity(floors);
+                for (f, layout) in layouts.into_iter().enumerate() {
+                    let spine =
+                        self.lay_floor(rng, layout, floor_z[f], outside(f), f > main, Some(well));
+                    spines.push(spine);
+                }
+                self.add_stairwell(&floor_z, &spines, x0);
+            }
         }
-        self.add_stairs(&floor_z, &stair_feet);
     }
 
     /// The room types of every floor: bedrooms mostly upstairs, bathrooms, the public rooms on
@@ -550,16 +640,64 @@ impl<'a> Builder<'a> {
         floor_z
     }
 
-    /// U-shaped flights at the west end (x < 0), stacked: flight `f` joins the stair feet of
-    /// floors `f` and `f + 1`, and the top of one flight joins the bottom of the next.
+    /// U-shaped flights at the west end (x < 0), in line with the hallway: flight `f` joins
+    /// the westmost hallway viewpoints of floors `f` and `f + 1`.
     fn add_stairs(&mut self, floor_z: &[f32], stair_feet: &[u32]) {
-        let cfg = self.cfg;
         let cw_mid = 0.9;
+        let rect = Rect::new(-4.0, cw_mid - 1.3, 0.0, cw_mid + 1.3);
+        let pts = [
+            (-0.9, cw_mid - 0.6),
+            (-3.1, cw_mid - 0.6),
+            (-3.1, cw_mid + 0.6),
+            (-0.9, cw_mid + 0.6),
+        ];
+        let feet: Vec<[u32; 2]> = stair_feet.windows(2).map(|w| [w[0], w[1]]).collect();
+        self.add_flights(floor_z, &feet, rect, pts);
+    }
+
+    /// U-shaped flights in a stairwell on side 1 of the hallway from `x0` (the same x-range on
+    /// every floor): flight `f` leaves floor `f`'s hallway and arrives on floor `f + 1`'s, each
+    /// at the hallway viewpoint nearest the stairwell's door.
+    fn add_stairwell(&mut self, floor_z: &[f32], spines: &[Vec<usize>], x0: f32) {
+        let door = [x0 + 0.9, 0.0];
+        let nearest = |b: &Self, spine: &[usize]| {
+            spine
+                .iter()
+                .flat_map(|&r| b.rooms[r].nodes.iter().copied())
+                .min_by(|&p, &q| {
+                    hdist2(b.pos[p as usize], door).total_cmp(&hdist2(b.pos[q as usize], door))
+                })
+                .expect("hallway has viewpoints")
+        };
+        let feet: Vec<[u32; 2]> = spines
+            .windows(2)
+            .map(|w| [nearest(self, &w[0]), nearest(self, &w[1])])
+            .collect();
+        let rect = Rect::new(x0, -STAIRWELL_D, x0 + STAIRWELL_W, 0.0);
+        let pts = [
+            (x0 + 0.9, -0.7),
+            (x0 + 3.1, -0.7),
+            (x0 + 3.1, -1.9),
+            (x0 + 0.9, -1.9),
+        ];
+        self.add_flights(floor_z, &feet, rect, pts);
+    }
+
+    /// One stairs room per flight, stacked in `rect`: four viewpoints at `pts` rising from
+    /// floor `f` to floor `f + 1`, the first joined to `feet[f][0]`, the last to `feet[f][1]`,
+    /// and the top of one flight to the bottom of the next.
+    fn add_flights(
+        &mut self,
+        floor_z: &[f32],
+        feet: &[[u32; 2]],
+        rect: Rect,
+        pts: [(f32, f32); 4],
+    ) {
+        let cfg = self.cfg;
         let mut prev_top: Option<u32> = None;
-        for f in 0..floor_z.len().saturating_sub(1) {
+        for (f, foot) in feet.iter().enumerate() {
             let (z0, z1) = (floor_z[f], floor_z[f + 1]);
             let h = z1 - z0;
-            let rect = Rect::new(-4.0, cw_mid - 1.3, 0.0, cw_mid + 1.3);
             let r = self.rooms.len() as u32;
             self.rooms.push(RoomGeo {
                 ty: self.t.stairs,
@@ -567,21 +705,15 @@ impl<'a> Builder<'a> {
                 floor_z: z0 + 0.5 * h - 0.5 * cfg.camera_height,
                 nodes: Vec::new(),
             });
-            let pts = [
-                (-0.9, cw_mid - 0.6, 0.0),
-                (-3.1, cw_mid - 0.6, 0.4),
-                (-3.1, cw_mid + 0.6, 0.6),
-                (-0.9, cw_mid + 0.6, 1.0),
-            ];
             let mut ids = Vec::new();
-            for (x, y, frac) in pts {
+            for ((x, y), frac) in pts.into_iter().zip([0.0, 0.4, 0.6, 1.0]) {
                 ids.push(self.add_node(r, [x, y, z0 + frac * h + cfg.camera_height]));
             }
             for w in ids.windows(2) {
                 self.edges.push([w[0], w[1]]);
             }
-            self.edges.push([ids[0], stair_feet[f]]);
-            self.edges.push([ids[3], stair_feet[f + 1]]);
+            self.edges.push([ids[0], foot[0]]);
+            self.edges.push([ids[3], foot[1]]);
             if let Some(p) = prev_top {
                 self.edges.push([p, ids[0]]);
             }
@@ -589,7 +721,7 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// Lays out one floor; returns the westmost hallway viewpoint (the foot of the stairs).
+    /// Lays out one floor with its stairs at the west end; returns its spine rooms.
     fn build_floor(
         &mut self,
         rng: &mut Pcg64,
@@ -597,10 +729,44 @@ impl<'a> Builder<'a> {
         z: f32,
         outside: Entrance,
         upper: bool,
-    ) -> u32 {
+    ) -> Vec<usize> {
+        let layout = self.draw_layout(rng, program, outside.garage);
+        self.lay_floor(rng, layout, z, outside, upper, None)
+    }
+
+    /// Draws a floor's hallway width, side depths and rooms (not yet placed).
+    fn draw_layout(&self, rng: &mut Pcg64, program: &[usize], garage: bool) -> FloorLayout {
         let cw = uni(rng, 1.4, 2.2);
         let depth = [uni(rng, 3.5, 5.5), uni(rng, 3.5, 5.5)];
-        let (sides, used) = self.arrange_sides(rng, program, outside.garage);
+        let (sides, used) = self.arrange_sides(rng, program, garage);
+        FloorLayout {
+            cw,
+            depth,
+            sides,
+            used,
+        }
+    }
+
+    /// Places a floor's spine, rooms and outdoors; `well` is the x-range side 1 leaves to a
+    /// stairwell off the hallway. Returns the spine rooms, west to east.
+    fn lay_floor(
+        &mut self,
+        rng: &mut Pcg64,
+        layout: FloorLayout,
+        z: f32,
+        outside: Entrance,
+        upper: bool,
+        well: Option<(f32, f32)>,
+    ) -> Vec<usize> {
+        let FloorLayout {
+            cw,
+            depth,
+            sides,
+            mut used,
+        } = layout;
+        if let Some(w) = well {
+            used[1] = side_extent(&sides[1], w);
+        }
         let entry_len = if outside.entry {
             uni(rng, 2.5, 4.0)
         } else {
@@ -609,14 +775,14 @@ impl<'a> Builder<'a> {
         let len = used[0].max(used[1]).max(4.0) + entry_len;
         let spine = self.lay_spine(rng, len - entry_len, len, cw, z, outside.entry);
         let floor = Floor { z, cw, len, spine };
-        let foot = self.westmost_node(floor.spine[0]);
         let mut balcony_done = !upper || !rng.random_bool(0.35);
         for (side, list) in sides.iter().enumerate() {
             let frame = SideFrame::new(side, cw, depth[side]);
-            self.lay_side(rng, &floor, frame, list, &mut balcony_done);
+            let gap = if side == 1 { well } else { None };
+            self.lay_side(rng, &floor, frame, list, gap, &mut balcony_done);
         }
         self.add_outdoors(rng, &floor, outside);
-        foot
+        floor.spine
     }
 
     /// Splits a floor's rooms between the two sides of the hallway (the garage, if any, on side
@@ -709,6 +875,7 @@ impl<'a> Builder<'a> {
         floor: &Floor,
         frame: SideFrame,
         list: &[Slot],
+        gap: Option<(f32, f32)>,
         balcony_done: &mut bool,
     ) {
         let t = self.t;
@@ -716,7 +883,12 @@ impl<'a> Builder<'a> {
         let mut x = 0.0;
         let mut prev: Option<(usize, bool)> = None;
         for s in list {
-            let (x0, x1) = (x, x + s.width);
+            let start = past_gap(x, s.width, gap);
+            if start != x {
+                // The stairwell stands between this room and the previous one.
+                prev = None;
+            }
+            let (x0, x1) = (start, start + s.width);
             x = x1;
             let small = s.ty == t.closet || s.ty == t.toilet;
             let d_front = if small { d.min(uni(rng, 1.6, 2.6)) } else { d };

@@ -76,7 +76,7 @@ pub fn load_world<'a>(
             let mut world = World::build(specs).context("procedural world")?;
             world.sparse_goal = preset.sparse_goal;
             let partition = HousePartition::in_order(&world, preset.data)?;
-            let stamp = serde_json::json!({"source": "procedural", "seed": preset.seed, "generator": preset.generator});
+            let stamp = serde_json::json!({"source": "procedural", "seed": preset.seed, "generator": preset.generator.stamp()});
             Ok(LoadedWorld {
                 world,
                 partition,
@@ -85,30 +85,7 @@ pub fn load_world<'a>(
             })
         }
         WorldSource::Mp3d(dir) | WorldSource::Mp3dPublic(dir) => {
-            let cfg = preset.data;
-            let paper = paper_partition();
-            // A preset smaller than the paper's 36/18/7/11 takes the first houses of each group,
-            // so `tiny` and `small` run on real houses too.
-            let groups: [(&[&str], usize, &str); 4] = [
-                (&paper.pretrain, cfg.houses_pretrain, "houses_pretrain"),
-                (
-                    &paper.train_only,
-                    cfg.houses_train_only,
-                    "houses_train_only",
-                ),
-                (&paper.val_env, cfg.houses_val_env, "houses_val_env"),
-                (&paper.test_env, cfg.houses_test_env, "houses_test_env"),
-            ];
-            let mut picked: Vec<Vec<&str>> = Vec::new();
-            for (list, want, field) in groups {
-                if want > list.len() {
-                    bail!(
-                        "data.{field} = {want}, but the Matterport3D partition has only {} such houses",
-                        list.len()
-                    );
-                }
-                picked.push(list[..want].to_vec());
-            }
+            let picked = paper_houses(preset.data)?;
             let scans: Vec<&str> = picked.iter().flatten().copied().collect();
             let (specs, report) = match source {
                 WorldSource::Mp3d(_) => {
@@ -147,6 +124,34 @@ pub fn load_world<'a>(
             })
         }
     }
+}
+
+/// The houses of a Matterport3D world: the first houses of each group of the paper's 36 / 18 /
+/// 7 / 11 partition (pre-training, training only, validation, test), as many as `cfg` asks for,
+/// so that `tiny` and `small` run on real houses too.
+fn paper_houses(cfg: &DatasetConfig) -> anyhow::Result<Vec<Vec<&'static str>>> {
+    let paper = paper_partition();
+    let groups: [(&[&str], usize, &str); 4] = [
+        (&paper.pretrain, cfg.houses_pretrain, "houses_pretrain"),
+        (
+            &paper.train_only,
+            cfg.houses_train_only,
+            "houses_train_only",
+        ),
+        (&paper.val_env, cfg.houses_val_env, "houses_val_env"),
+        (&paper.test_env, cfg.houses_test_env, "houses_test_env"),
+    ];
+    let mut picked: Vec<Vec<&str>> = Vec::new();
+    for (list, want, field) in groups {
+        if want > list.len() {
+            bail!(
+                "data.{field} = {want}, but the Matterport3D partition has only {} such houses",
+                list.len()
+            );
+        }
+        picked.push(list[..want].to_vec());
+    }
+    Ok(picked)
 }
 
 /// The nine datasets of `preset` on `world`.

@@ -89,6 +89,23 @@ pub struct WorldStats {
     pub edge_len: Summary,
 }
 
+/// Objects within √`r2` metres of viewpoint `a`: all of them, and those in `a`'s room.
+fn objects_near(h: &House, a: u16, r2: f32) -> (usize, usize) {
+    let p = h.pos(a);
+    let room = h.room_of(a);
+    let (mut near, mut near_room) = (0usize, 0usize);
+    for o in &h.spec.objects {
+        let d2 = (o.pos[0] - p[0]).powi(2) + (o.pos[1] - p[1]).powi(2) + (o.pos[2] - p[2]).powi(2);
+        if d2 <= r2 {
+            near += 1;
+            if o.room == Some(room) {
+                near_room += 1;
+            }
+        }
+    }
+    (near, near_room)
+}
+
 /// Statistics over `houses`.
 pub fn world_stats(houses: &[House]) -> WorldStats {
     let mut nodes = Vec::new();
@@ -141,20 +158,7 @@ pub fn world_stats(houses: &[House]) -> WorldStats {
                     diam = diam.max(d);
                 }
             }
-            let p = h.pos(a as u16);
-            let room = h.room_of(a as u16);
-            let (mut near, mut near_room) = (0usize, 0usize);
-            for o in &h.spec.objects {
-                let d2 = (o.pos[0] - p[0]).powi(2)
-                    + (o.pos[1] - p[1]).powi(2)
-                    + (o.pos[2] - p[2]).powi(2);
-                if d2 <= r2 {
-                    near += 1;
-                    if o.room == Some(room) {
-                        near_room += 1;
-                    }
-                }
-            }
+            let (near, near_room) = objects_near(h, a as u16, r2);
             opv.push(near as f64);
             opv_room.push(near_room as f64);
         }

@@ -93,6 +93,44 @@ pub struct World {
     pub sparse_goal: SparseGoal,
 }
 
+/// The world's token vocabulary (special tokens, room names sorted, then object names by
+/// frequency, ties by name, so that it is deterministic) and its [`FREQUENT_OBJECTS`] most
+/// frequent object names.
+fn vocabulary_of(houses: &[House]) -> (Tokens, Vec<String>) {
+    let mut counts: HashMap<&str, usize> = HashMap::new();
+    let mut room_names: Vec<&str> = Vec::new();
+    for h in houses {
+        for o in &h.spec.objects {
+            *counts.entry(o.name.as_str()).or_default() += 1;
+        }
+        room_names.extend(h.spec.rooms.iter().map(|r| r.name.as_str()));
+    }
+    room_names.sort_unstable();
+    room_names.dedup();
+    let mut objects: Vec<(&str, usize)> = counts.into_iter().collect();
+    // Most frequent first, ties by name, so the vocabulary is deterministic.
+    objects.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+    let frequent: Vec<String> = objects
+        .iter()
+        .take(FREQUENT_OBJECTS)
+        .map(|(n, _)| n.to_string())
+        .collect();
+    let mut names: Vec<String> = Tokens::SPECIAL.iter().map(|s| s.to_string()).collect();
+    for r in &room_names {
+        if !names.iter().any(|n| n == r) {
+            names.push(r.to_string());
+        }
+    }
+    let room_count = names.len();
+    for (o, _) in &objects {
+        if !names[..room_count].iter().any(|n| n == o) {
+            names.push(o.to_string());
+        }
+    }
+    let tokens = Tokens::from_names(names);
+    (tokens, frequent)
+}
+
 impl World {
     /// Validates the houses, builds the vocabulary and precomputes all descriptions.
     pub fn build(specs: Vec<HouseSpec>) -> anyhow::Result<Self> {
@@ -104,37 +142,7 @@ impl World {
             .into_iter()
             .map(House::new)
             .collect::<Result<Vec<_>, _>>()?;
-        let mut counts: HashMap<&str, usize> = HashMap::new();
-        let mut room_names: Vec<&str> = Vec::new();
-        for h in &houses {
-            for o in &h.spec.objects {
-                *counts.entry(o.name.as_str()).or_default() += 1;
-            }
-            room_names.extend(h.spec.rooms.iter().map(|r| r.name.as_str()));
-        }
-        room_names.sort_unstable();
-        room_names.dedup();
-        let mut objects: Vec<(&str, usize)> = counts.into_iter().collect();
-        // Most frequent first, ties by name, so the vocabulary is deterministic.
-        objects.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
-        let frequent: Vec<String> = objects
-            .iter()
-            .take(FREQUENT_OBJECTS)
-            .map(|(n, _)| n.to_string())
-            .collect();
-        let mut names: Vec<String> = Tokens::SPECIAL.iter().map(|s| s.to_string()).collect();
-        for r in &room_names {
-            if !names.iter().any(|n| n == r) {
-                names.push(r.to_string());
-            }
-        }
-        let room_count = names.len();
-        for (o, _) in &objects {
-            if !names[..room_count].iter().any(|n| n == o) {
-                names.push(o.to_string());
-            }
-        }
-        let tokens = Tokens::from_names(names);
+        let (tokens, frequent) = vocabulary_of(&houses);
         let frequent_set: std::collections::HashSet<&str> =
             frequent.iter().map(String::as_str).collect();
         let desc_tokens = DescTokens {
