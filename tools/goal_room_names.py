@@ -70,12 +70,16 @@ def main(argv):
         print(f"{split:<18} {len(tasks):>5}  {100.0 * u / max(len(tasks), 1):>6.1f}")
     for trace in argv[3:]:
         tally = collections.defaultdict(lambda: [0, 0])
+        by_room = collections.defaultdict(lambda: [0, 0])
         for e in read_jsonl(trace, skip_header=False):
             kind = e["split"].rsplit("_", 1)[-1]
             name = "unique" if unique_goal_room(houses, e["house"], e["goal"]) else "shared"
-            t = tally[(e["agent"], kind, name)]
-            t[0] += bool(e["success"])
-            t[1] += 1
+            cells = [tally[(e["agent"], kind, name)]]
+            if kind == "env":
+                cells.append(by_room[(e["agent"], goal_room(houses, e["house"], e["goal"]))])
+            for t in cells:
+                t[0] += bool(e["success"])
+                t[1] += 1
         print(f"\n{trace}: success % on tasks whose goal-room name is unique / shared (episodes)")
         for agent in sorted({k[0] for k in tally}):
             cells = []
@@ -86,12 +90,6 @@ def main(argv):
                 pct = lambda t: f"{100.0 * t[0] / t[1]:.1f}" if t[1] else "-"
                 cells.append(f"{kind} {pct(u)} / {pct(s)} ({u[1]}/{s[1]})")
             print(f"  {agent:<26} " + "   ".join(cells))
-        by_room = collections.defaultdict(lambda: [0, 0])
-        for e in read_jsonl(trace, skip_header=False):
-            if e["split"].endswith("_env"):
-                t = by_room[(e["agent"], goal_room(houses, e["house"], e["goal"]))]
-                t[0] += bool(e["success"])
-                t[1] += 1
         print(f"\n{trace}: UnseenEnv (val + test) by goal-room name: tasks, success %, share of successes")
         for agent in sorted({k[0] for k in by_room}):
             rows = [(room, t) for (a, room), t in by_room.items() if a == agent]
