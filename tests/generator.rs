@@ -3,7 +3,9 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use hari::han::generator::{GeneratorConfig, StairPlacement, generate_house, generate_houses};
+use hari::han::generator::{
+    GeneratorConfig, Orientation, StairPlacement, generate_house, generate_houses,
+};
 use hari::han::house::{House, UNREACHABLE};
 use hari::han::stats::world_stats;
 use hari::han::vocabulary::{CAMERA_HEIGHT, Vocabulary, room_name_for_code};
@@ -11,11 +13,23 @@ use hari::han::vocabulary::{CAMERA_HEIGHT, Vocabulary, room_name_for_code};
 const N: usize = 72;
 
 fn world(seed: u64) -> Vec<House> {
+    houses(&GeneratorConfig::new(), seed)
+}
+
+fn houses(cfg: &GeneratorConfig, seed: u64) -> Vec<House> {
     let vocab = Vocabulary::builtin();
-    generate_houses(&GeneratorConfig::new(), &vocab, N, seed)
+    generate_houses(cfg, &vocab, N, seed)
         .into_iter()
         .map(|s| House::new(s).expect("generated house is valid"))
         .collect()
+}
+
+/// The default generator with every house facing the same way (the layout's own frame).
+fn aligned() -> GeneratorConfig {
+    GeneratorConfig {
+        orientation: Orientation::Aligned,
+        ..GeneratorConfig::new()
+    }
 }
 
 fn shared(rel: &str) -> PathBuf {
@@ -102,7 +116,7 @@ fn flights(h: &House) -> Vec<Vec<u16>> {
 fn stairwell_along_the_hallway_joins_the_floors_anywhere_along_it() {
     assert_eq!(GeneratorConfig::new().stairs, StairPlacement::AlongHallway);
     let mut west_x = Vec::new();
-    for h in world(5) {
+    for h in houses(&aligned(), 5) {
         let n = h.len();
         assert!((40..=250).contains(&n), "{}: {n} viewpoints", h.id());
         assert!(
@@ -148,7 +162,7 @@ fn stairwell_along_the_hallway_joins_the_floors_anywhere_along_it() {
 fn west_end_stairs_stand_beyond_the_hallway_and_stay_out_of_the_stamp() {
     let west = GeneratorConfig {
         stairs: StairPlacement::WestEnd,
-        ..GeneratorConfig::new()
+        ..aligned()
     };
     // Stages trained on the west-end layout, before the option existed, keep their run hashes.
     assert!(west.stamp().get("stairs").is_none());
@@ -169,6 +183,83 @@ fn west_end_stairs_stand_beyond_the_hallway_and_stay_out_of_the_stamp() {
         }
     }
     assert!(flights_seen > N / 3, "{flights_seen} flights");
+}
+
+#[test]
+fn houses_are_turned_and_mirrored_per_house_without_changing_their_layout() {
+    assert_eq!(GeneratorConfig::new().orientation, Orientation::Random);
+    // Stages trained before the option existed (every house aligned) keep their run hashes.
+    assert!(aligned().stamp().get("orientation").is_none());
+    assert_eq!(GeneratorConfig::new().stamp()["orientation"], "random");
+    let vocab = Vocabulary::builtin();
+    let straight = generate_houses(&aligned(), &vocab, N, 3);
+    let turned = generate_houses(&GeneratorConfig::new(), &vocab, N, 3);
+    // Each of the 8 turns of the square (4 rotations, mirrored or not) maps (x, y) to this.
+    let maps: [fn(f32, f32) -> (f32, f32); 8] = [
+        |x, y| (x, y),
+        |x, y| (-y, x),
+        |x, y| (-x, -y),
+        |x, y| (y, -x),
+        |x, y| (-x, y),
+        |x, y| (y, x),
+        |x, y| (x, -y),
+        |x, y| (-y, -x),
+    ];
+    let mut used = [0usize; 8];
+    // Where the entrance (entryway or porch) lies from the house's centre: +x when aligned.
+    let mut entrance_sides = [0usize; 4];
+    for (a, b) in straight.iter().zip(&turned) {
+        // The same graph, rooms and objects: only positions move.
+        assert_eq!(
+            (&a.edges, &a.node_room, &a.rooms),
+            (&b.edges, &b.node_room, &b.rooms)
+        );
+        assert_eq!(a.objects.len(), b.objects.len());
+        let fits = |m: &fn(f32, f32) -> (f32, f32)| {
+            let pts = a.pos.iter().zip(&b.pos);
+            let objs = a
+                .objects
+                .iter()
+                .map(|o| &o.pos)
+                .zip(b.objects.iter().map(|o| &o.pos));
+            pts.chain(objs).all(|(p, q)| {
+                let (x, y) = m(p[0], p[1]);
+                (x, y, p[2]) == (q[0], q[1], q[2])
+            })
+        };
+        let k = maps
+            .iter()
+            .position(fits)
+            .unwrap_or_else(|| panic!("{}: not a turn", a.id));
+        used[k] += 1;
+        let at = |spec: &hari::han::house::HouseSpec, v: usize| (spec.pos[v][0], spec.pos[v][1]);
+        let n = b.pos.len() as f32;
+        let centre = b
+            .pos
+            .iter()
+            .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+        if let Some(v) = (0..b.pos.len()).find(|&v| {
+            let r = &b.rooms[b.node_room[v] as usize].name;
+            r == "entryway" || r == "porch"
+        }) {
+            let (x, y) = at(b, v);
+            let (dx, dy) = (x - centre.0, y - centre.1);
+            let side = if dx.abs() > dy.abs() {
+                usize::from(dx < 0.0)
+            } else {
+                2 + usize::from(dy < 0.0)
+            };
+            entrance_sides[side] += 1;
+        }
+    }
+    assert!(used.iter().all(|&u| u > 0), "turns used: {used:?}");
+    // No direction holds the entrance in most houses any more.
+    let total: usize = entrance_sides.iter().sum();
+    assert!(total > N / 2, "{total} houses with an entrance");
+    assert!(
+        entrance_sides.iter().all(|&s| s > 0 && s < total / 2),
+        "entrance east / west / north / south: {entrance_sides:?}"
+    );
 }
 
 #[test]

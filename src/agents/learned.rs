@@ -212,6 +212,34 @@ impl LearnedExec {
         self.cache.insert(d, e.clone());
         e
     }
+
+    /// b^s_{t-1} of each input: one row gather when every episode stepped before (the usual
+    /// case: the live set only shrinks), b^s_0 for a fresh batch, row by row otherwise.
+    fn previous_belief(&self, inputs: &[ExecInput<World>]) -> Tensor<2> {
+        let rows: Vec<Option<usize>> = inputs.iter().map(|i| self.belief_row[i.episode]).collect();
+        match (
+            &self.last_belief,
+            rows.iter().all(Option::is_some),
+            rows.iter().all(Option::is_none),
+        ) {
+            (_, _, true) => self.model.initial_belief(inputs.len()),
+            (Some(last), true, _) => {
+                let idx: Vec<i64> = rows.iter().map(|r| r.unwrap() as i64).collect();
+                last.clone().select(
+                    0,
+                    Tensor::<1, Int>::from_data(TensorData::new(idx, [inputs.len()]), &self.device),
+                )
+            }
+            (last, _, _) => {
+                let init = self.model.initial_belief(1);
+                let one = |r: Option<usize>| match (r, last) {
+                    (Some(r), Some(l)) => l.clone().slice(s![r..r + 1, ..]),
+                    _ => init.clone(),
+                };
+                Tensor::cat(rows.iter().map(|&r| one(r)).collect(), 0)
+            }
+        }
+    }
 }
 
 impl ExecutionPolicy<World> for LearnedExec {
@@ -244,31 +272,7 @@ impl ExecutionPolicy<World> for LearnedExec {
         }
         let enc_s = Encoded::cat(states);
         let enc_g = Encoded::cat(goals);
-        // b^s_{t-1}: one row gather when every episode stepped before (the usual case: the live
-        // set only shrinks), b^s_0 for a fresh batch, row by row otherwise.
-        let rows: Vec<Option<usize>> = inputs.iter().map(|i| self.belief_row[i.episode]).collect();
-        let prev = match (
-            &self.last_belief,
-            rows.iter().all(Option::is_some),
-            rows.iter().all(Option::is_none),
-        ) {
-            (_, _, true) => self.model.initial_belief(inputs.len()),
-            (Some(last), true, _) => {
-                let idx: Vec<i64> = rows.iter().map(|r| r.unwrap() as i64).collect();
-                last.clone().select(
-                    0,
-                    Tensor::<1, Int>::from_data(TensorData::new(idx, [inputs.len()]), &self.device),
-                )
-            }
-            (last, _, _) => {
-                let init = self.model.initial_belief(1);
-                let one = |r: Option<usize>| match (r, last) {
-                    (Some(r), Some(l)) => l.clone().slice(s![r..r + 1, ..]),
-                    _ => init.clone(),
-                };
-                Tensor::cat(rows.iter().map(|&r| one(r)).collect(), 0)
-            }
-        };
+        let prev = self.previous_belief(inputs);
         let cands: Vec<&[FeatureSet]> = inputs.iter().map(|i| world.candidates(i.state)).collect();
         let (belief, logits) = self.model.step(
             prev,

@@ -73,6 +73,23 @@ pub struct GeneratorConfig {
     /// every house, which made stairs tasks the easiest of unseen houses). See README "Worlds".
     #[config(default = "StairPlacement::AlongHallway")]
     pub stairs: StairPlacement,
+    /// How a house is turned on the ground plane: `random` (the default: a multiple of 90°
+    /// and a mirror image, drawn per house, as Matterport3D scans face any way) or `aligned`
+    /// (every house laid out facing the same way: the entrance always east, the public rooms
+    /// always north, which descriptions' absolute headings expose). See README "Worlds".
+    #[config(default = "Orientation::Random")]
+    pub orientation: Orientation,
+}
+
+/// How a procedural house is turned ([`GeneratorConfig::orientation`]).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Orientation {
+    /// As laid out: hallway along +x, entrance at its east end, public rooms at +y.
+    Aligned,
+    /// Turned by k·90° (k uniform in 0..4) about the origin, then mirrored (x → −x) with
+    /// probability ½; drawn from a stream of its own, so the layout is the aligned one's.
+    Random,
 }
 
 /// Where a house's stairwell stands ([`GeneratorConfig::stairs`]).
@@ -88,14 +105,17 @@ pub enum StairPlacement {
 
 impl GeneratorConfig {
     /// The configuration as recorded in a world's stamp (and so in every run hash). `stairs`
-    /// is left out when it is `west_end`, so that the stages trained before the option existed
-    /// (on that layout) keep their names.
+    /// is left out when it is `west_end`, and `orientation` when it is `aligned`, so that the
+    /// stages trained before each option existed (on that layout) keep their names.
     pub fn stamp(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(self).expect("generator config serialises");
-        if self.stairs == StairPlacement::WestEnd
-            && let Some(m) = v.as_object_mut()
-        {
-            m.remove("stairs");
+        if let Some(m) = v.as_object_mut() {
+            if self.stairs == StairPlacement::WestEnd {
+                m.remove("stairs");
+            }
+            if self.orientation == Orientation::Aligned {
+                m.remove("orientation");
+            }
         }
         v
     }
@@ -179,7 +199,31 @@ fn generate_with(
             break;
         }
     }
-    best.expect("at least one attempt").1
+    let mut spec = best.expect("at least one attempt").1;
+    if cfg.orientation == Orientation::Random {
+        turn(&mut spec, &mut rng_for(seed ^ 0x7475_726e, index));
+    }
+    spec
+}
+
+/// Turns a house by k·90° about the origin and mirrors it with probability ½ (exact in floats:
+/// only swaps and negations), viewpoints and objects alike.
+fn turn(spec: &mut HouseSpec, rng: &mut Pcg64) {
+    let k = rng.random_range(0..4u8);
+    let mirror = rng.random_bool(0.5);
+    let map = |p: &mut [f32; 3]| {
+        let (x, y) = (p[0], p[1]);
+        let (x, y) = match k {
+            0 => (x, y),
+            1 => (-y, x),
+            2 => (-x, -y),
+            _ => (y, -x),
+        };
+        p[0] = if mirror { -x } else { x };
+        p[1] = y;
+    };
+    spec.pos.iter_mut().for_each(map);
+    spec.objects.iter_mut().for_each(|o| map(&mut o.pos));
 }
 
 /// Per-room-type cumulative category weights (weight × affinity).
