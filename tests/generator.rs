@@ -478,10 +478,11 @@ fn rejects_malformed_mapping() {
 }
 
 #[test]
-fn generation_is_fast() {
-    let t = std::time::Instant::now();
+fn a_world_holds_the_houses_asked_for_named_by_seed_and_index() {
+    // Generation speed lives in `cargo bench --bench worldgen`, not in a test.
     let houses = generate_houses(&GeneratorConfig::new(), &Vocabulary::builtin(), N, 9);
-    let el = t.elapsed();
     assert_eq!(houses.len(), N);
-    assert!(el.as_secs_f64() < 1.0, "{el:?}");
+    for (i, h) in houses.iter().enumerate() {
+        assert_eq!(h.id, format!("proc-9-{i}"));
+    }
 }
