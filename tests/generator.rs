@@ -185,6 +185,9 @@ fn west_end_stairs_stand_beyond_the_hallway_and_stay_out_of_the_stamp() {
     assert!(flights_seen > N / 3, "{flights_seen} flights");
 }
 
+/// A map of the ground plane onto itself, (x, y) ↦ (x′, y′).
+type PlaneMap = fn(f32, f32) -> (f32, f32);
+
 #[test]
 fn houses_are_turned_and_mirrored_per_house_without_changing_their_layout() {
     assert_eq!(GeneratorConfig::new().orientation, Orientation::Random);
@@ -195,7 +198,7 @@ fn houses_are_turned_and_mirrored_per_house_without_changing_their_layout() {
     let straight = generate_houses(&aligned(), &vocab, N, 3);
     let turned = generate_houses(&GeneratorConfig::new(), &vocab, N, 3);
     // Each of the 8 turns of the square (4 rotations, mirrored or not) maps (x, y) to this.
-    let maps: [fn(f32, f32) -> (f32, f32); 8] = [
+    let maps: [PlaneMap; 8] = [
         |x, y| (x, y),
         |x, y| (-y, x),
         |x, y| (-x, -y),
