@@ -26,7 +26,7 @@ use hari::han::tasks::Split;
 use hari::model::features::EXTRA_ROWS;
 use hari::model::{BackendKind, ExecutionModel};
 use hari::train::a2c::{A2cStats, ActorCritic, Exec, TrainSpec, a2c_step};
-use hari::train::dagger::dagger_loss;
+use hari::train::dagger::{dagger_grads, dagger_loss};
 use hari::train::replay::{DaggerTrace, ReplayFile, replay_loss};
 use rand::{Rng as _, SeedableRng};
 
@@ -115,6 +115,13 @@ fn main() {
         dcfg.iterations,
         secs / (iters - 1) as f64 * dcfg.iterations as f64 / 3600.0
     );
+    let per_update = secs / (iters - 1) as f64;
+    let (model, sharded) = sharded_updates(model, &mut optim, &p, &pre, iters, &mut rng);
+    println!(
+        "dagger[{preset_name}], 2 shards side by side (dagger.shards = 2, {} pool thread(s)): {sharded:.3} s/update, {:.2}× the single rollout's speed",
+        rayon::current_num_threads(),
+        per_update / sharded
+    );
     let (model, burn_replay) = replay_in_burn(model, &traces, dcfg.learning_rate, &ad);
     let file = ReplayFile {
         model: &cfg,
@@ -189,6 +196,45 @@ fn main() {
         per * total_it as f64 / 3600.0
     );
     println!("peak memory: {:.0} MiB", peak_rss_mib());
+}
+
+/// DAgger updates (rollout, loss, backward, Adam) of the same batch size in two shards side by
+/// side ([`dagger_grads`] with `dagger.shards = 2`): the mean seconds per update, the first of
+/// `iters` a warm-up.
+fn sharded_updates(
+    mut model: ExecutionModel,
+    optim: &mut burn::optim::ModuleOptimizer,
+    p: &Pipeline,
+    pre: &[(u16, &hari::han::tasks::HanTask)],
+    iters: usize,
+    rng: &mut hari::framework::Rng,
+) -> (ExecutionModel, f64) {
+    let cfg = p.preset.dagger.clone().with_shards(2);
+    let assistant = hari::han::assistant::HanAssistant::new(p.preset.l_max).unwrap();
+    let ad = p.backend.device().autodiff();
+    let mut secs = 0.0;
+    for i in 0..iters {
+        let batch: Vec<_> = (0..cfg.batch_size)
+            .map(|_| pre[rng.random_range(0..pre.len())])
+            .collect();
+        let t = Instant::now();
+        let (grads, _, _) = dagger_grads(
+            &model,
+            &cfg,
+            &p.world.world,
+            &assistant,
+            &p.preset.env,
+            &batch,
+            0.5,
+            &ad,
+            rng,
+        );
+        model = optim.step(cfg.learning_rate, model, grads);
+        if i > 0 {
+            secs += t.elapsed().as_secs_f64();
+        }
+    }
+    (model, secs / (iters - 1) as f64)
 }
 
 /// Burn's replay of the recorded iterations: the median seconds of one update (loss, backward,

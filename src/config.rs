@@ -146,6 +146,7 @@ impl Preset {
             ("dagger.max_steps", self.dagger.max_steps),
             ("dagger.eval_every", self.dagger.eval_every),
             ("dagger.checkpoint_every", self.dagger.checkpoint_every),
+            ("dagger.shards", self.dagger.shards),
             ("a2c.batch_size", self.a2c.batch_size),
             ("a2c.eval_every", self.a2c.eval_every),
             ("a2c.checkpoint_every", self.a2c.checkpoint_every),
@@ -153,6 +154,16 @@ impl Preset {
             if v == 0 {
                 bail!("{name} = 0: expected ≥ 1");
             }
+        }
+        let m = &self.exec_model;
+        if self.dagger.shards > 1 && (m.attention_dropout > 0.0 || m.hidden_dropout > 0.0) {
+            bail!(
+                "dagger.shards = {} with exec_model.attention_dropout = {} and hidden_dropout = {}: \
+                 shards side by side need π̂ without dropout (expected shards = 1, or both dropouts 0)",
+                self.dagger.shards,
+                m.attention_dropout,
+                m.hidden_dropout
+            );
         }
         if self.eval_batch == 0 {
             bail!("eval_batch = 0: expected ≥ 1");
@@ -249,6 +260,11 @@ mod tests {
                 "data.min_path_nodes = 5: expected ≤ max_path_nodes (3)",
             ),
             ("l_max = 0", "l_max = 0: expected l_max ≥ 1"),
+            ("[dagger]\nshards = 0", "dagger.shards = 0: expected ≥ 1"),
+            (
+                "[dagger]\nshards = 2",
+                "dagger.shards = 2 with exec_model.attention_dropout = 0.1",
+            ),
             (
                 "[random_budgets]\ncur = -2.0",
                 "random_budgets.cur = -2: expected a count ≥ 0",
@@ -261,5 +277,13 @@ mod tests {
             );
         }
         assert!(Preset::parse("name = \"x\"", "my.toml").is_ok());
+    }
+
+    #[test]
+    fn one_dagger_shard_keeps_the_run_hash_of_before_the_option() {
+        let c = crate::train::dagger::DaggerConfig::new();
+        assert!(c.stamp().get("shards").is_none());
+        assert!(c.stamp().get("iterations").is_some());
+        assert_eq!(c.with_shards(2).stamp()["shards"], 2);
     }
 }

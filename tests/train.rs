@@ -301,6 +301,143 @@ fn a_recorded_dagger_iteration_replays_to_the_same_loss() {
     assert_eq!(a, b, "rollout loss {a} against replayed {b}");
 }
 
+/// Every float parameter's gradient in `grads` (zeros where it has none), in visiting order.
+struct Grads<'a>(&'a burn::optim::GradientsParams, Vec<f32>);
+
+impl burn::module::ModuleVisitor for Grads<'_> {
+    fn visit_float<const D: usize>(
+        &mut self,
+        param: &burn::module::Param<burn::tensor::Tensor<D>>,
+    ) {
+        let n = param.val().shape().num_elements();
+        match self.0.get::<D>(param.id) {
+            Some(g) => self
+                .1
+                .extend(g.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()),
+            None => self.1.extend(std::iter::repeat_n(0.0, n)),
+        }
+    }
+}
+
+fn grads_of(m: &impl burn::module::Module, g: &burn::optim::GradientsParams) -> Vec<f32> {
+    let mut v = Grads(g, Vec::new());
+    m.visit(&mut v);
+    v.1
+}
+
+#[test]
+fn sharded_dagger_gradients_are_the_batch_mean_cross_entropy() {
+    use burn::optim::GradientsParams;
+    use rand::Rng as _;
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let ad = BackendKind::Ndarray.device().autodiff();
+    ad.seed(5);
+    let model = small_exec(w.tokens.len()).init(&ad);
+    let assistant = HanAssistant::new(3).unwrap();
+    let cfg = DaggerConfig::new().with_max_events(3);
+    let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(10).collect();
+    let sharded = |seed: u64| {
+        hari::train::dagger::dagger_grads(
+            &model,
+            &cfg.clone().with_shards(2),
+            w,
+            &assistant,
+            &p.preset.env,
+            &batch,
+            0.5,
+            &ad,
+            &mut Rng::seed_from_u64(seed),
+        )
+    };
+    // The reference: the two halves rolled out one after the other from the streams the
+    // shards draw, their mean cross-entropies weighted by their labelled states in one graph.
+    let mut rng = Rng::seed_from_u64(9);
+    let mut half = |tasks: &[(u16, &HanTask)]| {
+        let mut r = Rng::seed_from_u64(rng.random());
+        dagger_loss(
+            &model,
+            &cfg,
+            w,
+            &assistant,
+            &p.preset.env,
+            tasks,
+            0.5,
+            &ad,
+            &mut r,
+            None,
+        )
+    };
+    let (l1, s1) = half(&batch[..5]);
+    let (l2, s2) = half(&batch[5..]);
+    let n = (s1.states + s2.states) as f32;
+    let mean = l1.mul_scalar(s1.states as f32 / n) + l2.mul_scalar(s2.states as f32 / n);
+    let want = grads_of(
+        &model,
+        &GradientsParams::from_grads(mean.backward(), &model),
+    );
+    let (got, loss, stats) = sharded(9);
+    let got = grads_of(&model, &got);
+    assert_eq!(stats.states, s1.states + s2.states);
+    assert_eq!(stats.moves, s1.moves + s2.moves);
+    let value = |t: burn::tensor::Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap()[0];
+    let want_loss = value(mean);
+    assert!((value(loss) - want_loss).abs() < 1e-5 * want_loss.abs().max(1.0));
+    assert!((stats.loss - want_loss).abs() < 1e-5 * want_loss.abs().max(1.0));
+    let scale = want.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+    assert!(scale > 0.0, "the loss has gradients");
+    let worst = want
+        .iter()
+        .zip(&got)
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        worst <= 1e-5 * scale,
+        "sharded gradients differ from the batch's by {worst} (largest gradient {scale})"
+    );
+    // Deterministic: the same stream gives the same gradients, bit for bit, whichever thread
+    // ran which shard.
+    assert!(same(&grads_of(&model, &sharded(9).0), &got));
+}
+
+#[test]
+fn sharded_dagger_gradients_do_not_depend_on_the_thread_count() {
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let ad = BackendKind::Flex.device().autodiff();
+    ad.seed(5);
+    let model = small_exec(w.tokens.len()).init(&ad);
+    let assistant = HanAssistant::new(3).unwrap();
+    let cfg = DaggerConfig::new().with_max_events(3).with_shards(3);
+    let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(12).collect();
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (g, _, s) = pool.install(|| {
+            hari::train::dagger::dagger_grads(
+                &model,
+                &cfg,
+                w,
+                &assistant,
+                &p.preset.env,
+                &batch,
+                0.5,
+                &ad,
+                &mut Rng::seed_from_u64(4),
+            )
+        });
+        (grads_of(&model, &g), s.states)
+    };
+    let (one, states) = on(1);
+    assert!(states > batch.len());
+    for threads in [2, 3] {
+        assert!(same(&on(threads).0, &one), "{threads} threads");
+    }
+}
+
 #[test]
 fn cost_to_go_sums_the_remaining_shaped_costs() {
     let (c, boot) = cost_to_go(&[vec![1.0, 2.0, 3.0], vec![0.5]], 3, 0);

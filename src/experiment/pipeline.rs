@@ -148,7 +148,7 @@ impl Pipeline {
             "world": self.world.stamp,
             "data": self.preset.data,
             "exec_model": self.exec_config(),
-            "dagger": self.preset.dagger,
+            "dagger": self.preset.dagger.stamp(),
             "seed": self.preset.seed,
             "backend": self.backend.name(),
         });

@@ -19,7 +19,7 @@ use std::sync::{Arc, Mutex};
 use burn::config::Config;
 use burn::data::dataloader::Progress as LoaderProgress;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use burn::train::metric::{
     Adaptor, ItemLazy, IterationSpeedMetric, LearningRateMetric, LossInput, LossMetric,
@@ -31,6 +31,7 @@ use burn::train::{
 };
 use rand::seq::SliceRandom;
 use rand::{Rng as _, SeedableRng};
+use rayon::prelude::*;
 
 use super::learner::{
     Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
@@ -95,6 +96,30 @@ pub struct DaggerConfig {
     /// Write a checkpoint every this many iterations.
     #[config(default = 1000)]
     pub checkpoint_every: usize,
+    /// Shards of each batch, rolled out and back-propagated side by side on the CPU pool's
+    /// threads (data parallelism): a `small` π̂'s matrices are too small for burn-flex to split
+    /// one rollout across cores, and two rollouts of half the batch cost less than one of all
+    /// of it even on one thread (README "Benchmarks"). Their gradients are summed, each weighted by its share of the
+    /// labelled states, so the update is still the batch's mean cross-entropy. 1 is one rollout
+    /// of the whole batch. Not in the paper; the numbers depend on it (each shard draws from
+    /// a stream of its own and sums in another order), not on the thread count. Needs π̂
+    /// without dropout (the device's one RNG cannot be shared by shards deterministically).
+    #[config(default = 1)]
+    pub shards: usize,
+}
+
+impl DaggerConfig {
+    /// The configuration as recorded in π̂'s run hash: `shards` is left out when it is 1, so
+    /// that the stages trained before the option existed keep their names.
+    pub fn stamp(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).expect("DAgger config serialises");
+        if self.shards == 1
+            && let Some(m) = v.as_object_mut()
+        {
+            m.remove("shards");
+        }
+        v
+    }
 }
 
 /// The d^g variants of pre-training.
@@ -201,6 +226,9 @@ pub struct IterStats {
     pub states: usize,
     /// Share of learner moves that agreed with π*.
     pub agreement: f32,
+    /// Learner moves that agreed with π*, of `moves` compared.
+    pub agreed: usize,
+    pub moves: usize,
 }
 
 /// The intention-like events of a pre-training episode (see [`DaggerConfig::event_prob`]).
@@ -272,11 +300,99 @@ pub fn dagger_step(
     device: &Device,
     rng: &mut Rng,
 ) -> (ExecutionModel, IterStats) {
-    let (loss, stats) = dagger_loss(
-        &model, cfg, world, assistant, env, tasks, beta, device, rng, None,
-    );
-    let grads = GradientsParams::from_grads(loss.backward(), &model);
+    let (grads, _, stats) =
+        dagger_grads(&model, cfg, world, assistant, env, tasks, beta, device, rng);
     (optim.step(cfg.learning_rate, model, grads), stats)
+}
+
+/// The gradients of one DAgger iteration's loss ([`dagger_loss`]), its (detached) value and its
+/// statistics, from [`DaggerConfig::shards`] rollouts side by side.
+///
+/// Shard k rolls out its contiguous share of `tasks` with a copy of π̂ whose parameters are
+/// fresh autodiff leaves (so that the shards' graphs are apart and back-propagate in parallel;
+/// burn merges graphs that share a node) and its own rng, drawn from `rng` in shard order. Its
+/// mean cross-entropy, weighted by N_k / N (its labelled states over the batch's), is
+/// back-propagated; the gradients are summed in shard order, so the result does not depend on
+/// which thread ran what.
+#[allow(clippy::too_many_arguments)]
+pub fn dagger_grads(
+    model: &ExecutionModel,
+    cfg: &DaggerConfig,
+    world: &World,
+    assistant: &HanAssistant,
+    env: &IntentionEnvConfig,
+    tasks: &[(u16, &HanTask)],
+    beta: f64,
+    device: &Device,
+    rng: &mut Rng,
+) -> (GradientsParams, Tensor<1>, IterStats) {
+    if cfg.shards <= 1 {
+        let (loss, stats) = dagger_loss(
+            model, cfg, world, assistant, env, tasks, beta, device, rng, None,
+        );
+        let grads = GradientsParams::from_grads(loss.backward(), model);
+        return (grads, loss.detach(), stats);
+    }
+    let per = tasks.len().div_ceil(cfg.shards);
+    let shards: Vec<_> = tasks
+        .chunks(per)
+        .map(|c| (model.valid().train(), c, Rng::seed_from_u64(rng.random())))
+        .collect();
+    let rolled: Vec<(ExecutionModel, Tensor<1>, IterStats)> = shards
+        .into_par_iter()
+        .map(|(m, c, mut r)| {
+            let (loss, s) = dagger_loss(
+                &m, cfg, world, assistant, env, c, beta, device, &mut r, None,
+            );
+            (m, loss, s)
+        })
+        .collect();
+    let total: usize = rolled.iter().map(|r| r.2.states).sum();
+    let share = |s: &IterStats| s.states as f32 / total as f32;
+    let parts: Vec<(GradientsParams, Tensor<1>)> = rolled
+        .par_iter()
+        .map(|(m, loss, s)| {
+            let weighted = loss.clone().mul_scalar(share(s));
+            let grads = GradientsParams::from_grads(weighted.backward(), m);
+            (grads, weighted.detach())
+        })
+        .collect();
+    let mut sum = GradientsAccumulator::<ExecutionModel>::new();
+    let mut loss: Option<Tensor<1>> = None;
+    for (grads, l) in parts {
+        sum.accumulate(model, grads);
+        loss = Some(match loss {
+            Some(acc) => acc + l,
+            None => l,
+        });
+    }
+    let stats = merge_stats(rolled.iter().map(|r| r.2), total);
+    (sum.grads(), loss.expect("at least one shard"), stats)
+}
+
+/// The batch's statistics from its shards': the loss weighted by each shard's share of the
+/// `total` labelled states, the counts summed.
+fn merge_stats(shards: impl Iterator<Item = IterStats>, total: usize) -> IterStats {
+    let s = shards.fold(IterStats::default(), |a, s| IterStats {
+        loss: a.loss + s.loss * (s.states as f32 / total as f32),
+        states: a.states + s.states,
+        agreed: a.agreed + s.agreed,
+        moves: a.moves + s.moves,
+        agreement: 0.0,
+    });
+    IterStats {
+        agreement: agreement_share(s.agreed, s.moves),
+        ..s
+    }
+}
+
+/// The share of learner moves that agreed with π* (1 when no move was compared).
+fn agreement_share(agreed: usize, moves: usize) -> f32 {
+    if moves == 0 {
+        1.0
+    } else {
+        agreed as f32 / moves as f32
+    }
 }
 
 /// The rollout of one DAgger iteration on `tasks` and its loss: the mean cross-entropy of π̂'s
@@ -490,11 +606,9 @@ fn iteration_loss(
     let stats = IterStats {
         loss: loss_value,
         states: weights.iter().sum::<f32>() as usize,
-        agreement: if moves == 0 {
-            1.0
-        } else {
-            agree as f32 / moves as f32
-        },
+        agreement: agreement_share(agree, moves),
+        agreed: agree,
+        moves,
     };
     (loss, stats)
 }
@@ -935,7 +1049,7 @@ impl TrainStep for ExecutionModel {
             .iter()
             .map(|&i| (d.train[i].0, &d.train[i].1))
             .collect();
-        let (loss, stats) = dagger_loss(
+        let (grads, loss, stats) = dagger_grads(
             self,
             &d.cfg,
             &d.world,
@@ -945,15 +1059,16 @@ impl TrainStep for ExecutionModel {
             beta,
             &d.device,
             &mut rng,
-            None,
         );
-        let grads = loss.backward();
         let row = DaggerRow {
             stats,
             beta,
             ..DaggerRow::default()
         };
-        TrainOutput::new(self, grads, DaggerOutput { loss, row })
+        TrainOutput {
+            grads,
+            item: DaggerOutput { loss, row },
+        }
     }
 }
 
