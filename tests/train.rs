@@ -13,7 +13,7 @@ use hari::han::assistant::HanAssistant;
 use hari::han::description::{DescKind, FeatureSet, HanDesc};
 use hari::han::source::WorldSource;
 use hari::han::tasks::{HanTask, Split};
-use hari::model::{BackendKind, ExecutionModelConfig};
+use hari::model::{BackendKind, ExecutionModel, ExecutionModelConfig};
 use hari::train::a2c::{Exec, TrainSpec, cost_to_go, train};
 use hari::train::dagger::{
     DaggerConfig, GoalVariant, PretrainSpec, dagger_loss, dagger_step, drop_features,
@@ -265,14 +265,20 @@ fn dagger_loss_falls_on_a_fixed_batch() {
     );
 }
 
+/// The autodiff device of `kind` seeded with 5, and a small π̂ initialised on it.
+fn seeded_exec(p: &Pipeline, kind: BackendKind) -> (burn::tensor::Device, ExecutionModel) {
+    let ad = kind.device().autodiff();
+    ad.seed(5);
+    let model = small_exec(p.world.world.tokens.len()).init(&ad);
+    (ad, model)
+}
+
 #[test]
 fn a_recorded_dagger_iteration_replays_to_the_same_loss() {
     let _g = lock();
     let p = pipeline();
     let w = &p.world.world;
-    let ad = BackendKind::Ndarray.device().autodiff();
-    ad.seed(5);
-    let model = small_exec(w.tokens.len()).init(&ad);
+    let (ad, model) = seeded_exec(&p, BackendKind::Ndarray);
     // β = 0.5 and events: episodes end at different steps and goals change mid-rollout, so the
     // replay must follow the rollout's kept rows and goal re-encodings.
     let cfg = DaggerConfig::new().with_max_events(3);
@@ -332,9 +338,7 @@ fn sharded_dagger_gradients_are_the_batch_mean_cross_entropy() {
     let _g = lock();
     let p = pipeline();
     let w = &p.world.world;
-    let ad = BackendKind::Ndarray.device().autodiff();
-    ad.seed(5);
-    let model = small_exec(w.tokens.len()).init(&ad);
+    let (ad, model) = seeded_exec(&p, BackendKind::Ndarray);
     let assistant = HanAssistant::new(3).unwrap();
     let cfg = DaggerConfig::new().with_max_events(3);
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(10).collect();
@@ -405,9 +409,7 @@ fn sharded_dagger_gradients_do_not_depend_on_the_thread_count() {
     let _g = lock();
     let p = pipeline();
     let w = &p.world.world;
-    let ad = BackendKind::Flex.device().autodiff();
-    ad.seed(5);
-    let model = small_exec(w.tokens.len()).init(&ad);
+    let (ad, model) = seeded_exec(&p, BackendKind::Flex);
     let assistant = HanAssistant::new(3).unwrap();
     let cfg = DaggerConfig::new().with_max_events(3).with_shards(3);
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(12).collect();
