@@ -49,7 +49,12 @@ fn main() {
     let iters: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3).max(2);
     let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
     hari::model::backend::set_cpu_threads(threads);
-    let mut preset = Preset::load(&preset_name).unwrap();
+    // On a pool worker, as the CLI runs its commands (see `hari::cli::run`).
+    rayon::scope(|_| bench(&preset_name, iters, threads));
+}
+
+fn bench(preset_name: &str, iters: usize, threads: usize) {
+    let mut preset = Preset::load(preset_name).unwrap();
     // The world and datasets only need to exist; the smallest procedural world is enough.
     preset.data = Preset::load("tiny").unwrap().data;
     let p = Pipeline::new(

@@ -327,6 +327,47 @@ fn exec_shapes_and_padding_invariance() {
     assert_eq!(sel.hidden.dims(), [2, 3, 16]);
 }
 
+/// π̂'s decoder computes its last layer at the belief and candidate rows only: row for row the
+/// same as the full layer, pre- and post-norm, with padding and more than one layer.
+#[test]
+fn decoder_rows_equal_the_full_decoder_at_those_rows() {
+    use burn::nn::transformer::{TransformerEncoderConfig, TransformerEncoderInput};
+    use burn::tensor::{Bool, Distribution, s};
+    let _g = lock();
+    let device = nd();
+    device.seed(7);
+    let (batch, len, d, cand_start) = (3, 9, 16, 6);
+    for norm_first in [false, true] {
+        let decoder = TransformerEncoderConfig::new(d, 32, 2, 2)
+            .with_dropout(0.0)
+            .with_norm_first(norm_first)
+            .init(&device);
+        let seq = Tensor::<3>::random([batch, len, d], Distribution::Normal(0.0, 1.0), &device);
+        // Item 1 pads two state/goal rows and its last candidate; item 2 pads nothing.
+        let mut pad = vec![false; batch * len];
+        for j in [4, 5, 8] {
+            pad[len + j] = true;
+        }
+        let mask = Tensor::<2, Bool>::from_data(TensorData::new(pad, [batch, len]), &device);
+        let full =
+            decoder.forward(TransformerEncoderInput::new(seq.clone()).mask_pad(mask.clone()));
+        let want = Tensor::cat(
+            vec![
+                full.clone().slice(s![.., 0..1, ..]),
+                full.slice(s![.., cand_start..len, ..]),
+            ],
+            1,
+        );
+        let got = decode_rows(&decoder, seq, mask, cand_start);
+        assert_eq!(got.dims(), [batch, 1 + len - cand_start, d]);
+        let (got, want) = (
+            got.to_data().try_to_vec::<f32>().unwrap(),
+            want.to_data().try_to_vec::<f32>().unwrap(),
+        );
+        assert!(close(&got, &want, 1e-5), "norm_first = {norm_first}");
+    }
+}
+
 #[test]
 fn exec_gradients_reach_every_parameter() {
     let _g = lock();

@@ -24,7 +24,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     } else {
         vec![a.agent.clone()]
     };
-    let mut preset = load_preset(&a.world.preset, a.run.threads)?;
+    let mut preset = load_preset(&a.world.preset)?;
     let variant = a.variant.apply(&mut preset)?;
     for name in agents.iter().filter(|n| learned_decoding(n).is_none()) {
         make_agent(name, &preset)?;

@@ -222,7 +222,7 @@ impl WorldArgs {
     }
 
     fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
-        let preset = load_preset(&self.preset, None)?;
+        let preset = load_preset(&self.preset)?;
         let source = self.source()?;
         let world = load_world(&preset, &source)?;
         Ok((preset, world))
@@ -337,7 +337,41 @@ pub struct EvalArgs {
     pub run: RunArgs,
 }
 
+/// Runs a command on a worker of burn-flex's rayon pool, sized first (see
+/// [`Command::cpu_threads`]). From a thread outside the pool every parallel tensor op is handed
+/// to a worker and waited for, a cross-thread wake-up per op; on a worker, a one-thread pool runs
+/// each op inline (measured: 1.33× the A2C iterations per minute at `small`, same numbers).
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    let threads = cli.command.cpu_threads()?;
+    crate::model::backend::set_cpu_threads(threads);
+    rayon::scope(|_| dispatch(cli))
+}
+
+impl Command {
+    /// burn-flex's CPU threads for this command: `--threads`, else the preset's `threads`
+    /// (side by side, `experiment` gives π̂ and the evaluation every core); 0 = one per core.
+    fn cpu_threads(&self) -> anyhow::Result<usize> {
+        let of = |world: &WorldArgs, run: &RunArgs| -> anyhow::Result<usize> {
+            Ok(match run.threads {
+                Some(t) => t,
+                None => Preset::load(&world.preset)?.threads,
+            })
+        };
+        match self {
+            Command::Eval(a) => of(&a.world, &a.run),
+            Command::Play(a) => of(&a.world, &a.run),
+            Command::Pretrain(a) => of(&a.world, &a.run),
+            Command::Train(a) => of(&a.world, &a.run),
+            Command::Experiment(a) => match stages::experiment_jobs(a) > 1 {
+                true => Ok(a.run.threads.unwrap_or(0)),
+                false => of(&a.world, &a.run),
+            },
+            _ => Ok(0),
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Eval(a) => eval::eval(a),
         Command::Play(a) => play::play(a),
@@ -357,9 +391,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// Loads a preset and sizes the CPU thread pool as it says, or as `threads` overrides.
-fn load_preset(name: &str, threads: Option<usize>) -> anyhow::Result<Preset> {
-    let preset = Preset::load(name)?;
-    crate::model::backend::set_cpu_threads(threads.unwrap_or(preset.threads));
-    Ok(preset)
+/// Loads a preset (the CPU thread pool was sized by [`run`]).
+fn load_preset(name: &str) -> anyhow::Result<Preset> {
+    Preset::load(name)
 }

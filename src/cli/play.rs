@@ -13,7 +13,7 @@ use crate::play::episode::AgentPair;
 use crate::play::{MakeAgent, Play, PlaySetup, serve};
 
 pub fn play(a: PlayArgs) -> anyhow::Result<()> {
-    let preset = load_preset(&a.world.preset, a.run.threads)?;
+    let preset = load_preset(&a.world.preset)?;
     let decoding = learned_decoding(&a.agent);
     if decoding.is_none() {
         make_agent(&a.agent, &preset)?;

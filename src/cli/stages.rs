@@ -7,7 +7,7 @@ use crate::experiment::{Agent, Evaluator, Study, variant_name};
 use crate::han::tasks::Split;
 
 pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
-    let preset = load_preset(&a.world.preset, a.run.threads)?;
+    let preset = load_preset(&a.world.preset)?;
     let p = pipeline(&a.world, &a.run, preset)?;
     p.pretrained()?;
     println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
@@ -16,7 +16,7 @@ pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
 
 /// ψθ for one variant, then (unless `--no-table`) its validation table, sampled and greedy.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
-    let mut preset = load_preset(&a.world.preset, a.run.threads)?;
+    let mut preset = load_preset(&a.world.preset)?;
     let v = a.variant.apply(&mut preset)?;
     let p = pipeline(&a.world, &a.run, preset)?;
     let exec = p.pretrained()?;
@@ -37,13 +37,21 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn cpu_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// ψθ stages trained side by side (`--jobs`, 0 = one per core). With more than one, π̂ (trained
+/// first, alone) and the evaluation get every core.
+pub(super) fn experiment_jobs(a: &ExperimentArgs) -> usize {
+    if a.jobs == 0 { cpu_cores() } else { a.jobs }
+}
+
 pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     use ExperimentName::*;
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = if a.jobs == 0 { cores } else { a.jobs };
-    // Side by side, π̂ (trained first, alone) and the evaluation get every core.
-    let threads = a.run.threads.or((jobs > 1).then_some(0));
-    let preset = load_preset(&a.world.preset, threads)?;
+    let cores = cpu_cores();
+    let jobs = experiment_jobs(&a);
+    let preset = load_preset(&a.world.preset)?;
     let studies = match a.name {
         All => vec![Study::Main, Study::Stack, Study::Cost, Study::Horizon],
         Main => vec![Study::Main],

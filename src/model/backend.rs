@@ -19,10 +19,12 @@ use burn::tensor::Device;
 
 /// Sizes the process-wide rayon pool that burn-flex computes on (`0` = one thread per core).
 /// The pool is built once per process: later calls, and calls after burn first used it, keep
-/// the pool that exists (returns `false`).
+/// the pool that exists (returns `false`). Its workers get the main thread's 8 MiB stack, as
+/// the CLI runs whole commands on one (burn-autodiff's graph traversal recurses).
 pub fn set_cpu_threads(threads: usize) -> bool {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
+        .stack_size(8 << 20)
         .build_global()
         .is_ok()
 }

@@ -11,6 +11,7 @@
 
 use burn::config::Config;
 use burn::module::{Module, Param};
+use burn::nn::attention::MhaInput;
 use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
 };
@@ -268,6 +269,11 @@ impl ExecutionModel {
             .reshape([1, 1, self.hidden])
     }
 
+    /// The decoder at the rows [`ExecutionModel::step`] reads (see [`decode_rows`]).
+    fn decode(&self, seq: Tensor<3>, mask: Tensor<2, Bool>, cand_start: usize) -> Tensor<3> {
+        decode_rows(&self.decoder, seq, mask, cand_start)
+    }
+
     /// Encodes a batch of descriptions.
     pub fn encode(&self, desc: DescTensors) -> Encoded {
         let len = desc.len();
@@ -342,12 +348,9 @@ impl ExecutionModel {
             ],
             1,
         );
-        let out = self
-            .decoder
-            .forward(TransformerEncoderInput::new(seq).mask_pad(mask));
-        let start = 1 + ls + lg;
+        let out = self.decode(seq, mask, 1 + ls + lg);
         let belief = out.clone().slice(s![.., 0..1, ..]).reshape([batch, d]);
-        let cand_out = out.slice(s![.., start..start + n_cand, ..]);
+        let cand_out = out.slice(s![.., 1..1 + n_cand, ..]);
 
         let q = self.query.forward(belief.clone()).reshape([batch, d, 1]);
         let k = self.key.forward(cand_out);
@@ -358,6 +361,55 @@ impl ExecutionModel {
             .mask_fill(candidates.pad_mask, NEG_LOGIT);
         (belief, logits)
     }
+}
+
+/// The decoder's output at the belief (row 0) and the candidates (rows `cand_start..`), as
+/// `[batch, 1 + n_cand, hidden]`. Equal to `decoder.forward(seq)` at those rows: the last layer
+/// reads every token as key and value but computes queries, the attention output and the
+/// feed-forward only at the rows π̂ reads (b^s_t and the candidates' h_c). The state and goal
+/// tokens' last-layer outputs are never used, and skipping them saves most of the decoder's
+/// feed-forward (its GELU alone was 13 % of an A2C profile).
+pub fn decode_rows(
+    decoder: &TransformerEncoder,
+    seq: Tensor<3>,
+    mask: Tensor<2, Bool>,
+    cand_start: usize,
+) -> Tensor<3> {
+    let (last, earlier) = decoder.layers.split_last().expect("a decoder has a layer");
+    let mut x = seq;
+    for layer in earlier {
+        x = layer.forward(x, Some(mask.clone()), None);
+    }
+    let [_, len, _] = x.dims();
+    let rows = |t: Tensor<3>| {
+        Tensor::cat(
+            vec![
+                t.clone().slice(s![.., 0..1, ..]),
+                t.slice(s![.., cand_start..len, ..]),
+            ],
+            1,
+        )
+    };
+    // burn's TransformerEncoderLayer::forward, row-restricted after the keys and values.
+    let kv = if last.norm_first {
+        last.norm_2.forward(x.clone())
+    } else {
+        x.clone()
+    };
+    let attn = MhaInput::new(rows(kv.clone()), kv.clone(), kv).mask_pad(mask);
+    let context = last.mha.forward(attn).context;
+    let mut y = rows(x) + last.dropout.forward(context);
+    let residual = if last.norm_first {
+        last.norm_1.forward(y.clone())
+    } else {
+        y = last.norm_1.forward(y);
+        y.clone()
+    };
+    y = y + last.dropout.forward(last.pwff.forward(residual));
+    if !last.norm_first {
+        y = last.norm_2.forward(y);
+    }
+    y
 }
 
 /// Mean cross-entropy of `logits [batch, n]` against oracle indices `targets [batch]`

@@ -17,7 +17,7 @@ pub mod intention;
 pub use backend::{BackendKind, UnknownBackend};
 pub use execution::{
     Encoded, ExecutionModel, ExecutionModelConfig, NEG_LOGIT, action_cross_entropy,
-    action_cross_entropy_from, argmax_rows,
+    action_cross_entropy_from, argmax_rows, decode_rows,
 };
 pub use features::{
     CandBatch, CandTensors, DescBatch, DescTensors, FeatureEmbedding, FeatureEmbeddingConfig,
