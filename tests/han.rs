@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 
 use hari::agents::rules::Budgets;
-use hari::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
+use hari::agents::{FirstIntention, NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use hari::config::Preset;
 use hari::eval::run_agent;
 use hari::framework::*;
@@ -521,6 +521,43 @@ fn oracle_reaches_every_goal() {
                 "oracle takes the shortest path"
             );
         }
+    }
+}
+
+/// `--first-intention`: the forced intention at t = 1, the wrapped agent's own choices after it.
+#[test]
+fn first_intention_is_forced_at_the_first_step_only() {
+    let (preset, w, ds) = tiny();
+    let a = HanAssistant::new(preset.l_max).unwrap();
+    let tasks = ds[3].framework_tasks(&w.world).unwrap();
+    let mut psi = FirstIntention {
+        inner: RuleAgent {
+            kind: RuleKind::NoAssistance,
+        },
+        first: Intention::Sub,
+    };
+    let mut rng = Rng::seed_from_u64(3);
+    let res = run_agent(
+        &w.world,
+        &a,
+        &preset.env,
+        &tasks,
+        &mut Oracle,
+        &mut psi,
+        &mut rng,
+        32,
+        true,
+    );
+    for r in &res {
+        assert_eq!(r.steps[0].outcome.asked, Intention::Sub);
+        assert_eq!(r.counts[Intention::Sub.index()], 1, "Sub at t = 1 only");
+        assert!(
+            r.steps[1..]
+                .iter()
+                .all(|s| s.outcome.asked != Intention::Sub)
+        );
+        assert_eq!(r.steps[0].next_stack.len(), 2, "the subgoal was pushed");
+        assert!(r.success);
     }
 }
 

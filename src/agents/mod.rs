@@ -8,4 +8,4 @@ pub mod rules;
 pub mod uncertainty;
 
 pub use oracle::{NoisyOracle, Oracle};
-pub use rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
+pub use rules::{Budgets, FirstIntention, RandomBudgets, RuleAgent, RuleKind};

@@ -197,3 +197,28 @@ impl IntentionPolicy for RandomBudgets {
         }
     }
 }
+
+/// ψ with its first intention fixed: at t = 1 it carries out `first` where that is legal,
+/// whatever `inner` chose (`hari eval --first-intention`; e.g. what Goal at t = 1, the paper's
+/// Figure 2b, is worth to a ψθ that never asks it). `inner` still acts on that step, so its
+/// recurrent state and its draws advance as they would; from t = 2 on it reads the forced
+/// intention as ā_{t−1}.
+pub struct FirstIntention<P> {
+    pub inner: P,
+    pub first: Intention,
+}
+
+impl<P: IntentionPolicy> IntentionPolicy for FirstIntention<P> {
+    fn reset(&mut self, n: usize, rng: &mut Rng) {
+        self.inner.reset(n, rng);
+    }
+
+    fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
+        self.inner.act(obs, rng, out);
+        for (o, a) in obs.iter().zip(out.iter_mut()) {
+            if o.t == 0 && o.mask.contains(self.first) {
+                *a = self.first;
+            }
+        }
+    }
+}

@@ -48,6 +48,29 @@ pub enum WorldKind {
     Mp3dPublic,
 }
 
+/// An intention by name (`hari eval --first-intention`).
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntentionChoice {
+    Cur,
+    Goal,
+    Sub,
+    Do,
+    Done,
+}
+
+impl IntentionChoice {
+    pub fn intention(self) -> crate::framework::Intention {
+        use crate::framework::Intention;
+        match self {
+            IntentionChoice::Cur => Intention::Cur,
+            IntentionChoice::Goal => Intention::Goal,
+            IntentionChoice::Sub => Intention::Sub,
+            IntentionChoice::Do => Intention::Do,
+            IntentionChoice::Done => Intention::Done,
+        }
+    }
+}
+
 /// A description's view: of the agent's viewpoint (d^s, 5 m) or of a goal (d^g, 3 m).
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum View {

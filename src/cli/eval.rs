@@ -5,6 +5,7 @@ use anyhow::Context;
 
 use super::agents::{AGENTS, Learned, Loaded, learned_decoding, load, make_agent, privileged_exec};
 use super::{EvalArgs, load_preset, trace};
+use crate::agents::FirstIntention;
 use crate::atomic::write_atomic;
 use crate::config::Preset;
 use crate::eval::{
@@ -159,6 +160,17 @@ impl<'a> Runner<'a> {
                 }
                 Executor::Privileged(exec) => (make_agent(name, preset)?, &mut **exec),
             };
+        let label = match a.first_intention {
+            Some(first) => {
+                policy = Box::new(FirstIntention {
+                    inner: policy,
+                    first: first.intention(),
+                });
+                format!("{name}+first_{}", first.intention().name())
+            }
+            None => name.to_string(),
+        };
+        let name = label.as_str();
         let results = run_agent(
             self.world,
             &self.assistant,

@@ -15,7 +15,8 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
 use choices::{
-    AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
+    AssistantKind, Backend, Density, ExecChoice, ExperimentName, IntentionChoice, SplitChoice,
+    View, WorldKind,
 };
 
 use crate::config::Preset;
@@ -333,6 +334,10 @@ pub struct EvalArgs {
     /// Read datasets from this folder (written by `hari data`) instead of building them.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Carry out this intention at t = 1 (where legal) whatever the agent chose, then let the
+    /// agent go on; its rows are named `<agent>+first_<intention>`.
+    #[arg(long, value_enum)]
+    pub first_intention: Option<IntentionChoice>,
     #[command(flatten)]
     pub run: RunArgs,
 }
