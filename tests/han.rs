@@ -524,43 +524,6 @@ fn oracle_reaches_every_goal() {
     }
 }
 
-/// `--first-intention`: the forced intention at t = 1, the wrapped agent's own choices after it.
-#[test]
-fn first_intention_is_forced_at_the_first_step_only() {
-    let (preset, w, ds) = tiny();
-    let a = HanAssistant::new(preset.l_max).unwrap();
-    let tasks = ds[3].framework_tasks(&w.world).unwrap();
-    let mut psi = FirstIntention {
-        inner: RuleAgent {
-            kind: RuleKind::NoAssistance,
-        },
-        first: Intention::Sub,
-    };
-    let mut rng = Rng::seed_from_u64(3);
-    let res = run_agent(
-        &w.world,
-        &a,
-        &preset.env,
-        &tasks,
-        &mut Oracle,
-        &mut psi,
-        &mut rng,
-        32,
-        true,
-    );
-    for r in &res {
-        assert_eq!(r.steps[0].outcome.asked, Intention::Sub);
-        assert_eq!(r.counts[Intention::Sub.index()], 1, "Sub at t = 1 only");
-        assert!(
-            r.steps[1..]
-                .iter()
-                .all(|s| s.outcome.asked != Intention::Sub)
-        );
-        assert_eq!(r.steps[0].next_stack.len(), 2, "the subgoal was pushed");
-        assert!(r.success);
-    }
-}
-
 #[test]
 fn rule_agents_follow_their_rules() {
     let (preset, w, ds) = tiny();
@@ -596,6 +559,22 @@ fn rule_agents_follow_their_rules() {
             ),
             "Cur before every Do"
         );
+        assert!(r.success);
+    }
+    // `--first-intention`: the forced intention at t = 1 only, the wrapped agent's choices after.
+    let res = run(
+        &mut FirstIntention {
+            inner: RuleAgent {
+                kind: RuleKind::NoAssistance,
+            },
+            first: Intention::Sub,
+        },
+        &mut Oracle,
+    );
+    for r in &res {
+        assert_eq!(r.steps[0].outcome.asked, Intention::Sub);
+        assert_eq!(r.counts[Intention::Sub.index()], 1, "Sub at t = 1 only");
+        assert_eq!(r.steps[0].next_stack.len(), 2, "the subgoal was pushed");
         assert!(r.success);
     }
     let res = run(
