@@ -48,27 +48,16 @@ pub enum WorldKind {
     Mp3dPublic,
 }
 
-/// An intention by name (`hari eval --first-intention`).
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IntentionChoice {
-    Cur,
-    Goal,
-    Sub,
-    Do,
-    Done,
-}
-
-impl IntentionChoice {
-    pub fn intention(self) -> crate::framework::Intention {
-        use crate::framework::Intention;
-        match self {
-            IntentionChoice::Cur => Intention::Cur,
-            IntentionChoice::Goal => Intention::Goal,
-            IntentionChoice::Sub => Intention::Sub,
-            IntentionChoice::Do => Intention::Do,
-            IntentionChoice::Done => Intention::Done,
-        }
-    }
+/// An intention by its name in the framework (`hari eval --first-intention`).
+pub fn parse_intention(s: &str) -> Result<crate::framework::Intention, String> {
+    use crate::framework::Intention;
+    Intention::ALL
+        .into_iter()
+        .find(|i| i.name() == s)
+        .ok_or_else(|| {
+            let names: Vec<_> = Intention::ALL.iter().map(|i| i.name()).collect();
+            format!("expected one of {}", names.join(", "))
+        })
 }
 
 /// A description's view: of the agent's viewpoint (d^s, 5 m) or of a goal (d^g, 3 m).

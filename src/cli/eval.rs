@@ -4,7 +4,7 @@
 use anyhow::Context;
 
 use super::agents::{AGENTS, Learned, Loaded, learned_decoding, load, make_agent, privileged_exec};
-use super::{EvalArgs, load_preset, trace};
+use super::{EvalArgs, trace};
 use crate::agents::FirstIntention;
 use crate::atomic::write_atomic;
 use crate::config::Preset;
@@ -25,7 +25,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     } else {
         vec![a.agent.clone()]
     };
-    let mut preset = load_preset(&a.world.preset)?;
+    let mut preset = Preset::load(&a.world.preset)?;
     let variant = a.variant.apply(&mut preset)?;
     for name in agents.iter().filter(|n| learned_decoding(n).is_none()) {
         make_agent(name, &preset)?;
@@ -164,9 +164,9 @@ impl<'a> Runner<'a> {
             Some(first) => {
                 policy = Box::new(FirstIntention {
                     inner: policy,
-                    first: first.intention(),
+                    first,
                 });
-                format!("{name}+first_{}", first.intention().name())
+                format!("{name}+first_{}", first.name())
             }
             None => name.to_string(),
         };

@@ -15,8 +15,7 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
 use choices::{
-    AssistantKind, Backend, Density, ExecChoice, ExperimentName, IntentionChoice, SplitChoice,
-    View, WorldKind,
+    AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
 };
 
 use crate::config::Preset;
@@ -223,7 +222,7 @@ impl WorldArgs {
     }
 
     fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
-        let preset = load_preset(&self.preset)?;
+        let preset = Preset::load(&self.preset)?;
         let source = self.source()?;
         let world = load_world(&preset, &source)?;
         Ok((preset, world))
@@ -336,8 +335,8 @@ pub struct EvalArgs {
     pub data: Option<PathBuf>,
     /// Carry out this intention at t = 1 (where legal) whatever the agent chose, then let the
     /// agent go on; its rows are named `<agent>+first_<intention>`.
-    #[arg(long, value_enum)]
-    pub first_intention: Option<IntentionChoice>,
+    #[arg(long, value_parser = choices::parse_intention)]
+    pub first_intention: Option<crate::framework::Intention>,
     #[command(flatten)]
     pub run: RunArgs,
 }
@@ -367,10 +366,10 @@ impl Command {
             Command::Play(a) => of(&a.world, &a.run),
             Command::Pretrain(a) => of(&a.world, &a.run),
             Command::Train(a) => of(&a.world, &a.run),
-            Command::Experiment(a) => match stages::experiment_jobs(a) > 1 {
-                true => Ok(a.run.threads.unwrap_or(0)),
-                false => of(&a.world, &a.run),
-            },
+            Command::Experiment(a) if stages::experiment_jobs(a) > 1 => {
+                Ok(a.run.threads.unwrap_or(0))
+            }
+            Command::Experiment(a) => of(&a.world, &a.run),
             _ => Ok(0),
         }
     }
@@ -394,9 +393,4 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Describe(a) => world::describe(a),
         Command::Data(a) => world::data(a),
     }
-}
-
-/// Loads a preset (the CPU thread pool was sized by [`run`]).
-fn load_preset(name: &str) -> anyhow::Result<Preset> {
-    Preset::load(name)
 }

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
+use super::PlayArgs;
 use super::agents::{learned_decoding, load, make_agent, parse_exec};
-use super::{PlayArgs, load_preset};
 use crate::agents::learned::Decoding;
 use crate::config::Preset;
 use crate::experiment::Variant;
@@ -13,7 +13,7 @@ use crate::play::episode::AgentPair;
 use crate::play::{MakeAgent, Play, PlaySetup, serve};
 
 pub fn play(a: PlayArgs) -> anyhow::Result<()> {
-    let preset = load_preset(&a.world.preset)?;
+    let preset = Preset::load(&a.world.preset)?;
     let decoding = learned_decoding(&a.agent);
     if decoding.is_none() {
         make_agent(&a.agent, &preset)?;

@@ -1,13 +1,14 @@
 //! `hari pretrain`, `hari train` and `hari experiment`: the training stages and the §6 runs.
 
 use super::choices::ExperimentName;
-use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, load_preset, pipeline, side_by_side};
+use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, pipeline, side_by_side};
+use crate::config::Preset;
 use crate::eval::table;
 use crate::experiment::{Agent, Evaluator, Study, variant_name};
 use crate::han::tasks::Split;
 
 pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
-    let preset = load_preset(&a.world.preset)?;
+    let preset = Preset::load(&a.world.preset)?;
     let p = pipeline(&a.world, &a.run, preset)?;
     p.pretrained()?;
     println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
@@ -16,7 +17,7 @@ pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
 
 /// ψθ for one variant, then (unless `--no-table`) its validation table, sampled and greedy.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
-    let mut preset = load_preset(&a.world.preset)?;
+    let mut preset = Preset::load(&a.world.preset)?;
     let v = a.variant.apply(&mut preset)?;
     let p = pipeline(&a.world, &a.run, preset)?;
     let exec = p.pretrained()?;
@@ -51,7 +52,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     use ExperimentName::*;
     let cores = cpu_cores();
     let jobs = experiment_jobs(&a);
-    let preset = load_preset(&a.world.preset)?;
+    let preset = Preset::load(&a.world.preset)?;
     let studies = match a.name {
         All => vec![Study::Main, Study::Stack, Study::Cost, Study::Horizon],
         Main => vec![Study::Main],

@@ -269,11 +269,6 @@ impl ExecutionModel {
             .reshape([1, 1, self.hidden])
     }
 
-    /// The decoder at the rows [`ExecutionModel::step`] reads (see [`decode_rows`]).
-    fn decode(&self, seq: Tensor<3>, mask: Tensor<2, Bool>, cand_start: usize) -> Tensor<3> {
-        decode_rows(&self.decoder, seq, mask, cand_start)
-    }
-
     /// Encodes a batch of descriptions.
     pub fn encode(&self, desc: DescTensors) -> Encoded {
         let len = desc.len();
@@ -348,7 +343,7 @@ impl ExecutionModel {
             ],
             1,
         );
-        let out = self.decode(seq, mask, 1 + ls + lg);
+        let out = decode_rows(&self.decoder, seq, mask, 1 + ls + lg);
         let belief = out.clone().slice(s![.., 0..1, ..]).reshape([batch, d]);
         let cand_out = out.slice(s![.., 1..1 + n_cand, ..]);
 
