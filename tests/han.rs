@@ -608,4 +608,26 @@ fn rule_agents_follow_their_rules() {
     }
     let mean_sub = subs / res.len() as f64;
     assert!(mean_sub > 0.8 && mean_sub <= 2.0, "mean Sub {mean_sub}");
+    // §6: it *first* takes Goal whatever X_Goal is (learned RL may ask Goal less than once per
+    // episode), and that first Goal is the only one when X_Goal ≤ 1.
+    let res = run(
+        &mut RandomBudgets::new(Budgets { goal: 0.2, ..b }).unwrap(),
+        &mut NoisyOracle::new(0.7).unwrap(),
+    );
+    for r in &res {
+        assert_eq!(r.steps[0].outcome.asked, Intention::Goal);
+        assert_eq!(r.counts[Intention::Goal.index()], 1);
+        // X_Sub = 1.5 gives every episode a Sub budget of 1 or 2: no Done before the first Sub.
+        let first_sub = r
+            .steps
+            .iter()
+            .position(|st| st.outcome.asked == Intention::Sub);
+        let first_done = r
+            .steps
+            .iter()
+            .position(|st| st.outcome.asked == Intention::Done);
+        if let Some(d) = first_done {
+            assert!(first_sub.is_some_and(|s| s < d), "Done before any Sub");
+        }
+    }
 }

@@ -94,15 +94,19 @@ impl Budgets {
     };
 }
 
-/// The random baseline: at most ⌊X_a⌋ + Bernoulli(X_a − ⌊X_a⌋) intentions of each type a, `Goal`
-/// first, and never more `Done` than `Sub` while the `Sub` budget lasts. Otherwise it picks
+/// The random baseline (§6): `Goal` first, always ("first takes the Goal action"; that Goal
+/// counts against the Goal budget), then at most ⌊X_a⌋ + Bernoulli(X_a − ⌊X_a⌋) intentions of
+/// each type a, and never more `Done` than `Sub` while the `Sub` budget lasts. Otherwise it picks
 /// uniformly among the intentions with budget left; `Done` comes when π̂ stops (and the rule
-/// allows it) or when every budget is spent.
+/// allows it) or when every budget is spent. X_a is tuned on validation so that the realised
+/// mean counts equal learned RL's ([`crate::experiment::tune_budgets`]).
 #[derive(Clone, Debug)]
 pub struct RandomBudgets {
     pub budgets: Budgets,
     /// Remaining [cur, goal, sub, do] per episode.
     left: Vec<[u32; 4]>,
+    /// Terminations per episode: Done, and Do while π̂ wants to stop (which carries out a_done).
+    ends: Vec<u32>,
 }
 
 impl RandomBudgets {
@@ -124,6 +128,7 @@ impl RandomBudgets {
         Ok(RandomBudgets {
             budgets,
             left: Vec::new(),
+            ends: Vec::new(),
         })
     }
 }
@@ -146,19 +151,32 @@ impl IntentionPolicy for RandomBudgets {
                 ]
             })
             .collect();
+        self.ends = vec![0; n];
     }
 
     fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
         for (o, a) in obs.iter().zip(out.iter_mut()) {
             let left = &mut self.left[o.episode];
-            let dones = o.counts[Intention::Done.index()];
+            let ends = &mut self.ends[o.episode];
             let subs = o.counts[Intention::Sub.index()];
-            let done_allowed = dones < subs || left[2] == 0;
-            let choice = if o.t == 0 && left[1] > 0 {
+            // "cannot take more Done actions than Sub actions unless its Sub budget is
+            // exhausted", Done standing for every termination.
+            let done_allowed = *ends < subs || left[2] == 0;
+            let choice = if o.t == 0 && o.mask.contains(Intention::Goal) {
                 Intention::Goal
             } else if o.wants_stop && done_allowed {
-                Intention::Done
+                // π̂ decides when to stop (Table 1: "when to call Done is decided by π̂"). It is
+                // carried out by Do (which executes a_done) while the Do budget lasts, as ψθ
+                // does, so that both count π̂'s stops alike; then by Done.
+                if left[3] > 0 && o.mask.contains(Intention::Do) {
+                    Intention::Do
+                } else {
+                    Intention::Done
+                }
             } else {
+                // While π̂ wants to stop, Do carries out a_done: a termination like Done, so the
+                // Done ≤ Sub rule ("to prevent early termination") rules it out too.
+                let do_ok = !o.wants_stop;
                 let mut avail = [Intention::Cur; 4];
                 let mut n = 0;
                 for (k, it) in [
@@ -170,7 +188,7 @@ impl IntentionPolicy for RandomBudgets {
                 .into_iter()
                 .enumerate()
                 {
-                    if left[k] > 0 && o.mask.contains(it) {
+                    if left[k] > 0 && o.mask.contains(it) && (it != Intention::Do || do_ok) {
                         avail[n] = it;
                         n += 1;
                     }
@@ -192,6 +210,9 @@ impl IntentionPolicy for RandomBudgets {
             };
             if let Some(k) = k {
                 left[k] = left[k].saturating_sub(1);
+            }
+            if choice == Intention::Done || (choice == Intention::Do && o.wants_stop) {
+                *ends += 1;
             }
             *a = choice;
         }

@@ -25,7 +25,10 @@ pub enum ExperimentName {
     Cost,
     /// The time limits H = 10, 20, 30.
     Horizon,
-    /// The four above.
+    /// Table 1's comparisons (learned RL − random, uncooperative − cooperative) over ψθ seeds
+    /// 1–3, each seed with its own tuned random baseline.
+    Seeds,
+    /// The five above.
     All,
 }
 

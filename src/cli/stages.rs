@@ -54,11 +54,18 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     let jobs = experiment_jobs(&a);
     let preset = Preset::load(&a.world.preset)?;
     let studies = match a.name {
-        All => vec![Study::Main, Study::Stack, Study::Cost, Study::Horizon],
+        All => vec![
+            Study::Main,
+            Study::Seeds,
+            Study::Stack,
+            Study::Cost,
+            Study::Horizon,
+        ],
         Main => vec![Study::Main],
         Stack => vec![Study::Stack],
         Cost => vec![Study::Cost],
         Horizon => vec![Study::Horizon],
+        Seeds => vec![Study::Seeds],
     };
     let p = pipeline(&a.world, &a.run, preset)?;
     let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
@@ -71,6 +78,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             Study::Stack => crate::experiment::stack_experiment(&p, &out)?,
             Study::Cost => crate::experiment::cost_experiment(&p, &out)?,
             Study::Horizon => crate::experiment::horizon_experiment(&p, &out)?,
+            Study::Seeds => crate::experiment::seeds_experiment(&p, &out)?,
         };
         println!("experiment {}: results in {}", st.name(), out.display());
     }

@@ -5,6 +5,7 @@
 //!   time, on validation).
 //! * `stack` — Table 2 (stack sizes L = 1, 2, 3, validation).
 //! * `cost`  — Figure 3 (one cost for Cur, Goal, Sub and Do, varied; validation).
+//! * `seeds` — Table 1's learned RL − random and uncooperative − cooperative over ψθ seeds.
 //!
 //! Every stage lives in a run directory named by its configuration ([`crate::train::run`]), so a
 //! stage that already finished is loaded instead of retrained, and an interrupted one resumes.
@@ -16,6 +17,7 @@
 mod evaluator;
 mod pipeline;
 mod report;
+mod seeds;
 mod sweeps;
 mod table1;
 mod tuning;
@@ -30,9 +32,10 @@ use crate::han::source::WorldSource;
 pub use evaluator::{Agent, Evaluator};
 pub use pipeline::Pipeline;
 pub use report::{paper_shape, paper_table};
+pub use seeds::{PSI_SEEDS, mean_se, seeds_experiment};
 pub use sweeps::{COSTS, HORIZONS, cost_experiment, horizon_experiment, stack_experiment};
 pub use table1::main_experiment;
-pub use tuning::mean_budgets;
+pub use tuning::{BudgetFit, mean_budgets, tune_budgets};
 
 /// A setting ψθ is trained and evaluated in.
 #[derive(Clone, Debug, PartialEq)]
@@ -87,6 +90,8 @@ pub enum Study {
     Cost,
     /// The time limits.
     Horizon,
+    /// Table 1's comparisons over ψθ seeds.
+    Seeds,
 }
 
 impl Study {
@@ -97,6 +102,7 @@ impl Study {
             Study::Stack => "stack",
             Study::Cost => "cost",
             Study::Horizon => "horizon",
+            Study::Seeds => "seeds",
         }
     }
 
@@ -116,6 +122,10 @@ impl Study {
                     ..base
                 },
             ],
+            Study::Seeds => PSI_SEEDS
+                .iter()
+                .flat_map(|&s| seeds::seed_variants(preset, s))
+                .collect(),
             _ => self.sweep(preset).into_iter().map(|(_, v)| v).collect(),
         }
     }
@@ -125,7 +135,7 @@ impl Study {
     pub fn sweep(self, preset: &Preset) -> Vec<(f64, Variant)> {
         let base = Variant::of(preset);
         match self {
-            Study::Main => Vec::new(),
+            Study::Main | Study::Seeds => Vec::new(),
             Study::Stack => (1..=3)
                 .map(|l| {
                     let v = Variant {

@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::Context;
 
 use crate::agents::learned::Decoding;
-use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
+use crate::agents::rules::{RandomBudgets, RuleAgent, RuleKind};
 use crate::agents::uncertainty::ThresholdAgent;
 use crate::eval::{EvalRow, write_csv};
 use crate::framework::{EpisodeResult, Intention};
@@ -16,7 +16,7 @@ use crate::model::IntentionActor;
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
 use super::report::{ShareRow, csv_text, paper_shape, paper_table};
-use super::tuning::{mean_budgets, tune_thresholds};
+use super::tuning::{BudgetFit, mean_budgets, tune_budgets, tune_thresholds};
 use super::{Study, Variant, stamp, write_text};
 
 /// The three trained ψθ of Table 1, with their settings.
@@ -31,7 +31,7 @@ struct Trained {
 
 /// What validation gives Table 1 and Figure 2: the baselines' tuning and ψθ's own rows.
 struct Validation {
-    budgets: Budgets,
+    random: BudgetFit,
     thresholds: Vec<(ThresholdAgent, f64)>,
     /// learned RL per validation split (Figure 2a).
     rows: Vec<EvalRow>,
@@ -68,7 +68,7 @@ fn train_all(p: &Pipeline, exec: &crate::model::ExecutionModel) -> anyhow::Resul
     })
 }
 
-/// Tuning on validation: the random baseline's budgets are learned RL's mean counts, the
+/// Tuning on validation: the random baseline's X_a until its mean counts are learned RL's, the
 /// uncertainty thresholds those of the lowest mean cost.
 fn validate(ev: &mut Evaluator, t: &Trained) -> anyhow::Result<Validation> {
     let mut all: Vec<EpisodeResult<World>> = Vec::new();
@@ -83,7 +83,7 @@ fn validate(ev: &mut Evaluator, t: &Trained) -> anyhow::Result<Validation> {
         }
     }
     Ok(Validation {
-        budgets: mean_budgets(&all),
+        random: tune_budgets(ev, &t.base, mean_budgets(&all))?,
         thresholds: tune_thresholds(ev, &t.base)?,
         rows,
         env_results,
@@ -99,7 +99,7 @@ fn table1_rows(ev: &mut Evaluator, t: &Trained, val: &Validation) -> anyhow::Res
             let agent = Agent::Policy(Box::new(RuleAgent { kind }));
             rows.push(ev.row(kind.name(), base, s, agent)?);
         }
-        let random = RandomBudgets::new(val.budgets)?;
+        let random = RandomBudgets::new(val.random.budgets)?;
         rows.push(ev.row("random_matched", base, s, Agent::Policy(Box::new(random)))?);
         for &(agent, _) in &val.thresholds {
             let name = ThresholdAgent::name(agent.signal, agent.request);
@@ -129,10 +129,7 @@ fn write_table1(
     write_csv(&out.join("table1_test_long.csv"), rows)?;
     write_text(&out.join("table1_test.csv"), &paper_shape(rows))?;
     let mut notes = stamp(p, "main");
-    notes.push_str(&format!(
-        "\n# random_matched budgets (learned_rl's mean counts on validation): {:?}\n",
-        val.budgets
-    ));
+    notes.push_str(&format!("\n# random_matched: {}\n", val.random.describe()));
     for (agent, cost) in &val.thresholds {
         notes.push_str(&format!(
             "# {}: threshold {} (validation mean cost {cost:.3})\n",

@@ -1,0 +1,111 @@
+//! README's Table 1 quotes the committed results: every figure of its `small` table equals
+//! `results/small/table1_test.csv` (one decimal, as written there).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+/// README's row labels and the agents of `table1_test.csv` they quote.
+const ROWS: [(&str, &str); 13] = [
+    ("no assistance", "no_assistance"),
+    ("dense goal", "dense_goal"),
+    ("dense state", "dense_state"),
+    ("dense goal + state", "dense_goal_and_state"),
+    ("random (budget-matched)", "random_matched"),
+    ("uncertainty_top_prob_cur", "uncertainty_top_prob_cur"),
+    ("uncertainty_top_prob_sub", "uncertainty_top_prob_sub"),
+    ("uncertainty_entropy_cur", "uncertainty_entropy_cur"),
+    ("uncertainty_entropy_sub", "uncertainty_entropy_sub"),
+    ("**learned RL**", "learned_rl"),
+    (
+        "learned RL, greedy decoding (not in the paper)",
+        "learned_rl_greedy",
+    ),
+    (
+        "learned RL, uncooperative assistant",
+        "learned_rl_uncooperative",
+    ),
+    ("skyline (perfect subgoals)", "skyline_perfect_subgoals"),
+];
+
+const HEADING: &str = "### Table 1 (test), `small`";
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The committed table: agent → its seven cells (three successes, four counts).
+fn committed() -> HashMap<String, Vec<String>> {
+    let path = root().join("results/small/table1_test.csv");
+    let mut r = csv::Reader::from_path(&path).expect("results/small/table1_test.csv");
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            let cells: Vec<String> = rec.iter().skip(1).map(String::from).collect();
+            (rec[0].to_string(), cells)
+        })
+        .collect()
+}
+
+/// README's Table 1 rows: label → the seven figures of its "ours" columns, in CSV order.
+fn quoted(readme: &str) -> HashMap<String, Vec<String>> {
+    let start = readme
+        .find(HEADING)
+        .unwrap_or_else(|| panic!("README.md has no section \"{HEADING}\""));
+    let mut rows = HashMap::new();
+    for line in readme[start..]
+        .lines()
+        .skip(1)
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+    {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        if cells.len() < 3 || cells[0] == "agent" || cells[0].starts_with("---") {
+            continue;
+        }
+        let strip = |s: &str| s.trim_matches('*').to_string();
+        let mut figures: Vec<String> = cells[1].split('/').map(|s| strip(s.trim())).collect();
+        figures.extend(cells[2].split_whitespace().map(strip));
+        rows.insert(cells[0].to_string(), figures);
+    }
+    rows
+}
+
+#[test]
+fn readme_table1_equals_the_committed_csv() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let quoted = quoted(&readme);
+    let committed = committed();
+    let mut wrong = Vec::new();
+    for (label, agent) in ROWS {
+        let csv = committed
+            .get(agent)
+            .unwrap_or_else(|| panic!("table1_test.csv has no row {agent}"));
+        let readme_row = quoted
+            .get(label)
+            .unwrap_or_else(|| panic!("README's Table 1 has no row \"{label}\""));
+        if readme_row != csv {
+            wrong.push(format!(
+                "{label}: README {readme_row:?}, results/small/table1_test.csv {csv:?}"
+            ));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "README's Table 1 differs from the committed CSV:\n{}",
+        wrong.join("\n")
+    );
+}
+
+#[test]
+fn the_readme_parser_reads_a_row_and_misses_none() {
+    let text = format!(
+        "{HEADING} — x\n\n| agent | ours | counts | paper |\n|---|---|---|---|\n\
+         | **learned RL** | **88.6 / 89.2 / 14.4** | 9.1 0.2 6.3 14.1 | 85.8 |\n\nafter\n| x | y |\n"
+    );
+    let q = quoted(&text);
+    assert_eq!(q.len(), 1);
+    assert_eq!(
+        q["**learned RL**"],
+        ["88.6", "89.2", "14.4", "9.1", "0.2", "6.3", "14.1"]
+    );
+}
