@@ -1,6 +1,7 @@
 //! The `hari play` page in a real browser: Debian's chromium, driven by playwright-core
 //! (tests/browser/play.mjs), plays one episode in each mode against a real server running the
 //! trained tiny agent; the server's exchange log and trace must record exactly what was clicked.
+//! The page gets the server's token from the printed address (`?token=…`), as a person's would.
 //!
 //! Needs `bash tests/browser/install.sh` once (README "Set-up"); `.ci/run` runs it.
 
@@ -170,6 +171,19 @@ fn a_person_plays_one_episode_in_each_mode_in_a_real_browser() {
     );
     assert_eq!(tab["takeover"], 1);
 
+    // Without the printed token the page is served, its API calls are not.
+    let refused = summary["no_token"]["message"].as_str().unwrap();
+    assert!(
+        refused.contains("X-Hari-Token") && refused.contains("printed"),
+        "{refused}"
+    );
+    assert!(url.contains("?token="), "{url}");
+    assert_eq!(
+        lines(&log).len(),
+        records.len(),
+        "nothing logged without it"
+    );
+
     // Both episodes are traces in `hari eval --trace` format.
     let traces = lines(&trace);
     let names: Vec<&str> = traces
@@ -226,7 +240,7 @@ fn the_page_survives_a_server_stopped_mid_episode() {
             }
             "START-SERVER" => {
                 let (s, again) = serve(dir.path(), port);
-                assert_eq!(again, url);
+                assert_eq!(again, url, "same port, same token (kept beside the log)");
                 server = s;
                 writeln!(to_script, "started").unwrap();
             }

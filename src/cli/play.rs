@@ -67,9 +67,10 @@ pub fn play(a: PlayArgs) -> anyhow::Result<()> {
     };
     let play = Play::new(setup)?;
     let resumed = play.running();
-    serve(play, a.port, |addr| {
+    serve(play, a.port, |url| {
         println!(
-            "hari play: serving http://{addr}/ ({resumed} unfinished episodes resumed from the log)"
+            "hari play: serving {url} ({resumed} unfinished episodes resumed from the log; open \
+             this address, token included: the API answers only requests that carry it)"
         );
         use std::io::Write;
         let _ = std::io::stdout().flush();

@@ -1,5 +1,6 @@
 // Plays one episode in each mode of `hari play` in Debian's chromium, as a person would: by
-// clicking the page. Usage: node play.mjs <server url> <screenshot folder>. Prints a JSON
+// clicking the page. Usage: node play.mjs <server url, with its ?token=…> <screenshot folder>.
+// Prints a JSON
 // summary on stdout; tests/play_browser.rs checks it against the server's log and trace.
 import { chromium } from "playwright-core";
 import path from "node:path";
@@ -23,6 +24,7 @@ try {
     summary.agent = await playAgent(await newPage());
     summary.assist = await playAssist(await newPage());
     summary.second_tab = await secondTab(summary.assist.episode);
+    summary.no_token = await noToken();
   }
 } finally {
   await browser.close();
@@ -74,6 +76,7 @@ async function newPage() {
 async function start(page, mode) {
   await page.goto(url);
   await page.waitForSelector("#split option", { state: "attached" });
+  if (page.url().includes("token=")) throw new Error("the token stays in the address bar: " + page.url());
   await page.selectOption("#mode", mode);
   await page.selectOption("#split", "val_unseen_str");
   await page.fill("#task", "0");
@@ -155,10 +158,21 @@ async function playAssist(page) {
 // A second tab (its own session storage) on the same episode is told so, and offered a takeover.
 async function secondTab(episode) {
   const page = await newPage();
-  await page.goto(url + "?episode=" + episode);
+  const withEpisode = new URL(url); // the printed address, token included
+  withEpisode.searchParams.set("episode", episode);
+  await page.goto(withEpisode.href);
   await page.waitForSelector("#error:not([hidden])");
   return {
     message: await page.locator("#error").textContent(),
     takeover: await page.locator("[data-testid=takeover]").count(),
   };
+}
+
+// The page opened without the printed token: the server refuses its API calls, and the page
+// says where the right address is.
+async function noToken() {
+  const page = await newPage();
+  await page.goto(new URL(url).origin + "/");
+  await page.waitForSelector("#error:not([hidden])");
+  return { message: await page.locator("#error").textContent() };
 }

@@ -8,6 +8,19 @@ const state = { episode: null, view: null, map: null, chosen: null };
 
 function tabKey(id) { return "hari-tab-" + id; }
 
+// The server's token: from the address `hari play` printed (?token=…), kept in this tab's
+// session storage (a reload keeps working) and taken out of the address bar.
+const TOKEN_KEY = "hari-token";
+(function takeToken() {
+  const params = new URLSearchParams(location.search);
+  const token = params.get("token");
+  if (token === null) return;
+  sessionStorage.setItem(TOKEN_KEY, token);
+  params.delete("token");
+  const query = params.toString();
+  history.replaceState(null, "", location.pathname + (query ? "?" + query : ""));
+})();
+
 function showError(msg, takeover) {
   const e = $("error");
   e.textContent = msg;
@@ -27,6 +40,8 @@ function clearError() { $("error").hidden = true; $("error").textContent = ""; }
 // does not answer gets a message saying what to do.
 async function api(method, path, body) {
   const headers = { "Content-Type": "application/json" };
+  const token = sessionStorage.getItem(TOKEN_KEY);
+  if (token) headers["X-Hari-Token"] = token;
   if (state.episode !== null) {
     const tab = sessionStorage.getItem(tabKey(state.episode));
     if (tab) headers["X-Hari-Tab"] = tab;
