@@ -157,9 +157,9 @@ pub struct TrainArgs {
 
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
-    /// Which experiment.
-    #[arg(value_enum)]
-    pub name: ExperimentName,
+    /// Which experiments, run in the order given on one π̂ (e.g. `main stack`).
+    #[arg(value_enum, required = true, num_args = 1..)]
+    pub names: Vec<ExperimentName>,
     #[command(flatten)]
     pub world: WorldArgs,
     #[command(flatten)]

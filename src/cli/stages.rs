@@ -53,20 +53,28 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     let cores = cpu_cores();
     let jobs = experiment_jobs(&a);
     let preset = Preset::load(&a.world.preset)?;
-    let studies = match a.name {
-        All => vec![
-            Study::Main,
-            Study::Seeds,
-            Study::Stack,
-            Study::Cost,
-            Study::Horizon,
-        ],
-        Main => vec![Study::Main],
-        Stack => vec![Study::Stack],
-        Cost => vec![Study::Cost],
-        Horizon => vec![Study::Horizon],
-        Seeds => vec![Study::Seeds],
-    };
+    let mut studies: Vec<Study> = Vec::new();
+    for name in &a.names {
+        let these: &[Study] = match name {
+            All => &[
+                Study::Main,
+                Study::Seeds,
+                Study::Stack,
+                Study::Cost,
+                Study::Horizon,
+            ],
+            Main => &[Study::Main],
+            Stack => &[Study::Stack],
+            Cost => &[Study::Cost],
+            Horizon => &[Study::Horizon],
+            Seeds => &[Study::Seeds],
+        };
+        for &st in these {
+            if !studies.contains(&st) {
+                studies.push(st);
+            }
+        }
+    }
     let p = pipeline(&a.world, &a.run, preset)?;
     let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
     if jobs > 1 && !p.reuse_only {
