@@ -442,3 +442,148 @@ fn config_validation_names_the_field() {
     assert_eq!(neg.validate().unwrap_err().field, "costs.cur");
     assert!(IntentionEnvConfig::new().validate().is_ok());
 }
+
+/// The other readings of the intention environment (docs/deviations.md), each against its
+/// default.
+#[test]
+fn every_other_reading_does_what_it_says() {
+    let c = Corridor { len: 12 };
+    let mut r = rng();
+    // ā_{t−1} = the asked intention, not the uncooperative assistant's substitute.
+    for (prev, expect_asked) in [
+        (PrevIntention::Answered, false),
+        (PrevIntention::Asked, true),
+    ] {
+        let conf = cfg().with_uncooperative(true).with_prev_intention(prev);
+        let mut asked_seen = 0;
+        let mut differ = 0;
+        for _ in 0..100 {
+            let mut ep = episode(&c, &conf);
+            let out = ep.step(&c, &Guide, &conf, Intention::Cur, Some(1), &mut r);
+            if out.intention != out.asked {
+                differ += 1;
+                asked_seen += usize::from(ep.prev == Some(Intention::Cur));
+                assert_eq!(
+                    ep.prev == Some(out.asked),
+                    expect_asked,
+                    "{prev:?}: ā = {:?}",
+                    ep.prev
+                );
+            }
+        }
+        assert!(differ > 30);
+        assert_eq!(asked_seen > 0, expect_asked);
+    }
+    // `any`: Sub may be the answer on a full stack, and then nothing happens.
+    let conf = cfg()
+        .with_uncooperative(true)
+        .with_uncooperative_draw(UncooperativeDraw::Any);
+    let mut subs_on_full = 0;
+    for _ in 0..200 {
+        let mut ep = episode(&c, &conf);
+        ep.step(
+            &c,
+            &Guide,
+            &cfg().with_uncooperative(false),
+            Intention::Sub,
+            Some(1),
+            &mut r,
+        );
+        assert!(ep.stack.is_full());
+        let before: Vec<i32> = ep.stack.entries().iter().map(|g| g.goal).collect();
+        let out = ep.step(&c, &Guide, &conf, Intention::Goal, Some(1), &mut r);
+        if out.intention == Intention::Sub {
+            subs_on_full += 1;
+            let after: Vec<i32> = ep.stack.entries().iter().map(|g| g.goal).collect();
+            assert_eq!(before, after, "a Sub on a full stack pushes nothing");
+            assert_eq!(out.cost, 0.2, "the agent pays for what it asked (Goal)");
+        }
+    }
+    assert!(
+        subs_on_full > 40,
+        "Sub drawn on a full stack {subs_on_full} times"
+    );
+    // `skip`: Sub standing on the top goal pushes nothing but costs γ_Sub; `push` pushes s_t.
+    for (empty, pushed) in [(EmptySubgoal::Push, true), (EmptySubgoal::Skip, false)] {
+        let conf = cfg().with_empty_subgoal(empty);
+        let t = Task {
+            start: 4,
+            goal: 4,
+            goal_desc: CDesc::Vague,
+        };
+        let mut ep = IntentionEpisode::new(&c, &conf, &t, &mut rng());
+        let out = ep.step(&c, &Guide, &conf, Intention::Sub, Some(1), &mut r);
+        assert_eq!(ep.stack.len() == 2, pushed, "{empty:?}");
+        assert_eq!(out.cost, 0.3);
+    }
+    // `every`: Cur and Goal count against the subgoal's budget as Do does.
+    for (steps, pops_at) in [(SubgoalSteps::Do, None), (SubgoalSteps::Every, Some(7))] {
+        let conf = cfg().with_subgoal_steps(steps);
+        let mut ep = episode(&c, &conf);
+        ep.step(&c, &Guide, &conf, Intention::Sub, Some(1), &mut r); // subgoal 5, budget 9
+        ep.step(&c, &Guide, &conf, Intention::Do, Some(1), &mut r); // 1 of 9
+        let mut popped = None;
+        for i in 0..10 {
+            let asked = if i % 2 == 0 {
+                Intention::Cur
+            } else {
+                Intention::Goal
+            };
+            if ep.step(&c, &Guide, &conf, asked, Some(1), &mut r).auto_pop {
+                popped = Some(i);
+                break;
+            }
+        }
+        assert_eq!(popped, pops_at, "{steps:?}");
+    }
+    // `failure`: an episode that runs into H on g₁ fails; one that terminates there succeeds.
+    for (end, succeeds) in [(HorizonEnd::LikeDone, true), (HorizonEnd::Failure, false)] {
+        let conf = cfg().with_horizon(3).with_horizon_end(end);
+        let tasks: Vec<Task<Corridor>> = (0..2)
+            .map(|_| Task {
+                start: 4,
+                goal: 4,
+                goal_desc: CDesc::Vague,
+            })
+            .collect();
+        let res = Rollout::default().run(
+            &c,
+            &Guide,
+            &conf,
+            &tasks,
+            &mut Toward,
+            &mut AlwaysCur,
+            &mut rng(),
+            false,
+        );
+        assert!(res.iter().all(|e| e.end == EpisodeEnd::Horizon));
+        assert!(res.iter().all(|e| e.success == succeeds), "{end:?}");
+        assert!(res.iter().all(|e| e.task_error == 0.0));
+    }
+}
+
+/// Asks Cur at every step (it never terminates: the horizon ends its episodes).
+struct AlwaysCur;
+
+impl IntentionPolicy for AlwaysCur {
+    fn reset(&mut self, _: usize, _: &mut Rng) {}
+    fn act(&mut self, _: &[IntentionObs], _: &mut Rng, out: &mut [Intention]) {
+        out.fill(Intention::Cur);
+    }
+}
+
+/// Run hashes see a reading option only when it is not the default, so stages trained before
+/// the options existed keep their names.
+#[test]
+fn env_stamp_leaves_default_readings_out() {
+    let d = IntentionEnvConfig::new().stamp();
+    for key in IntentionEnvConfig::READINGS {
+        assert!(d.get(key).is_none(), "{key} at its default is not stamped");
+    }
+    assert!(d.get("horizon").is_some() && d.get("costs").is_some());
+    let s = IntentionEnvConfig::new()
+        .with_subgoal_steps(SubgoalSteps::Every)
+        .stamp();
+    assert_eq!(s["subgoal_steps"], "every");
+    assert_ne!(d, s);
+}

@@ -196,7 +196,7 @@ impl Pipeline {
         let cfg = serde_json::json!({
             "stage": "train",
             "pretrain": pre.path.file_name().map(|s| s.to_string_lossy().to_string()),
-            "env": env,
+            "env": env.stamp(),
             "l_max": self.preset.l_max,
             "sparse_goal": self.preset.sparse_goal,
             "skyline": v.skyline,

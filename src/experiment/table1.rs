@@ -35,8 +35,8 @@ struct Validation {
     thresholds: Vec<(ThresholdAgent, f64)>,
     /// learned RL per validation split (Figure 2a).
     rows: Vec<EvalRow>,
-    /// learned RL's episodes on validation UnseenEnv, with their steps (Figure 2b).
-    env_results: Vec<EpisodeResult<World>>,
+    /// learned RL's episodes on each validation split, with their steps (Figure 2b).
+    results: Vec<(Split, Vec<EpisodeResult<World>>)>,
 }
 
 /// Table 1 and Figure 2.
@@ -49,7 +49,15 @@ pub fn main_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
     let rows = table1_rows(&mut ev, &t, &val)?;
     write_table1(p, out, &rows, &val)?;
     figure2a(out, &val.rows)?;
-    figure2b(out, &val.env_results, t.base.env(&p.preset).horizon)?;
+    let h = t.base.env(&p.preset).horizon;
+    for (s, results) in &val.results {
+        // UnseenEnv is the paper's Figure 2b and keeps the plain name.
+        let stem = match s {
+            Split::ValUnseenEnv => "figure2b_actions_over_time".to_string(),
+            s => format!("figure2b_actions_over_time_{}", s.name()),
+        };
+        figure2b(out, &stem, *s, results, h)?;
+    }
     Ok(rows)
 }
 
@@ -73,20 +81,18 @@ fn train_all(p: &Pipeline, exec: &crate::model::ExecutionModel) -> anyhow::Resul
 fn validate(ev: &mut Evaluator, t: &Trained) -> anyhow::Result<Validation> {
     let mut all: Vec<EpisodeResult<World>> = Vec::new();
     let mut rows = Vec::new();
-    let mut env_results = Vec::new();
+    let mut results = Vec::new();
     for s in Split::VAL {
         let r = ev.run(&t.base, s, Agent::Learned(&t.ours, Decoding::Sample), true)?;
         rows.push(EvalRow::from_results("learned_rl", s, &r));
         all.extend(r.iter().cloned());
-        if s == Split::ValUnseenEnv {
-            env_results = r;
-        }
+        results.push((s, r));
     }
     Ok(Validation {
         random: tune_budgets(ev, &t.base, mean_budgets(&all))?,
         thresholds: tune_thresholds(ev, &t.base)?,
         rows,
-        env_results,
+        results,
     })
 }
 
@@ -183,9 +189,26 @@ fn figure2a(out: &Path, rows: &[EvalRow]) -> anyhow::Result<()> {
     write_csv(&out.join("figure2a_actions_per_split.csv"), rows)
 }
 
-/// Figure 2b: the share of live episodes asking each intention at each step (validation
-/// UnseenEnv), up to the last step at least 5 episodes reach.
-fn figure2b(out: &Path, results: &[EpisodeResult<World>], h: usize) -> anyhow::Result<()> {
+/// The paper's name of a validation or test split (UnseenStr, UnseenObj, UnseenEnv).
+fn paper_split(s: Split) -> &'static str {
+    match s {
+        Split::ValUnseenStr | Split::TestUnseenStr => "UnseenStr",
+        Split::ValUnseenObj | Split::TestUnseenObj => "UnseenObj",
+        Split::ValUnseenEnv | Split::TestUnseenEnv => "UnseenEnv",
+        other => other.name(),
+    }
+}
+
+/// Figure 2b: the share of live episodes asking each intention at each step on validation split
+/// `split` (the paper's is UnseenEnv), up to the last step at least 5 episodes reach, as
+/// `<stem>.png` and `<stem>.csv`.
+fn figure2b(
+    out: &Path,
+    stem: &str,
+    split: Split,
+    results: &[EpisodeResult<World>],
+    h: usize,
+) -> anyhow::Result<()> {
     let mut share = vec![vec![0.0f64; h]; FIGURE2.len()];
     let mut totals = vec![0.0f64; h];
     for st in results.iter().flat_map(|e| &e.steps) {
@@ -213,8 +236,11 @@ fn figure2b(out: &Path, results: &[EpisodeResult<World>], h: usize) -> anyhow::R
         })
         .collect();
     crate::plot::lines(
-        &out.join("figure2b_actions_over_time.png"),
-        "learned-RL ψθ on val UnseenEnv: intention share by step",
+        &out.join(format!("{stem}.png")),
+        &format!(
+            "learned-RL ψθ on val {}: intention share by step",
+            paper_split(split)
+        ),
         "time step t",
         "share of live episodes",
         &(1..=last).map(|t| t as f64).collect::<Vec<_>>(),
@@ -232,8 +258,5 @@ fn figure2b(out: &Path, results: &[EpisodeResult<World>], h: usize) -> anyhow::R
             live_episodes: totals[t],
         })
         .collect();
-    write_text(
-        &out.join("figure2b_actions_over_time.csv"),
-        &csv_text(&lines)?,
-    )
+    write_text(&out.join(format!("{stem}.csv")), &csv_text(&lines)?)
 }

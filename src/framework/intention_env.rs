@@ -101,6 +101,62 @@ impl Mask {
     }
 }
 
+/// How reaching step H counts (§3: "it must reach the goal state g₁ within H steps"; the paper
+/// does not say whether running into H is a termination or a failure).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HorizonEnd {
+    /// H terminates the main goal as Done would: its task error is charged and the episode
+    /// succeeds when it stands on g₁.
+    LikeDone,
+    /// As `LikeDone`, but an episode succeeds only when the agent itself terminated g₁; one
+    /// that runs into H fails wherever it stands. Costs are unchanged, so ψθ trains the same.
+    Failure,
+}
+
+/// What Sub does when the assistant's subgoal is the agent's own state (k = 0: at the top goal,
+/// where the path p has one viewpoint and "p_k" is s_t itself).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EmptySubgoal {
+    /// Push s_t as the subgoal (§4.3 read literally: k = min(⌊|p|/2⌋, l_max) = 0).
+    Push,
+    /// Push nothing (there is no subgoal "halfway" to a goal already reached); γ_Sub is charged.
+    Skip,
+}
+
+/// Which steps count against a subgoal's budget (Table 4: "max. number of time steps for
+/// executing a subgoal: 3× shortest distance to the subgoal").
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SubgoalSteps {
+    /// Only Do steps: the steps that execute it.
+    Do,
+    /// Every step taken while it is the top goal (Cur, Goal, Do, and a Sub that pushes nothing).
+    Every,
+}
+
+/// What the uncooperative assistant answers instead of the request (Table 1: "change a request
+/// randomly to Cur, Goal or Sub").
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UncooperativeDraw {
+    /// A uniformly random *legal* request (Cur or Goal on a full stack).
+    Legal,
+    /// A uniformly random one of the three; a Sub drawn on a full stack does nothing.
+    Any,
+}
+
+/// What ψθ reads as ā_{t−1} (appendix: "the embedding of the previously taken action").
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PrevIntention {
+    /// The intention carried out (the uncooperative assistant's substitute).
+    Answered,
+    /// ψθ's own choice.
+    Asked,
+}
+
 /// Settings of the intention environment (§4, appendix Table 4).
 #[derive(Config, Debug, PartialEq)]
 pub struct IntentionEnvConfig {
@@ -119,9 +175,49 @@ pub struct IntentionEnvConfig {
     /// Uncooperative assistant: answers a uniformly random legal request instead of the one asked.
     #[config(default = false)]
     pub uncooperative: bool,
+    /// How reaching H counts: `like_done` or `failure` (docs/deviations: the paper is silent).
+    #[config(default = "HorizonEnd::LikeDone")]
+    pub horizon_end: HorizonEnd,
+    /// Sub at the agent's own state: `push` (the paper's k = 0) or `skip`.
+    #[config(default = "EmptySubgoal::Push")]
+    pub empty_subgoal: EmptySubgoal,
+    /// The steps a subgoal's budget counts: `do` or `every`.
+    #[config(default = "SubgoalSteps::Do")]
+    pub subgoal_steps: SubgoalSteps,
+    /// The uncooperative assistant's draw: `legal` or `any`.
+    #[config(default = "UncooperativeDraw::Legal")]
+    pub uncooperative_draw: UncooperativeDraw,
+    /// ā_{t−1}: the `answered` intention or the `asked` one.
+    #[config(default = "PrevIntention::Answered")]
+    pub prev_intention: PrevIntention,
 }
 
 impl IntentionEnvConfig {
+    /// The keys of the readings options (`docs/deviations.md`).
+    pub const READINGS: [&str; 5] = [
+        "horizon_end",
+        "empty_subgoal",
+        "subgoal_steps",
+        "uncooperative_draw",
+        "prev_intention",
+    ];
+
+    /// The configuration as run hashes see it: the readings options left at their defaults are
+    /// left out, so that stages trained before they existed keep their names.
+    pub fn stamp(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).expect("the config serialises");
+        let d = IntentionEnvConfig::new();
+        let defaults = serde_json::to_value(&d).expect("the config serialises");
+        if let (Some(m), Some(dm)) = (v.as_object_mut(), defaults.as_object()) {
+            for key in Self::READINGS {
+                if m.get(key) == dm.get(key) {
+                    m.remove(key);
+                }
+            }
+        }
+        v
+    }
+
     /// `Do` steps before a subgoal pushed at distance `d` is popped automatically:
     /// ⌈factor × max(1, d)⌉.
     pub fn subgoal_budget(&self, d: f32) -> u32 {
@@ -316,7 +412,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         );
         let phi_before = self.potential(env);
         let intention = if cfg.uncooperative && asked.is_request() {
-            self.random_request(rng)
+            self.random_request(cfg.uncooperative_draw, rng)
         } else {
             asked
         };
@@ -330,7 +426,10 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         };
         let auto_pop = self.carry_out(env, assistant, cfg, intention, a_do, &mut cost, rng);
         self.counts[asked.index()] += 1;
-        self.prev = Some(intention);
+        self.prev = Some(match cfg.prev_intention {
+            PrevIntention::Answered => intention,
+            PrevIntention::Asked => asked,
+        });
         self.t += 1;
         if self.end.is_none() && self.t as usize >= cfg.horizon {
             cost += env.task_error(self.state, self.main_goal);
@@ -369,31 +468,35 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         match intention {
             Intention::Cur => {
                 self.state_desc = assistant.describe_state(env, self.state, self.state_desc, rng);
+                auto_pop = self.spend_budget(cfg, SubgoalSteps::Every);
             }
             Intention::Goal => {
                 let top = self.stack.top().expect("running episode");
                 let desc = assistant.describe_goal(env, top.goal, top.desc, rng);
                 self.stack.replace_top_desc(desc);
                 self.goal_changed = true;
+                auto_pop = self.spend_budget(cfg, SubgoalSteps::Every);
+            }
+            // The uncooperative assistant's `any` draw may answer Sub on a full stack: nothing.
+            Intention::Sub if self.stack.is_full() => {
+                auto_pop = self.spend_budget(cfg, SubgoalSteps::Every);
             }
             Intention::Sub => {
                 let g = self.stack.top().expect("running episode").goal;
                 let (sub, desc) = assistant.propose_subgoal(env, self.state, g, rng);
-                let budget = cfg.subgoal_budget(env.task_error(self.state, sub));
-                self.stack.push(sub, desc, budget);
-                self.goal_changed = true;
+                if sub == self.state && cfg.empty_subgoal == EmptySubgoal::Skip {
+                    auto_pop = self.spend_budget(cfg, SubgoalSteps::Every);
+                } else {
+                    let budget = cfg.subgoal_budget(env.task_error(self.state, sub));
+                    self.stack.push(sub, desc, budget);
+                    self.goal_changed = true;
+                }
             }
             Intention::Do => match a_do {
                 Some(a) => {
                     self.state = env.transition(self.state, a, rng);
                     self.state_desc = env.perceive(self.state, rng);
-                    let top = self.stack.top_mut().expect("running episode");
-                    top.do_taken += 1;
-                    if top.do_budget.is_some_and(|b| top.do_taken >= b) {
-                        self.stack.pop();
-                        self.goal_changed = true;
-                        auto_pop = true;
-                    }
+                    auto_pop = self.spend_budget(cfg, SubgoalSteps::Do);
                 }
                 // a^do = a_done: executing it costs c(s_t, a_done), the task error (on g₁ only).
                 None => *cost = self.terminate_top(env),
@@ -403,9 +506,29 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         auto_pop
     }
 
-    /// The uncooperative assistant's choice: a uniformly random legal request.
-    fn random_request(&self, rng: &mut Rng) -> Intention {
-        if self.stack.is_full() {
+    /// One step against the top subgoal's budget, when `steps` is one that the configuration
+    /// counts (Do steps always count); pops the subgoal when its budget is spent.
+    fn spend_budget(&mut self, cfg: &IntentionEnvConfig, steps: SubgoalSteps) -> bool {
+        if steps == SubgoalSteps::Every && cfg.subgoal_steps != SubgoalSteps::Every {
+            return false;
+        }
+        let top = self.stack.top_mut().expect("running episode");
+        if top.do_budget.is_none() {
+            return false;
+        }
+        top.do_taken += 1;
+        if top.do_budget.is_some_and(|b| top.do_taken >= b) {
+            self.stack.pop();
+            self.goal_changed = true;
+            return true;
+        }
+        false
+    }
+
+    /// The uncooperative assistant's choice: a uniformly random request, legal ones only unless
+    /// `draw` is `Any`.
+    fn random_request(&self, draw: UncooperativeDraw, rng: &mut Rng) -> Intention {
+        if self.stack.is_full() && draw == UncooperativeDraw::Legal {
             [Intention::Cur, Intention::Goal][rng.random_range(0..2)]
         } else {
             Intention::REQUESTS[rng.random_range(0..3)]

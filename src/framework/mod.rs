@@ -45,7 +45,8 @@ impl InvalidValue {
 }
 pub use goal_stack::{GoalEntry, GoalStack};
 pub use intention_env::{
-    EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome,
+    EmptySubgoal, EpisodeEnd, HorizonEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask,
+    PrevIntention, StepOutcome, SubgoalSteps, UncooperativeDraw,
 };
 pub use pomdp::{Assistant, ExecInput, ExecView, ExecutionEnv, ExecutionPolicy, Rng, Task};
 pub use rollout::{EpisodeResult, IntentionObs, IntentionPolicy, Rollout, StepRecord};

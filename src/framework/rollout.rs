@@ -2,7 +2,7 @@
 //! episodes, then ψθ once, then steps every live episode; finished episodes drop out.
 
 use super::intention_env::{
-    EpisodeEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome,
+    EpisodeEnd, HorizonEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask, StepOutcome,
 };
 use super::pomdp::{Assistant, ExecInput, ExecView, ExecutionEnv, ExecutionPolicy, Rng, Task};
 
@@ -108,20 +108,23 @@ impl<E: ExecutionEnv> StepRecord<E> {
 }
 
 impl<E: ExecutionEnv> EpisodeResult<E> {
-    /// The result of `ep`, which has just ended with `end`; `totals` = (Σ c̄_t, Σ c̃_t).
+    /// The result of `ep`, which has just ended with `end`; `totals` = (Σ c̄_t, Σ c̃_t). It
+    /// succeeds when it ended on g₁ (and, with [`HorizonEnd::Failure`], by terminating g₁).
     pub fn of(
         env: &E,
+        cfg: &IntentionEnvConfig,
         ep: &IntentionEpisode<E>,
         end: EpisodeEnd,
         totals: (f32, f32),
         steps: Vec<StepRecord<E>>,
     ) -> Self {
         let task_error = env.task_error(ep.state, ep.main_goal);
+        let ran_out = end == EpisodeEnd::Horizon && cfg.horizon_end == HorizonEnd::Failure;
         EpisodeResult {
             end,
             final_state: ep.state,
             task_error,
-            success: task_error == 0.0,
+            success: task_error == 0.0 && !ran_out,
             counts: ep.counts,
             total_cost: totals.0,
             total_shaped_cost: totals.1,
@@ -277,7 +280,14 @@ impl<E: ExecutionEnv> Rollout<E> {
             }
             if let Some(end) = out.end {
                 let recorded = std::mem::take(&mut ends.steps[i]);
-                ends.results[i] = Some(EpisodeResult::of(env, ep, end, ends.totals[i], recorded));
+                ends.results[i] = Some(EpisodeResult::of(
+                    env,
+                    cfg,
+                    ep,
+                    end,
+                    ends.totals[i],
+                    recorded,
+                ));
             }
         }
     }

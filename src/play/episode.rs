@@ -240,7 +240,14 @@ impl PlayEpisode {
         self.steps.push(StepRecord::after(ep, state, stack, out));
         if let Some(end) = out.end {
             let steps = self.steps.clone();
-            self.result = Some(EpisodeResult::of(world, ep, end, self.totals, steps));
+            self.result = Some(EpisodeResult::of(
+                world,
+                &self.cfg,
+                ep,
+                end,
+                self.totals,
+                steps,
+            ));
         }
     }
 
