@@ -126,6 +126,16 @@ impl Study {
                 .iter()
                 .flat_map(|&s| seeds::seed_variants(preset, s))
                 .collect(),
+            // Table 2 is also judged over ψθ seeds: every L with each of PSI_SEEDS.
+            Study::Stack => PSI_SEEDS
+                .iter()
+                .flat_map(|&seed| {
+                    self.sweep(preset).into_iter().map(move |(_, v)| Variant {
+                        psi_seed: Some(seed),
+                        ..v
+                    })
+                })
+                .collect(),
             _ => self.sweep(preset).into_iter().map(|(_, v)| v).collect(),
         }
     }

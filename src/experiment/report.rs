@@ -23,6 +23,11 @@ mod fixed {
     pub fn plain<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
         s.collect_str(x)
     }
+    /// Numbers with one decimal, space-separated, in one field.
+    pub fn dp1_list<S: Serializer>(x: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let cells: Vec<String> = x.iter().map(|v| format!("{v:.1}")).collect();
+        s.collect_str(&cells.join(" "))
+    }
     /// One decimal, or an empty field.
     pub fn opt_dp1<S: Serializer>(x: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
         match x {
@@ -168,6 +173,21 @@ pub(super) struct SweepRow {
     pub sub: f64,
     #[serde(rename = "do", serialize_with = "fixed::dp2")]
     pub r#do: f64,
+}
+
+/// A line of a sweep over ψθ seeds: one x and split, the success of each seed, their mean and
+/// the standard error of that mean.
+#[derive(Serialize)]
+pub(super) struct SeedSummaryRow {
+    #[serde(serialize_with = "fixed::plain")]
+    pub x: f64,
+    pub split: String,
+    #[serde(serialize_with = "fixed::dp1_list")]
+    pub per_seed: Vec<f64>,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub mean: f64,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub se: f64,
 }
 
 /// A line of Figure 2b's CSV: the share of live episodes asking each request at step t.

@@ -9,7 +9,8 @@ use crate::han::tasks::Split;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
-use super::report::{PaperLine, SweepRow, csv_text_named};
+use super::report::{PaperLine, SeedSummaryRow, SweepRow, csv_text, csv_text_named};
+use super::seeds::{PSI_SEEDS, mean_se};
 use super::{Study, Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
@@ -58,11 +59,76 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
         Some(&se),
     )?;
     write_csv(&out.join("table2_val_stack_size_long.csv"), &rows)?;
+    stack_over_seeds(p, &mut ev, &exec, out)?;
     write_text(&out.join("table2_config.txt"), &stamp(p, "stack"))?;
     if !p.quiet {
         print!("{}", table(&rows));
     }
     Ok(rows)
+}
+
+/// Table 2 over ψθ seeds: success per L and validation split for each of [`PSI_SEEDS`], their
+/// mean and its standard error (`table2_val_stack_size_seeds.csv` and `.png`).
+fn stack_over_seeds(
+    p: &Pipeline,
+    ev: &mut Evaluator,
+    exec: &crate::model::ExecutionModel,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let mut lines = Vec::new();
+    let mut mean = vec![Vec::new(); Split::VAL.len()];
+    let mut se = vec![Vec::new(); Split::VAL.len()];
+    let mut groups = Vec::new();
+    for (x, v) in Study::Stack.sweep(&p.preset) {
+        groups.push(format!("L = {x}"));
+        let mut per_split = vec![Vec::new(); Split::VAL.len()];
+        for seed in PSI_SEEDS {
+            let v = Variant {
+                psi_seed: Some(seed),
+                ..v.clone()
+            };
+            let actor = p.trained(exec, &v)?;
+            for (k, s) in Split::VAL.into_iter().enumerate() {
+                let r = ev.row(
+                    "learned_rl",
+                    &v,
+                    s,
+                    Agent::Learned(&actor, Decoding::Sample),
+                )?;
+                per_split[k].push(r.success);
+            }
+        }
+        for (k, s) in Split::VAL.into_iter().enumerate() {
+            let (m, e) = mean_se(&per_split[k]);
+            mean[k].push(m);
+            se[k].push(e);
+            lines.push(SeedSummaryRow {
+                x,
+                split: s.name().to_string(),
+                per_seed: per_split[k].clone(),
+                mean: m,
+                se: e,
+            });
+        }
+    }
+    let text = csv_text(&lines)?.replacen("x,", "stack_size,", 1);
+    write_text(&out.join("table2_val_stack_size_seeds.csv"), &text)?;
+    crate::plot::grouped_bars(
+        &out.join("table2_val_stack_size_seeds.png"),
+        &format!(
+            "Table 2, ψθ seeds {}–{}: mean success by L (val, ±1 s.e.)",
+            PSI_SEEDS[0],
+            PSI_SEEDS[PSI_SEEDS.len() - 1]
+        ),
+        "success rate (%)",
+        &groups,
+        &Split::VAL
+            .iter()
+            .map(|s| s.name().to_string())
+            .collect::<Vec<_>>(),
+        &mean,
+        Some(&se),
+    )
 }
 
 /// The costs of Figure 3.
