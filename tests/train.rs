@@ -959,8 +959,9 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
     };
     let (one, _) = run("1");
     let (two, log) = run("2");
+    // L = 1, 2, 3, each with ψθ seeds 1–3 (Table 2 over seeds).
     assert!(
-        log.contains("training 3 ψθ stages, 2 side by side"),
+        log.contains("training 9 ψθ stages, 2 side by side"),
         "{log}"
     );
     let read = |p: std::path::PathBuf| {
@@ -969,6 +970,7 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
     for f in [
         "table2_val_stack_size.csv",
         "table2_val_stack_size_long.csv",
+        "table2_val_stack_size_seeds.csv",
     ] {
         assert_eq!(read(one.join(f)), read(two.join(f)), "{f}");
     }
@@ -976,7 +978,7 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
-    assert_eq!(stages.len(), 4, "π̂ and three ψθ: {stages:?}");
+    assert_eq!(stages.len(), 10, "π̂ and nine ψθ: {stages:?}");
     for s in stages {
         let m = std::path::Path::new(&s).join("metrics.csv");
         assert_eq!(
