@@ -28,6 +28,11 @@ mod fixed {
         let cells: Vec<String> = x.iter().map(|v| format!("{v:.1}")).collect();
         s.collect_str(&cells.join(" "))
     }
+    /// [`dp1_list`] with the sign always shown (differences).
+    pub fn signed_dp1_list<S: Serializer>(x: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let cells: Vec<String> = x.iter().map(|v| format!("{v:+.1}")).collect();
+        s.collect_str(&cells.join(" "))
+    }
     /// One decimal, or an empty field.
     pub fn opt_dp1<S: Serializer>(x: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
         match x {
@@ -183,6 +188,20 @@ pub(super) struct SeedSummaryRow {
     pub x: f64,
     pub split: String,
     #[serde(serialize_with = "fixed::dp1_list")]
+    pub per_seed: Vec<f64>,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub mean: f64,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub se: f64,
+}
+
+/// A line of `seeds_findings.csv`: one difference on one split, per seed, then its mean and the
+/// standard error of that mean (sample standard deviation / √n).
+#[derive(Serialize)]
+pub(super) struct FindingRow {
+    pub finding: &'static str,
+    pub split: &'static str,
+    #[serde(serialize_with = "fixed::signed_dp1_list")]
     pub per_seed: Vec<f64>,
     #[serde(serialize_with = "fixed::dp1")]
     pub mean: f64,

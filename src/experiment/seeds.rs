@@ -7,7 +7,6 @@
 use std::path::Path;
 
 use anyhow::Context;
-use serde::Serialize;
 
 use crate::agents::learned::Decoding;
 use crate::agents::rules::RandomBudgets;
@@ -16,7 +15,7 @@ use crate::han::tasks::Split;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
-use super::report::csv_text;
+use super::report::{FindingRow, csv_text};
 use super::tuning::{mean_budgets, tune_budgets};
 use super::{Variant, stamp, write_text};
 
@@ -34,29 +33,6 @@ pub fn seed_variants(preset: &crate::config::Preset, seed: u64) -> [Variant; 2] 
         ..coop.clone()
     };
     [coop, unco]
-}
-
-/// A line of `seeds_findings.csv`: one difference on one split, per seed, then its mean and the
-/// standard error of that mean (sample standard deviation / √n).
-#[derive(Serialize)]
-struct FindingRow {
-    finding: &'static str,
-    split: &'static str,
-    #[serde(serialize_with = "dp1s")]
-    per_seed: Vec<f64>,
-    #[serde(serialize_with = "dp1")]
-    mean: f64,
-    #[serde(serialize_with = "dp1")]
-    se: f64,
-}
-
-fn dp1<S: serde::Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-    s.collect_str(&format_args!("{x:.1}"))
-}
-
-fn dp1s<S: serde::Serializer>(x: &[f64], s: S) -> Result<S::Ok, S::Error> {
-    let cells: Vec<String> = x.iter().map(|v| format!("{v:+.1}")).collect();
-    s.collect_str(&cells.join(" "))
 }
 
 /// Mean and standard error of the mean.

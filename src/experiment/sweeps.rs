@@ -46,20 +46,14 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
         &out.join("table2_val_stack_size.csv"),
         &csv_text_named("stack_size", &table2)?,
     )?;
-    crate::plot::grouped_bars(
+    stack_bars(
         &out.join("table2_val_stack_size.png"),
         "Table 2: success by goal-stack size L (validation, ±1 s.e.)",
-        "success rate (%)",
-        &["L = 1".to_string(), "L = 2".into(), "L = 3".into()],
-        &Split::VAL
-            .iter()
-            .map(|s| s.name().to_string())
-            .collect::<Vec<_>>(),
         &success,
-        Some(&se),
+        &se,
     )?;
     write_csv(&out.join("table2_val_stack_size_long.csv"), &rows)?;
-    stack_over_seeds(p, &mut ev, &exec, out)?;
+    stack_over_seeds(p, &mut ev, &exec, &success, out)?;
     write_text(&out.join("table2_config.txt"), &stamp(p, "stack"))?;
     if !p.quiet {
         print!("{}", table(&rows));
@@ -67,22 +61,48 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     Ok(rows)
 }
 
+/// Table 2's chart: success per validation split (series) and L (group), ±`se`.
+fn stack_bars(
+    path: &Path,
+    title: &str,
+    success: &[Vec<f64>],
+    se: &[Vec<f64>],
+) -> anyhow::Result<()> {
+    crate::plot::grouped_bars(
+        path,
+        title,
+        "success rate (%)",
+        &["L = 1".to_string(), "L = 2".into(), "L = 3".into()],
+        &Split::VAL
+            .iter()
+            .map(|s| s.name().to_string())
+            .collect::<Vec<_>>(),
+        success,
+        Some(se),
+    )
+}
+
 /// Table 2 over ψθ seeds: success per L and validation split for each of [`PSI_SEEDS`], their
-/// mean and its standard error (`table2_val_stack_size_seeds.csv` and `.png`).
+/// mean and its standard error (`table2_val_stack_size_seeds.csv` and `.png`). `seed1` is
+/// Table 2's own success per split and L, reused when its seed is [`PSI_SEEDS`]' first.
 fn stack_over_seeds(
     p: &Pipeline,
     ev: &mut Evaluator,
     exec: &crate::model::ExecutionModel,
+    seed1: &[Vec<f64>],
     out: &Path,
 ) -> anyhow::Result<()> {
     let mut lines = Vec::new();
     let mut mean = vec![Vec::new(); Split::VAL.len()];
     let mut se = vec![Vec::new(); Split::VAL.len()];
-    let mut groups = Vec::new();
-    for (x, v) in Study::Stack.sweep(&p.preset) {
-        groups.push(format!("L = {x}"));
-        let mut per_split = vec![Vec::new(); Split::VAL.len()];
-        for seed in PSI_SEEDS {
+    for (i, (x, v)) in Study::Stack.sweep(&p.preset).into_iter().enumerate() {
+        // Table 2's own ψθ is PSI_SEEDS[0]'s when the preset's seed is that seed.
+        let reuse = p.preset.seed == PSI_SEEDS[0];
+        let mut per_split: Vec<Vec<f64>> = seed1
+            .iter()
+            .map(|row| if reuse { vec![row[i]] } else { Vec::new() })
+            .collect();
+        for &seed in &PSI_SEEDS[usize::from(reuse)..] {
             let v = Variant {
                 psi_seed: Some(seed),
                 ..v.clone()
@@ -113,21 +133,15 @@ fn stack_over_seeds(
     }
     let text = csv_text(&lines)?.replacen("x,", "stack_size,", 1);
     write_text(&out.join("table2_val_stack_size_seeds.csv"), &text)?;
-    crate::plot::grouped_bars(
+    stack_bars(
         &out.join("table2_val_stack_size_seeds.png"),
         &format!(
             "Table 2, ψθ seeds {}–{}: mean success by L (val, ±1 s.e.)",
             PSI_SEEDS[0],
             PSI_SEEDS[PSI_SEEDS.len() - 1]
         ),
-        "success rate (%)",
-        &groups,
-        &Split::VAL
-            .iter()
-            .map(|s| s.name().to_string())
-            .collect::<Vec<_>>(),
         &mean,
-        Some(&se),
+        &se,
     )
 }
 
