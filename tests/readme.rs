@@ -1,10 +1,11 @@
-//! README's Table 1 quotes the committed results: every figure of its `small` table equals
+//! The docs quote the committed results: every figure of Table 1 in `results/small/README.md`,
+//! and of the shorter table under README.md's "Results at a glance", equals
 //! `results/small/table1_test.csv` (one decimal, as written there).
 
 use std::collections::HashMap;
 use std::path::Path;
 
-/// README's row labels and the agents of `table1_test.csv` they quote.
+/// The tables' row labels and the agents of `table1_test.csv` they quote.
 const ROWS: [(&str, &str); 13] = [
     ("no assistance", "no_assistance"),
     ("dense goal", "dense_goal"),
@@ -27,7 +28,11 @@ const ROWS: [(&str, &str); 13] = [
     ("skyline (perfect subgoals)", "skyline_perfect_subgoals"),
 ];
 
+/// The page with the full Table 1, and its heading there.
+const RESULTS: &str = "results/small/README.md";
 const HEADING: &str = "### Table 1 (test), `small`";
+/// README.md's heading of the short table: a subset of the rows, every figure checked.
+const GLANCE: &str = "## Results at a glance";
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -46,13 +51,14 @@ fn committed() -> HashMap<String, Vec<String>> {
         .collect()
 }
 
-/// README's Table 1 rows: label → the seven figures of its "ours" columns, in CSV order.
-fn quoted(readme: &str) -> HashMap<String, Vec<String>> {
-    let start = readme
-        .find(HEADING)
-        .unwrap_or_else(|| panic!("README.md has no section \"{HEADING}\""));
+/// The rows of the first table after `heading` in `text` (the contents of `file`): label → the
+/// seven figures of its "ours" columns, in CSV order.
+fn quoted(file: &str, text: &str, heading: &str) -> HashMap<String, Vec<String>> {
+    let start = text
+        .find(heading)
+        .unwrap_or_else(|| panic!("{file} has no section \"{heading}\""));
     let mut rows = HashMap::new();
-    for line in readme[start..]
+    for line in text[start..]
         .lines()
         .skip(1)
         .skip_while(|l| !l.starts_with('|'))
@@ -70,28 +76,65 @@ fn quoted(readme: &str) -> HashMap<String, Vec<String>> {
     rows
 }
 
-#[test]
-fn readme_table1_equals_the_committed_csv() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let quoted = quoted(&readme);
+fn read(path: &str) -> String {
+    std::fs::read_to_string(root().join(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// The quoted rows that differ from the committed CSV, as messages naming `file`.
+fn differences(file: &str, quoted: &HashMap<String, Vec<String>>) -> Vec<String> {
     let committed = committed();
     let mut wrong = Vec::new();
     for (label, agent) in ROWS {
         let csv = committed
             .get(agent)
             .unwrap_or_else(|| panic!("table1_test.csv has no row {agent}"));
-        let readme_row = quoted
-            .get(label)
-            .unwrap_or_else(|| panic!("README's Table 1 has no row \"{label}\""));
-        if readme_row != csv {
-            wrong.push(format!(
-                "{label}: README {readme_row:?}, results/small/table1_test.csv {csv:?}"
-            ));
+        if let Some(row) = quoted.get(label) {
+            if row != csv {
+                wrong.push(format!(
+                    "{label}: {file} {row:?}, results/small/table1_test.csv {csv:?}"
+                ));
+            }
         }
     }
+    wrong
+}
+
+#[test]
+fn results_table1_equals_the_committed_csv() {
+    let quoted = quoted(RESULTS, &read(RESULTS), HEADING);
+    for (label, _) in ROWS {
+        assert!(
+            quoted.contains_key(label),
+            "{RESULTS}'s Table 1 has no row \"{label}\""
+        );
+    }
+    let wrong = differences(RESULTS, &quoted);
     assert!(
         wrong.is_empty(),
-        "README's Table 1 differs from the committed CSV:\n{}",
+        "{RESULTS}'s Table 1 differs from the committed CSV:\n{}",
+        wrong.join("\n")
+    );
+}
+
+#[test]
+fn readme_results_at_a_glance_equal_the_committed_csv() {
+    let quoted = quoted("README.md", &read("README.md"), GLANCE);
+    assert!(
+        quoted.len() >= 3,
+        "README.md's \"{GLANCE}\" quotes {} rows",
+        quoted.len()
+    );
+    for label in quoted.keys() {
+        assert!(
+            ROWS.iter().any(|(l, _)| *l == label.as_str()),
+            "README.md's \"{GLANCE}\" has a row \"{label}\" that no CSV row checks: use one of {:?}",
+            ROWS.map(|(l, _)| l)
+        );
+    }
+    let wrong = differences("README.md", &quoted);
+    assert!(
+        wrong.is_empty(),
+        "README.md's \"{GLANCE}\" differs from the committed CSV:\n{}",
         wrong.join("\n")
     );
 }
@@ -102,7 +145,7 @@ fn the_readme_parser_reads_a_row_and_misses_none() {
         "{HEADING} — x\n\n| agent | ours | counts | paper |\n|---|---|---|---|\n\
          | **learned RL** | **88.6 / 89.2 / 14.4** | 9.1 0.2 6.3 14.1 | 85.8 |\n\nafter\n| x | y |\n"
     );
-    let q = quoted(&text);
+    let q = quoted("the test text", &text, HEADING);
     assert_eq!(q.len(), 1);
     assert_eq!(
         q["**learned RL**"],
