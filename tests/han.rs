@@ -631,3 +631,63 @@ fn rule_agents_follow_their_rules() {
         }
     }
 }
+
+/// `hari eval --sparse-state`: §5's value rebuilds exactly the sparse d^s the world was built
+/// with; the others put back the room name, the infrequent objects, or both, and nothing else.
+#[test]
+fn sparse_state_ablations_rebuild_d_s_from_the_dense_one() {
+    let preset = Preset::load("tiny").unwrap();
+    let built = load_world(&preset, &WorldSource::Procedural).unwrap().world;
+    let row = |w: &World, h: u16, v: u16, kind: DescKind| {
+        let mut f = Vec::new();
+        w.features(
+            HanDesc {
+                house: h,
+                node: v,
+                kind,
+                extra: 0,
+            },
+            &mut f,
+        );
+        f
+    };
+    let mut rebuilt = built.clone();
+    let mut with_room = built.clone();
+    let mut all = built.clone();
+    let mut dense = built.clone();
+    rebuilt.set_sparse_state(SparseState::FrequentObjects);
+    with_room.set_sparse_state(SparseState::FrequentObjectsAndRoom);
+    all.set_sparse_state(SparseState::AllObjects);
+    dense.set_sparse_state(SparseState::Dense);
+    let mut rare_seen = 0;
+    for h in 0..built.houses.len() as u16 {
+        for v in 0..built.house(h).len() as u16 {
+            let sparse = row(&built, h, v, DescKind::StateSparse);
+            let full = row(&built, h, v, DescKind::StateDense);
+            assert_eq!(row(&rebuilt, h, v, DescKind::StateSparse), sparse);
+            assert_eq!(row(&dense, h, v, DescKind::StateSparse), full);
+            let objects: Vec<FeatureSet> = full[1..].to_vec();
+            assert_eq!(full[0].kind, FeatureType::Room);
+            assert_eq!(row(&all, h, v, DescKind::StateSparse), objects);
+            let mut room_and_sparse = vec![full[0]];
+            room_and_sparse.extend_from_slice(&sparse);
+            assert_eq!(
+                row(&with_room, h, v, DescKind::StateSparse),
+                room_and_sparse
+            );
+            rare_seen += objects.len() - sparse.len();
+            // The dense descriptions stay as built.
+            assert_eq!(row(&all, h, v, DescKind::StateDense), full);
+        }
+    }
+    assert!(
+        rare_seen > 0,
+        "the tiny world has infrequent objects near some viewpoint"
+    );
+    assert!(
+        "frequent_objects_and_room".parse::<SparseState>().unwrap()
+            == SparseState::FrequentObjectsAndRoom
+    );
+    let err = "room".parse::<SparseState>().unwrap_err();
+    assert!(err.contains("expected one of frequent_objects"), "{err}");
+}

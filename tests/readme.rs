@@ -88,12 +88,12 @@ fn differences(file: &str, quoted: &HashMap<String, Vec<String>>) -> Vec<String>
         let csv = committed
             .get(agent)
             .unwrap_or_else(|| panic!("table1_test.csv has no row {agent}"));
-        if let Some(row) = quoted.get(label) {
-            if row != csv {
-                wrong.push(format!(
-                    "{label}: {file} {row:?}, results/small/table1_test.csv {csv:?}"
-                ));
-            }
+        if let Some(row) = quoted.get(label)
+            && row != csv
+        {
+            wrong.push(format!(
+                "{label}: {file} {row:?}, results/small/table1_test.csv {csv:?}"
+            ));
         }
     }
     wrong

@@ -14,6 +14,7 @@ use crate::eval::{
 use crate::experiment::Variant;
 use crate::framework::{ExecutionPolicy, IntentionPolicy};
 use crate::han::assistant::HanAssistant;
+use crate::han::description::SparseState;
 use crate::han::tasks::{Dataset, Split};
 use crate::han::world::World;
 use crate::train::a2c::Exec;
@@ -39,13 +40,17 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         );
     }
     // π̂ (and ψθ, when asked for) for this preset, pre-trained / trained first if needed.
-    let loaded = load(
+    let mut loaded = load(
         &a.world,
         &a.run,
         &preset,
         a.exec.as_str(),
         wants_psi.then_some(&variant),
     )?;
+    // Before any executor exists, so that π̂ encodes only the rebuilt descriptions.
+    if let Some(what) = a.sparse_state {
+        loaded.world.set_sparse_state(what);
+    }
     let all = eval_datasets(&a, &loaded, &splits)?;
     let mut runner = Runner::new(&a, &preset, &variant, &loaded)?;
     let mut rows = Vec::new();
@@ -169,6 +174,12 @@ impl<'a> Runner<'a> {
                 format!("{name}+first_{}", first.name())
             }
             None => name.to_string(),
+        };
+        let label = match a.sparse_state {
+            Some(what) if what != SparseState::FrequentObjects => {
+                format!("{label}+sparse_state_{}", what.name())
+            }
+            _ => label,
         };
         let name = label.as_str();
         let results = run_agent(

@@ -337,6 +337,12 @@ pub struct EvalArgs {
     /// agent go on; its rows are named `<agent>+first_<intention>`.
     #[arg(long, value_parser = choices::parse_intention)]
     pub first_intention: Option<crate::framework::Intention>,
+    /// Diagnosis, not the paper's setting: what the agent's own sparse d^s holds
+    /// (frequent_objects = §5, the default; frequent_objects_and_room; all_objects; dense), so a
+    /// trained π̂ can be measured with the room name or the infrequent objects put back. The
+    /// stages are the default's; rows are named `<agent>+sparse_state_<value>`.
+    #[arg(long)]
+    pub sparse_state: Option<crate::han::description::SparseState>,
     #[command(flatten)]
     pub run: RunArgs,
 }

@@ -117,6 +117,73 @@ impl<T: Copy> Csr<T> {
     }
 }
 
+/// What a sparse d^s holds. §5's (the default, and the only one any stage is trained or
+/// evaluated with) drops the room name and the objects outside the 100 most frequent
+/// categories; the others put back one or both, so that an evaluation can measure what each part
+/// of a dense d^s is worth to a trained π̂ (`hari eval --sparse-state`, a diagnosis only).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SparseState {
+    /// §5: no room name, frequent objects only.
+    FrequentObjects,
+    /// The room name put back, frequent objects only.
+    FrequentObjectsAndRoom,
+    /// Every object of the dense d^s, no room name.
+    AllObjects,
+    /// The dense d^s itself.
+    Dense,
+}
+
+impl SparseState {
+    pub const ALL: [SparseState; 4] = [
+        Self::FrequentObjects,
+        Self::FrequentObjectsAndRoom,
+        Self::AllObjects,
+        Self::Dense,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FrequentObjects => "frequent_objects",
+            Self::FrequentObjectsAndRoom => "frequent_objects_and_room",
+            Self::AllObjects => "all_objects",
+            Self::Dense => "dense",
+        }
+    }
+
+    /// The sparse d^s of a viewpoint from its dense one (room first, then objects).
+    /// `frequent(token)` says whether an object category is among the most frequent.
+    pub fn from_dense<'a>(
+        self,
+        dense: &'a [FeatureSet],
+        frequent: impl Fn(u32) -> bool + 'a,
+    ) -> impl Iterator<Item = FeatureSet> + 'a {
+        let room = matches!(self, Self::FrequentObjectsAndRoom | Self::Dense);
+        let tail = matches!(self, Self::AllObjects | Self::Dense);
+        dense.iter().copied().filter(move |f| match f.kind {
+            FeatureType::Room => room,
+            _ => tail || frequent(f.name),
+        })
+    }
+}
+
+impl std::str::FromStr for SparseState {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|v| v.name()).collect();
+                format!(
+                    "'{s}' is not a sparse d^s; expected one of {}",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
 /// Which precomputed description a [`HanDesc`] names.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum DescKind {
@@ -176,6 +243,15 @@ pub struct DescTokens {
 }
 
 impl HouseDescriptions {
+    /// Rebuilds every sparse d^s from the dense one under `what` (see [`SparseState`]).
+    pub fn set_sparse_state(&mut self, what: SparseState, frequent: impl Fn(u32) -> bool + Copy) {
+        let mut sparse = Csr::new();
+        for v in 0..self.state_dense.rows() {
+            sparse.push_row(what.from_dense(self.state_dense.row(v), frequent));
+        }
+        self.state_sparse = sparse;
+    }
+
     /// Precomputes all descriptions of `house`. `room_token[r]` and `object_token[o]` are the name
     /// tokens of room r and object o; `frequent[o]` says whether o survives sparsification.
     pub fn build(

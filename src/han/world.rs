@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::description::{
     DescKind, DescTokens, EDIT_OBJECTS, FeatureSet, FeatureType, GOAL_RADIUS, HanDesc,
-    HouseDescriptions, MAX_OBJECTS, STATE_RADIUS, relative, room_feature,
+    HouseDescriptions, MAX_OBJECTS, STATE_RADIUS, SparseState, relative, room_feature,
 };
 use super::house::{House, HouseSpec, UNREACHABLE};
 use super::tasks::SparseGoal;
@@ -184,6 +184,19 @@ impl World {
             room_tokens,
             sparse_goal: SparseGoal::TargetAndRoom,
         })
+    }
+
+    /// Rebuilds every sparse d^s under `what` (an evaluation-time diagnosis; see
+    /// [`SparseState`]).
+    pub fn set_sparse_state(&mut self, what: SparseState) {
+        let frequent: std::collections::HashSet<u32> = self
+            .frequent
+            .iter()
+            .filter_map(|n| self.tokens.id(n))
+            .collect();
+        for d in &mut self.descriptions {
+            d.set_sparse_state(what, |t| frequent.contains(&t));
+        }
     }
 
     pub fn house(&self, h: u16) -> &House {
