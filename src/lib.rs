@@ -15,4 +15,5 @@ pub mod han;
 pub mod model;
 pub mod play;
 pub mod plot;
+pub mod streams;
 pub mod train;

@@ -201,7 +201,10 @@ fn generate_with(
     }
     let mut spec = best.expect("at least one attempt").1;
     if cfg.orientation == Orientation::Random {
-        turn(&mut spec, &mut rng_for(seed ^ 0x7475_726e, index));
+        turn(
+            &mut spec,
+            &mut rng_for(crate::streams::Stream::HouseTurn.seed(seed), index),
+        );
     }
     spec
 }

@@ -12,8 +12,8 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use burn::config::Config;
+use rand::Rng as _;
 use rand::seq::SliceRandom;
-use rand::{Rng as _, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::description::{DescKind, GOAL_RADIUS, HanDesc};
@@ -401,7 +401,7 @@ pub fn build_datasets(
     world_config: serde_json::Value,
 ) -> anyhow::Result<Vec<Dataset>> {
     cfg.validate()?;
-    let mut rng = Rng::seed_from_u64(seed ^ 0x5eed_da7a);
+    let mut rng = crate::streams::Stream::Datasets.rng(seed);
     let index = |ids: &[String]| -> anyhow::Result<Vec<u16>> {
         ids.iter()
             .map(|id| {

@@ -380,7 +380,7 @@ impl Play {
             },
         };
         let id = self.next_id;
-        let seed = self.s.seed ^ id.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let seed = crate::streams::Stream::PlayEpisode(id).seed(self.s.seed);
         let tab = format!("{:016x}", rand::random::<u64>());
         let p = self
             .start_episode(id, mode, split, index, seed)

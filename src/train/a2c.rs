@@ -31,7 +31,7 @@ use burn::train::{
     SupervisedLearningStrategy, SupervisedTrainingEventProcessor, TrainLoader, TrainOutput,
     TrainStep, TrainingComponents, TrainingItem, ValidLoader,
 };
-use rand::{Rng as _, SeedableRng};
+use rand::Rng as _;
 
 use super::learner::{
     Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
@@ -49,6 +49,7 @@ use crate::model::{
     IntentionActor, IntentionCritic, IntentionModelConfig, legal_mask, masked_entropy,
     masked_log_prob,
 };
+use crate::streams::{Stream, device_seed};
 
 /// A2C hyper-parameters (Table 4 at `paper`).
 #[derive(Config, Debug, PartialEq)]
@@ -549,7 +550,7 @@ pub fn evaluate(
         exec.features(),
         Decoding::Sample,
     );
-    let mut rng = Rng::seed_from_u64(problem.seed ^ 0xe7a1);
+    let mut rng = Stream::A2cValidation.rng(problem.seed);
     let results = run_agent(
         problem.world,
         problem.assistant,
@@ -650,9 +651,8 @@ impl A2cStrategy {
     /// (seed, it), so that resuming is exact.
     fn batch(&self, it: usize, actor: &IntentionActor) -> A2cBatch {
         let d = &self.data;
-        let mut rng =
-            Rng::seed_from_u64(d.seed ^ 0xa2c ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        d.ad.seed(d.seed.wrapping_add(it as u64));
+        let mut rng = Stream::A2cIteration(it).rng(d.seed);
+        d.ad.seed(device_seed(d.seed, it));
         let tasks: Vec<Task<World>> = (0..d.cfg.batch_size)
             .map(|_| d.train[rng.random_range(0..d.train.len())].clone())
             .collect();

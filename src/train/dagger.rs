@@ -50,6 +50,7 @@ use crate::model::{
     DescBatch, Encoded, ExecutionModel, ExecutionModelConfig, action_cross_entropy_from,
     argmax_rows,
 };
+use crate::streams::{Stream, device_seed};
 use burn::tensor::ExecutionError;
 
 /// What DAgger's episodes and data are, beside its hyper-parameters. Part of every π̂ run's
@@ -838,7 +839,7 @@ pub fn exec_success(
     max_steps: usize,
     batch: usize,
 ) -> f64 {
-    let mut rng = Rng::seed_from_u64(0);
+    let mut rng = Stream::ExecValidation.rng(0);
     let mut ok = 0usize;
     for chunk in tasks.chunks(batch.max(1)) {
         exec.reset(chunk.len());
@@ -1117,9 +1118,8 @@ impl DaggerStrategy {
     /// resuming is exact.
     fn batch(&self, it: usize) -> DaggerBatch {
         let cfg = &self.data.cfg;
-        let mut rng =
-            Rng::seed_from_u64(self.seed ^ (it as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        self.data.device.seed(self.seed.wrapping_add(it as u64));
+        let mut rng = Stream::DaggerIteration(it).rng(self.seed);
+        self.data.device.seed(device_seed(self.seed, it));
         let n = self.data.train.len();
         let tasks = (0..cfg.batch_size)
             .map(|_| rng.random_range(0..n))
@@ -1186,7 +1186,7 @@ impl DaggerStrategy {
         let cfg = &self.data.cfg;
         let mut exec = LearnedExec::new(model.valid(), self.plain.clone(), self.top_k);
         let mut val: Vec<(u16, &HanTask)> = self.val.iter().map(|(h, t)| (*h, t)).collect();
-        val.shuffle(&mut Rng::seed_from_u64(self.seed));
+        val.shuffle(&mut Stream::DaggerValidationTasks.rng(self.seed));
         val.truncate(cfg.eval_tasks);
         let world = &self.data.world;
         let d = exec_success(&mut exec, world, &val, true, cfg.max_steps, 256);
