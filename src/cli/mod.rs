@@ -269,7 +269,7 @@ pub struct DescribeArgs {
 pub struct DataArgs {
     #[command(flatten)]
     pub world: WorldArgs,
-    /// Output folder (default runs/<preset>-<world>/data).
+    /// Output folder (default runs/PRESET-WORLD/data).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -291,7 +291,7 @@ pub struct PlayArgs {
     #[arg(long, default_value = "learned", value_parser = choices::parse_exec_choice)]
     pub exec: ExecChoice,
     /// Exchange log, JSON lines: appended and synced per exchange, replayed on restart
-    /// (default runs/play/<preset>-<world>/exchanges.jsonl).
+    /// (default runs/play/PRESET-WORLD/exchanges.jsonl).
     #[arg(long)]
     pub log: Option<PathBuf>,
     /// Finished episodes in `hari eval --trace` format (default: trace.jsonl beside the log).
@@ -348,7 +348,7 @@ pub struct EvalArgs {
 }
 
 /// Runs a command on a worker of burn-flex's rayon pool, sized first (see
-/// [`Command::cpu_threads`]). From a thread outside the pool every parallel tensor op is handed
+/// `Command::cpu_threads`). From a thread outside the pool every parallel tensor op is handed
 /// to a worker and waited for, a cross-thread wake-up per op; on a worker, a one-thread pool runs
 /// each op inline (measured: 1.33× the A2C iterations per minute at `small`, same numbers).
 pub fn run(cli: Cli) -> anyhow::Result<()> {

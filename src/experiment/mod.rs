@@ -10,9 +10,9 @@
 //! Every stage lives in a run directory named by its configuration ([`crate::train::run`]), so a
 //! stage that already finished is loaded instead of retrained, and an interrupted one resumes.
 //!
-//! By role: [`pipeline`] (the stages, trained once and reused), [`evaluator`] (agents on the
-//! frozen π̂), [`tuning`] (baselines tuned on validation), [`table1`] (Table 1 and Figure 2),
-//! [`sweeps`] (Table 2, Figure 3 and the time limits), [`report`] (the paper-shaped tables).
+//! By role: `pipeline` (the stages, trained once and reused), `evaluator` (agents on the
+//! frozen π̂), `tuning` (baselines tuned on validation), `table1` (Table 1 and Figure 2),
+//! `sweeps` (Table 2, Figure 3 and the time limits), `report` (the paper-shaped tables).
 
 mod evaluator;
 mod pipeline;

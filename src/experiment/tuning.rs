@@ -104,7 +104,7 @@ fn worst_miss(r: &[f32; 4], target: &[f32; 4]) -> f32 {
 }
 
 /// Tunes X_a per intention on the validation splits until every realised mean count of the
-/// random baseline is within [`BUDGET_TOLERANCE`] of `learned`'s (learned RL's means on
+/// random baseline is within `BUDGET_TOLERANCE` of `learned`'s (learned RL's means on
 /// validation; Goal's target at least 1, since Goal always comes first).
 ///
 /// Phase 1 aims at the targets themselves. Where they do not fit in the horizon (learned RL's

@@ -150,7 +150,7 @@ impl<E: ExecutionEnv> Ends<E> {
     }
 }
 
-/// Reusable buffers for [`rollout`], so that repeated rollouts do not allocate per step.
+/// Reusable buffers for [`Rollout::run`], so that repeated rollouts do not allocate per step.
 pub struct Rollout<E: ExecutionEnv> {
     pub episodes: Vec<IntentionEpisode<E>>,
     live: Vec<usize>,
