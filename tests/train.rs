@@ -6,6 +6,7 @@
 use std::sync::{Mutex, MutexGuard};
 
 use burn::optim::AdamConfig;
+use hari::agents::exec::Exec;
 use hari::config::Preset;
 use hari::experiment::{Pipeline, Variant};
 use hari::framework::Rng;
@@ -14,7 +15,7 @@ use hari::han::description::{DescKind, FeatureSet, HanDesc};
 use hari::han::source::WorldSource;
 use hari::han::tasks::{HanTask, Split};
 use hari::model::{BackendKind, ExecutionModel, ExecutionModelConfig};
-use hari::train::a2c::{Exec, TrainSpec, cost_to_go, train};
+use hari::train::a2c::{TrainSpec, cost_to_go, train};
 use hari::train::dagger::{
     DaggerConfig, GoalVariant, PretrainSpec, dagger_loss, dagger_step, drop_features,
     goal_features, goal_variant, oracle_index, pretrain,

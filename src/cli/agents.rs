@@ -5,6 +5,7 @@ use anyhow::bail;
 use burn::tensor::Device;
 
 use super::{RunArgs, WorldArgs, pipeline};
+use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
 use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
 use crate::config::Preset;
@@ -14,7 +15,6 @@ use crate::han::source::{WorldSource, datasets, load_world};
 use crate::han::tasks::Dataset;
 use crate::han::world::World;
 use crate::model::{ExecutionModel, IntentionActor};
-use crate::train::a2c::Exec;
 
 /// The rule-based agents of Table 1 by name (`all` in `hari eval`).
 pub const AGENTS: [&str; 5] = [

@@ -6,6 +6,7 @@ use anyhow::Context;
 use super::agents::{AGENTS, Learned, Loaded, learned_decoding, load, make_agent, privileged_exec};
 use super::{EvalArgs, trace};
 use crate::agents::FirstIntention;
+use crate::agents::exec::Exec;
 use crate::atomic::write_atomic;
 use crate::config::Preset;
 use crate::eval::{
@@ -17,7 +18,6 @@ use crate::han::assistant::HanAssistant;
 use crate::han::description::SparseState;
 use crate::han::tasks::{Dataset, Split};
 use crate::han::world::World;
-use crate::train::a2c::Exec;
 
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let splits = a.split.splits();

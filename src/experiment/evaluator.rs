@@ -1,5 +1,6 @@
 //! Agents evaluated on the frozen π̂, one executor per kind for a whole experiment.
 
+use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedIntention};
 use crate::eval::{EvalRow, run_agent};
 use crate::framework::{EpisodeResult, IntentionPolicy};
@@ -7,7 +8,6 @@ use crate::han::assistant::HanAssistant;
 use crate::han::tasks::Split;
 use crate::han::world::World;
 use crate::model::{ExecutionModel, IntentionActor};
-use crate::train::a2c::Exec;
 
 use super::Variant;
 use super::pipeline::Pipeline;

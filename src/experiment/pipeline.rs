@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
+use crate::agents::exec::Exec;
 use crate::agents::learned::LearnedExec;
 use crate::config::Preset;
 use crate::framework::Task;
@@ -14,7 +15,7 @@ use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::tasks::{Dataset, HanTask, Split};
 use crate::han::world::World;
 use crate::model::{BackendKind, ExecutionModel, IntentionActor};
-use crate::train::a2c::{Exec, TrainSpec, train};
+use crate::train::a2c::{TrainSpec, train};
 use crate::train::dagger::{PretrainSpec, pretrain};
 use crate::train::run::RunDir;
 

@@ -2,7 +2,7 @@
 //! Algorithms"), with the critic pre-trained alone first.
 //!
 //! An iteration samples a batch of training tasks, rolls them out in the intention environment
-//! with the frozen π̂ ([`LearnedExec`]) and ψθ sampling its intentions, then replays the recorded
+//! with the frozen π̂ ([`Exec`]) and ψθ sampling its intentions, then replays the recorded
 //! inputs through ψθ and V_φ with autodiff and takes one Adam step on
 //!
 //! * critic: ½ Σ_t (V_φ(b̄_t) − C_t)², whose gradient is the appendix's (V_φ − C_t) ∇V_φ;
@@ -15,7 +15,6 @@
 //! n-step form of A2C. Losses are averaged over the live (episode, step) pairs of the batch.
 
 use std::cell::RefCell;
-use std::rc::Rc;
 use std::sync::{Arc, Mutex};
 
 use burn::config::Config;
@@ -37,11 +36,10 @@ use super::learner::{
     Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
 };
 use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
-use crate::agents::learned::{
-    Decoding, ExecFeatures, LearnedExec, LearnedIntention, SkylineExec, StepInputs, batch_input,
-};
+use crate::agents::exec::Exec;
+use crate::agents::learned::{Decoding, LearnedIntention, StepInputs, batch_input};
 use crate::eval::{EvalRow, run_agent};
-use crate::framework::{ExecutionPolicy, IntentionEnvConfig, Rng, Rollout, Task};
+use crate::framework::{Intention, IntentionEnvConfig, Rng, Rollout, Task};
 use crate::han::assistant::HanAssistant;
 use crate::han::tasks::Split;
 use crate::han::world::World;
@@ -96,7 +94,7 @@ pub struct A2cStats {
     pub shaped_cost: f32,
     pub success: f32,
     /// Mean intentions per episode, by index.
-    pub counts: [f32; 5],
+    pub counts: [f32; Intention::COUNT],
 }
 
 /// The trainable pair (one module, so that one Adam carries its moments from critic
@@ -176,7 +174,7 @@ pub fn losses(
         if with_actor {
             let (logits, st) = ac.actor.step(input, actor_state.take());
             actor_state = Some(st);
-            let legal = legal_mask(&step.legal, 5, device);
+            let legal = legal_mask(&step.legal, Intention::COUNT, device);
             let picked: Vec<i64> = step.action.iter().map(|&a| a as i64).collect();
             let actions = Tensor::<1, Int>::from_data(TensorData::new(picked, [n]), device);
             let logp = masked_log_prob(logits.clone(), legal.clone(), actions);
@@ -259,52 +257,6 @@ pub const METRICS: [&str; 14] = [
     "val_success",
 ];
 
-/// The frozen π̂ as the execution policy of the intention phase (optionally the skyline).
-pub enum Exec {
-    Learned(LearnedExec),
-    Skyline(SkylineExec<LearnedExec>),
-}
-
-impl Exec {
-    pub fn new(exec: LearnedExec, skyline: bool) -> Self {
-        if skyline {
-            Exec::Skyline(SkylineExec::learned(exec))
-        } else {
-            Exec::Learned(exec)
-        }
-    }
-
-    pub fn features(&self) -> Rc<RefCell<ExecFeatures>> {
-        match self {
-            Exec::Learned(e) => e.features.clone(),
-            Exec::Skyline(s) => s.inner.features.clone(),
-        }
-    }
-
-    fn as_policy(&mut self) -> &mut dyn ExecutionPolicy<World> {
-        match self {
-            Exec::Learned(e) => e,
-            Exec::Skyline(s) => s,
-        }
-    }
-}
-
-impl ExecutionPolicy<World> for Exec {
-    fn reset(&mut self, n: usize) {
-        self.as_policy().reset(n)
-    }
-
-    fn step(
-        &mut self,
-        world: &World,
-        inputs: &[crate::framework::ExecInput<World>],
-        rng: &mut Rng,
-        out: &mut [crate::framework::ExecView<u16>],
-    ) {
-        self.as_policy().step(world, inputs, rng, out)
-    }
-}
-
 /// What the A2C rollouts and evaluations read.
 #[derive(Clone, Copy)]
 pub struct Problem<'a> {
@@ -369,7 +321,7 @@ pub fn rollout(
         steps,
     };
     let m = results.len() as f32;
-    let mut counts = [0.0f32; 5];
+    let mut counts = [0.0f32; Intention::COUNT];
     for r in &results {
         for (c, &k) in counts.iter_mut().zip(&r.counts) {
             *c += k as f32 / m;

@@ -150,26 +150,6 @@ pub fn load_module<M: burn::module::Module>(module: M, path: &Path) -> anyhow::R
         .map_err(|e| anyhow::anyhow!("{}: cannot load checkpoint: {e:?}", path.display()))
 }
 
-/// Saves an optimizer's state (Adam moments) through a temporary file and a rename.
-pub fn save_optim(optim: &burn::optim::ModuleOptimizer, path: &Path) -> anyhow::Result<()> {
-    let tmp = path.with_extension("bpk.tmp");
-    optim
-        .to_record()
-        .save(&tmp)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e:?}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} into place", tmp.display()))
-}
-
-pub fn load_optim(
-    optim: burn::optim::ModuleOptimizer,
-    path: &Path,
-) -> anyhow::Result<burn::optim::ModuleOptimizer> {
-    let rec = burn::optim::OptimizerRecord::load(path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot load optimizer state: {e:?}", path.display()))?;
-    Ok(optim.load_record(rec))
-}
-
 /// A progress bar for a training stage resumed at `start` of `total` iterations (hidden when
 /// `quiet`).
 pub fn progress_bar(
@@ -232,9 +212,5 @@ impl MetricsCsv {
             }
             Ok(())
         })
-    }
-
-    pub fn rows(&self) -> &[String] {
-        &self.rows
     }
 }
