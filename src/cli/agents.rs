@@ -4,6 +4,7 @@
 use anyhow::bail;
 use burn::tensor::Device;
 
+use super::choices::ExecChoice;
 use super::{RunArgs, WorldArgs, pipeline};
 use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
@@ -35,18 +36,13 @@ pub fn learned_decoding(name: &str) -> Option<Decoding> {
     LEARNED.iter().find(|(n, _)| *n == name).map(|&(_, d)| d)
 }
 
-/// A privileged executor by name: `oracle` or `noisy:p`.
-pub fn parse_exec(s: &str) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
-    if s == "oracle" {
-        return Ok(Box::new(Oracle));
-    }
-    if let Some(p) = s.strip_prefix("noisy:") {
-        let p: f32 = p
-            .parse()
-            .map_err(|_| anyhow::anyhow!("--exec {s}: p must be a number in [0, 1]"))?;
-        return Ok(Box::new(NoisyOracle::new(p)?));
-    }
-    bail!("--exec {s}: expected learned, oracle or noisy:p")
+/// A privileged executor: `oracle` or `noisy:p` (π̂ is loaded by [`load`], not here).
+pub fn parse_exec(exec: ExecChoice) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
+    Ok(match exec {
+        ExecChoice::Oracle => Box::new(Oracle),
+        ExecChoice::Noisy(p) => Box::new(NoisyOracle::new(p)?),
+        ExecChoice::Learned => bail!("--exec learned is π̂, not a privileged executor"),
+    })
 }
 
 /// A ψ that needs no training, by name.
@@ -87,11 +83,11 @@ pub fn load(
     world: &WorldArgs,
     run: &RunArgs,
     preset: &Preset,
-    exec: &str,
+    exec: ExecChoice,
     psi: Option<&Variant>,
 ) -> anyhow::Result<Loaded> {
     let source = world.source()?;
-    if exec != "learned" {
+    if !exec.is_learned() {
         if psi.is_some() {
             bail!(
                 "ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {exec})"
@@ -150,7 +146,7 @@ impl Learned {
 
 /// A privileged executor by name, wrapped as the skyline's when `skyline`.
 pub fn privileged_exec(
-    exec: &str,
+    exec: ExecChoice,
     skyline: bool,
 ) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
     Ok(if skyline {

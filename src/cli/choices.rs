@@ -51,18 +51,6 @@ pub enum WorldKind {
     Mp3dPublic,
 }
 
-/// An intention by its name in the framework (`hari eval --first-intention`).
-pub fn parse_intention(s: &str) -> Result<crate::framework::Intention, String> {
-    use crate::framework::Intention;
-    Intention::ALL
-        .into_iter()
-        .find(|i| i.name() == s)
-        .ok_or_else(|| {
-            let names: Vec<_> = Intention::ALL.iter().map(|i| i.name()).collect();
-            format!("expected one of {}", names.join(", "))
-        })
-}
-
 /// A description's view: of the agent's viewpoint (d^s, 5 m) or of a goal (d^g, 3 m).
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum View {
@@ -143,36 +131,45 @@ impl ValueEnum for SplitChoice {
 
 /// `--exec`: the pre-trained π̂ (`learned`), the shortest-path oracle, or `noisy:p` (the optimal
 /// move with probability p).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ExecChoice(String);
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ExecChoice {
+    Learned,
+    Oracle,
+    /// The optimal move with probability p ∈ [0, 1].
+    Noisy(f32),
+}
 
 impl ExecChoice {
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-
-    pub fn is_learned(&self) -> bool {
-        self.0 == "learned"
+    pub fn is_learned(self) -> bool {
+        self == ExecChoice::Learned
     }
 }
 
 impl std::fmt::Display for ExecChoice {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            ExecChoice::Learned => f.write_str("learned"),
+            ExecChoice::Oracle => f.write_str("oracle"),
+            ExecChoice::Noisy(p) => write!(f, "noisy:{p}"),
+        }
     }
 }
 
-/// clap's parser for [`ExecChoice`].
-pub fn parse_exec_choice(s: &str) -> Result<ExecChoice, String> {
-    let ok = match s.strip_prefix("noisy:") {
-        Some(p) => p.parse::<f32>().is_ok_and(|p| (0.0..=1.0).contains(&p)),
-        None => s == "learned" || s == "oracle",
-    };
-    if ok {
-        Ok(ExecChoice(s.to_string()))
-    } else {
-        Err(format!(
-            "'{s}': expected learned, oracle or noisy:p with p a number in [0, 1]"
-        ))
+impl std::str::FromStr for ExecChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let noisy = s
+            .strip_prefix("noisy:")
+            .and_then(|p| p.parse::<f32>().ok())
+            .filter(|p| (0.0..=1.0).contains(p));
+        match (s, noisy) {
+            ("learned", _) => Ok(ExecChoice::Learned),
+            ("oracle", _) => Ok(ExecChoice::Oracle),
+            (_, Some(p)) => Ok(ExecChoice::Noisy(p)),
+            _ => Err(format!(
+                "'{s}': expected learned, oracle or noisy:p with p a number in [0, 1]"
+            )),
+        }
     }
 }

@@ -44,7 +44,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         &a.world,
         &a.run,
         &preset,
-        a.exec.as_str(),
+        a.exec,
         wants_psi.then_some(&variant),
     )?;
     // Before any executor exists, so that π̂ encodes only the rebuilt descriptions.
@@ -130,7 +130,7 @@ impl<'a> Runner<'a> {
     ) -> anyhow::Result<Self> {
         let exec = match &loaded.learned {
             Some(l) => Executor::Learned(Box::new(l.exec(preset, variant.skyline))),
-            None => Executor::Privileged(privileged_exec(a.exec.as_str(), variant.skyline)?),
+            None => Executor::Privileged(privileged_exec(a.exec, variant.skyline)?),
         };
         Ok(Runner {
             a,

@@ -288,7 +288,7 @@ pub struct PlayArgs {
     #[arg(long, default_value = "learned_rl")]
     pub agent: String,
     /// Its execution policy: learned (the pre-trained π̂), oracle or noisy:p.
-    #[arg(long, default_value = "learned", value_parser = choices::parse_exec_choice)]
+    #[arg(long, default_value = "learned")]
     pub exec: ExecChoice,
     /// Exchange log, JSON lines: appended and synced per exchange, replayed on restart
     /// (default runs/play/PRESET-WORLD/exchanges.jsonl).
@@ -313,7 +313,7 @@ pub struct EvalArgs {
     pub agent: String,
     /// Execution policy: learned (π̂ pre-trained with DAgger for this preset; trained first if
     /// needed), oracle, or noisy:p (optimal move with probability p).
-    #[arg(long, default_value = "learned", value_parser = choices::parse_exec_choice)]
+    #[arg(long, default_value = "learned")]
     pub exec: ExecChoice,
     #[command(flatten)]
     pub variant: VariantArgs,
@@ -335,7 +335,7 @@ pub struct EvalArgs {
     pub data: Option<PathBuf>,
     /// Carry out this intention at t = 1 (where legal) whatever the agent chose, then let the
     /// agent go on; its rows are named `<agent>+first_<intention>`.
-    #[arg(long, value_parser = choices::parse_intention)]
+    #[arg(long)]
     pub first_intention: Option<crate::framework::Intention>,
     /// Diagnosis, not the paper's setting: what the agent's own sparse d^s holds
     /// (frequent_objects = §5, the default; frequent_objects_and_room; all_objects; dense), so a

@@ -28,7 +28,7 @@ pub fn play(a: PlayArgs) -> anyhow::Result<()> {
         &a.world,
         &a.run,
         &preset,
-        a.exec.as_str(),
+        a.exec,
         decoding.is_some().then_some(&variant),
     )?;
     let source = loaded.source.name();
@@ -85,7 +85,7 @@ fn agent_factory(
     decoding: Option<Decoding>,
     learned: Option<super::agents::Learned>,
 ) -> anyhow::Result<MakeAgent> {
-    let (name, rules, exec_name) = (a.agent.clone(), preset.clone(), a.exec.to_string());
+    let (name, rules, exec_choice) = (a.agent.clone(), preset.clone(), a.exec);
     Ok(match learned {
         Some(l) => Box::new(move || {
             let exec = l.exec(&rules, false);
@@ -100,7 +100,7 @@ fn agent_factory(
         }),
         None => Box::new(move || {
             Ok(AgentPair {
-                exec: parse_exec(&exec_name)?,
+                exec: parse_exec(exec_choice)?,
                 policy: make_agent(&name, &rules)?,
             })
         }),

@@ -67,6 +67,21 @@ impl Intention {
     }
 }
 
+impl std::str::FromStr for Intention {
+    type Err = String;
+
+    /// An intention by its [`Intention::name`].
+    fn from_str(s: &str) -> Result<Self, String> {
+        Intention::ALL
+            .into_iter()
+            .find(|i| i.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Intention::ALL.iter().map(|i| i.name()).collect();
+                format!("'{s}': expected one of {}", names.join(", "))
+            })
+    }
+}
+
 /// The set of legal intentions at a step, one bit per intention.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
 pub struct Mask(pub u8);
