@@ -148,7 +148,7 @@ pub struct TraceCosts {
     pub r#do: f32,
 }
 
-/// One step of a trace (the `--trace` format in README).
+/// One step of a trace (the `--trace` format in docs/episodes.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TraceStep {
     pub t: u32,
@@ -277,7 +277,7 @@ pub fn trace_episodes(
         .collect()
 }
 
-/// Appends one JSON line per episode to `w` (the `--trace` format in README).
+/// Appends one JSON line per episode to `w` (the `--trace` format in docs/episodes.md).
 pub fn write_trace(w: &mut dyn Write, episodes: &[TraceEpisode]) -> std::io::Result<()> {
     for ep in episodes {
         serde_json::to_writer(&mut *w, ep)?;
@@ -412,7 +412,7 @@ mod tests {
         assert_eq!(binomial_se(1.0, 300), 0.0);
         assert_eq!(binomial_se(0.3, 0), 0.0);
         assert!((binomial_se(0.1, 500) - (0.09f64 / 500.0).sqrt()).abs() < 1e-15);
-        // README: about 2.2 points at 50 % on 500 tasks, 1.7 at 10 % on 300.
+        // results/small/README.md: about 2.2 points at 50 % on 500 tasks, 1.7 at 10 % on 300.
         let row = |success: f64, episodes: usize| EvalRow {
             agent: "a".into(),
             split: "s".into(),

@@ -58,7 +58,7 @@ pub struct IntentionModelConfig {
     pub n_intentions: usize,
     /// Also feed the stack context: |G_t| − 1 and the kind of the top goal's d^g (request,
     /// dense, next action). Not in the paper, whose ψθ cannot see the stack although the
-    /// shaping potential Φ jumps on every push and pop (a deviation, see README).
+    /// shaping potential Φ jumps on every push and pop (a deviation, see docs/deviations.md).
     #[config(default = false)]
     pub stack_context: bool,
 }
