@@ -19,6 +19,7 @@ use std::time::Instant;
 use burn::module::Module as _;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
+use burn::train::Learner;
 use hari::agents::exec::Exec;
 use hari::config::Preset;
 use hari::experiment::{Pipeline, Variant};
@@ -26,9 +27,10 @@ use hari::han::source::WorldSource;
 use hari::han::tasks::Split;
 use hari::model::features::EXTRA_ROWS;
 use hari::model::{BackendKind, ExecutionModel};
-use hari::train::a2c::{A2cStats, ActorCritic, TrainSpec, a2c_step};
+use hari::train::a2c::{A2c, ActorCritic, TrainSpec};
 use hari::train::dagger::{dagger_grads, dagger_loss};
 use hari::train::replay::{DaggerTrace, ReplayFile, replay_loss};
+use hari::train::stage::Trainer as _;
 use rand::{Rng as _, SeedableRng};
 
 fn peak_rss_mib() -> f64 {
@@ -169,24 +171,21 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         stop_after: None,
         interrupter: None,
     };
-    let mut exec = Exec::new(p.learned_exec(&exec_model), false);
-    let mut ac = ActorCritic {
+    // The production iteration (rollout, losses, one Adam over ψθ and V_φ, on burn-train's
+    // learner), in the joint phase.
+    let exec = Exec::new(p.learned_exec(&exec_model), false);
+    let trainer = A2c::new(&spec, exec, ad.clone());
+    let ac = ActorCritic {
         actor: spec.model.init_actor(&ad),
         critic: spec.model.init_critic(&ad),
     };
-    let (mut oa, mut oc) = (AdamConfig::new().init(), AdamConfig::new().init());
+    let mut learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
     let (mut steps, mut secs) = (0.0f64, 0.0f64);
     for i in 0..iters {
-        let batch: Vec<_> = (0..spec.a2c.batch_size)
-            .map(|_| spec.train[rng.random_range(0..spec.train.len())].clone())
-            .collect();
         let t = Instant::now();
-        let (next, s): (ActorCritic, A2cStats) = a2c_step(
-            ac, &mut oa, &mut oc, false, &spec, &mut exec, &batch, &ad, &mut rng,
-        );
-        ac = next;
+        let out = trainer.iteration(&mut learner, spec.a2c.critic_pretrain_iterations + i);
         if i > 0 {
-            steps += s.counts.iter().map(|&c| f64::from(c)).sum::<f64>() * batch.len() as f64;
+            steps += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
             secs += t.elapsed().as_secs_f64();
         }
     }

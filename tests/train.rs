@@ -17,7 +17,7 @@ use hari::han::tasks::{HanTask, Split};
 use hari::model::{BackendKind, ExecutionModel, ExecutionModelConfig};
 use hari::train::a2c::{TrainSpec, cost_to_go, train};
 use hari::train::dagger::{
-    DaggerConfig, GoalVariant, PretrainSpec, dagger_loss, dagger_step, drop_features,
+    DaggerConfig, GoalVariant, PretrainSpec, dagger_grads, dagger_loss, drop_features,
     goal_features, goal_variant, oracle_index, pretrain,
 };
 use hari::train::replay::{DaggerTrace, replay_loss};
@@ -161,13 +161,12 @@ fn pretraining_events_add_labelled_steps_without_moves() {
     let moves: usize = batch.iter().map(|(_, t)| usize::from(t.hops()) + 1).sum();
     let run = |event_prob: f64| {
         let model = small_exec(w.tokens.len()).init(&ad);
-        let mut optim = AdamConfig::new().init();
         let cfg = DaggerConfig::new()
             .with_event_prob(event_prob)
             .with_max_events(3);
         let mut rng = Rng::seed_from_u64(7);
-        let (_, s) = dagger_step(
-            model, &mut optim, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng,
+        let (_, s) = dagger_loss(
+            &model, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng, None,
         );
         s
     };
@@ -239,10 +238,10 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         // β = 1: pure oracle roll-outs, so the batch's states are the same every time (the
         // d^g variants and dropped d^s features vary, as in pre-training).
         let mut rng = Rng::seed_from_u64(7 + it);
-        let (m, s) = dagger_step(
-            model, &mut optim, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng,
+        let (grads, _, s) = dagger_grads(
+            &model, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng,
         );
-        model = m;
+        model = optim.step(cfg.learning_rate, model, grads);
         losses.push(s.loss);
     }
     let first = losses[..5].iter().sum::<f32>() / 5.0;

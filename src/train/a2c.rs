@@ -15,27 +15,18 @@
 //! n-step form of A2C. Losses are averaged over the live (episode, step) pairs of the batch.
 
 use std::cell::RefCell;
-use std::sync::{Arc, Mutex};
 
 use burn::config::Config;
-use burn::data::dataloader::Progress as LoaderProgress;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
-use burn::tensor::{Device, ExecutionError, Int, Tensor, TensorData};
-use burn::train::metric::{
-    Adaptor, ItemLazy, IterationSpeedMetric, LearningRateMetric, LossInput, LossMetric,
-};
-use burn::train::{
-    EventProcessorTraining, InferenceStep, Interrupter, Learner, LearnerEvent,
-    SupervisedLearningStrategy, SupervisedTrainingEventProcessor, TrainLoader, TrainOutput,
-    TrainStep, TrainingComponents, TrainingItem, ValidLoader,
-};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
+use indicatif::ProgressBar;
 use rand::Rng as _;
+use serde::Serialize;
 
-use super::learner::{
-    Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
-};
-use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
+use super::learner::{StepOutput, dp2, dp3, dp4, dp5, validated_by_its_stage};
+use super::run::{RunDir, load_module, save_module};
+use super::stage::{self, StageOptions, Trainer};
 use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedIntention, StepInputs, batch_input};
 use crate::eval::{EvalRow, run_agent};
@@ -239,24 +230,6 @@ pub struct TrainSpec<'a> {
     pub interrupter: Option<Interrupter>,
 }
 
-/// Columns of the training metrics CSV.
-pub const METRICS: [&str; 14] = [
-    "iteration",
-    "phase",
-    "actor_loss",
-    "critic_loss",
-    "entropy",
-    "cost",
-    "shaped_cost",
-    "success",
-    "cur",
-    "goal",
-    "sub",
-    "do",
-    "done",
-    "val_success",
-];
-
 /// What the A2C rollouts and evaluations read.
 #[derive(Clone, Copy)]
 pub struct Problem<'a> {
@@ -351,40 +324,77 @@ pub struct A2cBatch {
     pub device: Device,
 }
 
-/// One row of the training metrics (the [`Column`] metrics read it).
-#[derive(Copy, Clone, Debug, Default, PartialEq)]
+/// Which losses an iteration descends.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase {
+    /// Critic pre-training: V_φ alone.
+    #[default]
+    Critic,
+    /// ψθ and V_φ together.
+    Joint,
+}
+
+/// One row of the training metrics: its fields are the columns of `metrics.csv`.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Serialize)]
 pub struct A2cRow {
+    /// Iterations done (critic pre-training included).
     pub iteration: usize,
-    pub critic_only: bool,
-    pub stats: A2cStats,
+    pub phase: Phase,
+    #[serde(serialize_with = "dp5")]
+    pub actor_loss: f32,
+    #[serde(serialize_with = "dp5")]
+    pub critic_loss: f32,
+    #[serde(serialize_with = "dp4")]
+    pub entropy: f32,
+    /// Mean Σ c̄_t and Σ c̃_t per episode.
+    #[serde(serialize_with = "dp4")]
+    pub cost: f32,
+    #[serde(serialize_with = "dp4")]
+    pub shaped_cost: f32,
+    #[serde(serialize_with = "dp4")]
+    pub success: f32,
+    /// Mean intentions per episode, by intention.
+    #[serde(serialize_with = "dp3")]
+    pub cur: f32,
+    #[serde(serialize_with = "dp3")]
+    pub goal: f32,
+    #[serde(serialize_with = "dp3")]
+    pub sub: f32,
+    #[serde(rename = "do", serialize_with = "dp3")]
+    pub do_: f32,
+    #[serde(serialize_with = "dp3")]
+    pub done: f32,
     /// Mean validation success over the validation splits, when evaluated.
-    pub val: Option<f64>,
+    #[serde(serialize_with = "dp2")]
+    pub val_success: Option<f64>,
 }
 
-/// A step's output: the loss (for burn-train's `LossMetric`) and the row of `metrics.csv`.
-pub struct A2cOutput {
-    pub loss: Tensor<1>,
-    pub row: A2cRow,
-}
-
-impl ItemLazy for A2cOutput {
-    fn sync(self) -> Result<Self, ExecutionError> {
-        Ok(A2cOutput {
-            loss: self.loss.without_autodiff(),
-            row: self.row,
-        })
+impl A2cRow {
+    /// The row of an iteration with statistics `s` (its iteration and validation unset).
+    pub fn new(phase: Phase, s: &A2cStats) -> Self {
+        let count = |i: Intention| s.counts[i.index()];
+        A2cRow {
+            iteration: 0,
+            phase,
+            actor_loss: s.actor_loss,
+            critic_loss: s.critic_loss,
+            entropy: s.entropy,
+            cost: s.cost,
+            shaped_cost: s.shaped_cost,
+            success: s.success,
+            cur: count(Intention::Cur),
+            goal: count(Intention::Goal),
+            sub: count(Intention::Sub),
+            do_: count(Intention::Do),
+            done: count(Intention::Done),
+            val_success: None,
+        }
     }
-}
 
-impl Adaptor<LossInput> for A2cOutput {
-    fn adapt(&self) -> LossInput {
-        LossInput::new(self.loss.clone())
-    }
-}
-
-impl Adaptor<A2cRow> for A2cOutput {
-    fn adapt(&self) -> A2cRow {
-        self.row
+    /// Intentions per episode, all kinds together.
+    pub fn intentions(&self) -> f32 {
+        self.cur + self.goal + self.sub + self.do_ + self.done
     }
 }
 
@@ -425,67 +435,25 @@ pub fn update_loss(ac: &ActorCritic, b: &A2cBatch) -> (Tensor<1>, A2cStats) {
 /// The update's step: its loss and the loss's gradients.
 impl TrainStep for ActorCritic {
     type Input = A2cBatch;
-    type Output = A2cOutput;
+    type Output = StepOutput<A2cRow>;
 
-    fn step(&self, b: A2cBatch) -> TrainOutput<A2cOutput> {
+    fn step(&self, b: A2cBatch) -> TrainOutput<StepOutput<A2cRow>> {
         let (loss, stats) = update_loss(self, &b);
         let grads = loss.backward();
-        let row = A2cRow {
-            critic_only: b.critic_only,
-            stats,
-            ..A2cRow::default()
+        let phase = if b.critic_only {
+            Phase::Critic
+        } else {
+            Phase::Joint
         };
-        TrainOutput::new(self, grads, A2cOutput { loss, row })
+        TrainOutput::new(
+            self,
+            grads,
+            StepOutput::new(loss, A2cRow::new(phase, &stats)),
+        )
     }
 }
 
-/// ψθ is validated by [`evaluate`] inside the strategy, not by burn-train's validation loop.
-impl InferenceStep for ActorCritic {
-    type Input = ();
-    type Output = ();
-
-    fn step(&self, _: ()) {}
-}
-
-/// One A2C (or critic-only) iteration outside burn-train (the benchmarks' form: two Adams,
-/// stepped directly); returns the updated pair and its statistics.
-#[allow(clippy::too_many_arguments)]
-pub fn a2c_step(
-    ac: ActorCritic,
-    optim_actor: &mut burn::optim::ModuleOptimizer,
-    optim_critic: &mut burn::optim::ModuleOptimizer,
-    critic_only: bool,
-    spec: &TrainSpec,
-    exec: &mut Exec,
-    tasks: &[Task<World>],
-    ad: &Device,
-    rng: &mut Rng,
-) -> (ActorCritic, A2cStats) {
-    let n = spec.a2c.bootstrap_steps;
-    let (replay, stats) = rollout(Problem::of(spec), &ac.actor, exec, tasks, n, rng);
-    let width = exec.features().borrow().width;
-    let batch = A2cBatch {
-        replay,
-        width,
-        entropy_weight: spec.a2c.entropy_weight,
-        critic_only,
-        stats,
-        device: ad.clone(),
-    };
-    let (loss, stats) = update_loss(&ac, &batch);
-    let mut grads = loss.backward();
-    let lr = spec.a2c.learning_rate;
-    let ActorCritic { actor, critic } = ac;
-    let critic_grads = GradientsParams::from_module(&mut grads, &critic);
-    let critic = optim_critic.step(lr, critic, critic_grads);
-    let actor = if critic_only {
-        actor
-    } else {
-        let actor_grads = GradientsParams::from_module(&mut grads, &actor);
-        optim_actor.step(lr, actor, actor_grads)
-    };
-    (ActorCritic { actor, critic }, stats)
-}
+validated_by_its_stage!(ActorCritic);
 
 /// Evaluation of ψθ on `tasks`, sampling its intentions as the reported evaluation does.
 pub fn evaluate(
@@ -517,34 +485,9 @@ pub fn evaluate(
     EvalRow::from_results(agent, split, &results)
 }
 
-/// The metrics of `metrics.csv`, in its column order, each formatted as the file holds it.
-fn columns() -> [Column<A2cRow>; 14] {
-    [
-        Column::new("iteration", |r| Some(r.iteration.to_string())),
-        Column::new("phase", |r| {
-            Some(if r.critic_only { "critic" } else { "joint" }.into())
-        }),
-        Column::new("actor_loss", |r| Some(format!("{:.5}", r.stats.actor_loss))),
-        Column::new("critic_loss", |r| {
-            Some(format!("{:.5}", r.stats.critic_loss))
-        }),
-        Column::new("entropy", |r| Some(format!("{:.4}", r.stats.entropy))),
-        Column::new("cost", |r| Some(format!("{:.4}", r.stats.cost))),
-        Column::new("shaped_cost", |r| {
-            Some(format!("{:.4}", r.stats.shaped_cost))
-        }),
-        Column::new("success", |r| Some(format!("{:.4}", r.stats.success))),
-        Column::new("cur", |r| Some(format!("{:.3}", r.stats.counts[0]))),
-        Column::new("goal", |r| Some(format!("{:.3}", r.stats.counts[1]))),
-        Column::new("sub", |r| Some(format!("{:.3}", r.stats.counts[2]))),
-        Column::new("do", |r| Some(format!("{:.3}", r.stats.counts[3]))),
-        Column::new("done", |r| Some(format!("{:.3}", r.stats.counts[4]))),
-        Column::new("val_success", |r| r.val.map(|v| format!("{v:.2}"))),
-    ]
-}
-
-/// What the strategy owns of a [`TrainSpec`] (burn-train's strategies are `'static`).
-struct A2cData {
+/// Critic pre-training then A2C as one stage's trainer (burn-train's strategies are `'static`,
+/// so it owns what it reads of a [`TrainSpec`]).
+pub struct A2c {
     world: World,
     assistant: HanAssistant,
     env: IntentionEnvConfig,
@@ -553,10 +496,28 @@ struct A2cData {
     cfg: A2cConfig,
     seed: u64,
     device: Device,
+    /// The autodiff device the update runs on.
     ad: Device,
+    exec: RefCell<Exec>,
 }
 
-impl A2cData {
+impl A2c {
+    /// The trainer of `spec`, rolling out with `exec` (the frozen π̂), updating on `ad`.
+    pub fn new(spec: &TrainSpec, exec: Exec, ad: Device) -> Self {
+        A2c {
+            world: spec.world.clone(),
+            assistant: spec.assistant,
+            env: spec.env.clone(),
+            train: spec.train.clone(),
+            val: spec.val.clone(),
+            cfg: spec.a2c.clone(),
+            seed: spec.seed,
+            device: spec.device.clone(),
+            ad,
+            exec: RefCell::new(exec),
+        }
+    }
+
     fn problem(&self) -> Problem<'_> {
         Problem {
             world: &self.world,
@@ -566,136 +527,95 @@ impl A2cData {
             seed: self.seed,
         }
     }
-}
 
-/// Critic pre-training then A2C on burn-train's learner, in one launch: the iterations,
-/// validation and checkpoints of one stage.
-struct A2cStrategy {
-    data: A2cData,
-    exec: RefCell<Exec>,
-    stop_after: Option<usize>,
-    bar: indicatif::ProgressBar,
-    dir: RunDir,
-    launch: Launch,
-    error: Mutex<Option<anyhow::Error>>,
-}
-
-type Processor = SupervisedTrainingEventProcessor<ActorCritic>;
-
-impl SupervisedLearningStrategy<ActorCritic> for A2cStrategy {
-    fn fit(
-        &self,
-        c: TrainingComponents<ActorCritic>,
-        learner: Learner<ActorCritic>,
-        _: TrainLoader<ActorCritic>,
-        _: ValidLoader<ActorCritic>,
-        _: usize,
-    ) -> (ActorCritic, Processor) {
-        let last = self.launch.progress.checkpoint;
-        fit_stage(c, learner, last, &self.error, &self.bar, |l, p, ck, i| {
-            self.iterations(l, p, ck, i)
-        })
-    }
-}
-
-impl A2cStrategy {
     /// The rollout of iteration `it` with the current ψθ: everything random in it derives from
     /// (seed, it), so that resuming is exact.
     fn batch(&self, it: usize, actor: &IntentionActor) -> A2cBatch {
-        let d = &self.data;
-        let mut rng = Stream::A2cIteration(it).rng(d.seed);
-        d.ad.seed(device_seed(d.seed, it));
-        let tasks: Vec<Task<World>> = (0..d.cfg.batch_size)
-            .map(|_| d.train[rng.random_range(0..d.train.len())].clone())
+        let mut rng = Stream::A2cIteration(it).rng(self.seed);
+        self.ad.seed(device_seed(self.seed, it));
+        let tasks: Vec<Task<World>> = (0..self.cfg.batch_size)
+            .map(|_| self.train[rng.random_range(0..self.train.len())].clone())
             .collect();
         let exec = &mut *self.exec.borrow_mut();
-        let n = d.cfg.bootstrap_steps;
-        let (replay, stats) = rollout(d.problem(), actor, exec, &tasks, n, &mut rng);
+        let n = self.cfg.bootstrap_steps;
+        let (replay, stats) = rollout(self.problem(), actor, exec, &tasks, n, &mut rng);
         A2cBatch {
             replay,
             width: exec.features().borrow().width,
-            entropy_weight: d.cfg.entropy_weight,
-            critic_only: it < d.cfg.critic_pretrain_iterations,
+            entropy_weight: self.cfg.entropy_weight,
+            critic_only: it < self.cfg.critic_pretrain_iterations,
             stats,
-            device: d.ad.clone(),
+            device: self.ad.clone(),
         }
-    }
-
-    fn iterations(
-        &self,
-        learner: &mut Learner<ActorCritic>,
-        processor: &mut Processor,
-        ckpt: &mut Checkpointing<ActorCritic>,
-        interrupter: &Interrupter,
-    ) -> anyhow::Result<()> {
-        let cfg = &self.data.cfg;
-        let total = cfg.critic_pretrain_iterations + cfg.iterations;
-        for it in self.launch.progress.iteration..total {
-            // Rollout with the current actor, losses (in the step), update.
-            let batch = self.batch(it, &learner.model().actor);
-            learner.lr_step();
-            let out = learner.train_step(batch);
-            learner.optimizer_step(out.grads);
-            let mut item = out.item;
-            let done_it = it + 1;
-            item.row.iteration = done_it;
-            let joint = done_it.saturating_sub(cfg.critic_pretrain_iterations);
-            if !item.row.critic_only && (joint % cfg.eval_every == 0 || done_it == total) {
-                item.row.val = Some(self.validate(&learner.model().actor, &item.row));
-            }
-            let s = item.row.stats;
-            let progress = LoaderProgress::new(done_it, total, None);
-            let lr = Some(learner.lr_current());
-            let event =
-                LearnerEvent::ProcessedItem(TrainingItem::new(item, progress, Some(done_it), lr));
-            interrupter.fail_on_error(processor.process_train(event));
-            self.bar
-                .set_message(format!("cost {:.3} critic {:.3}", s.cost, s.critic_loss));
-            self.bar.inc(1);
-            if self.stop_after == Some(done_it) && done_it < total {
-                interrupter.stop(Some(STOP_AFTER));
-            }
-            let stop = interrupter.should_stop();
-            if done_it % cfg.checkpoint_every == 0 || done_it == total || stop {
-                ckpt.save(learner, processor, &self.launch.csv, &self.dir, done_it)?;
-            }
-            if stop {
-                return Ok(());
-            }
-        }
-        self.finish(&learner.model(), total)
     }
 
     /// Mean validation success of the current ψθ over the validation splits.
-    fn validate(&self, actor: &IntentionActor, row: &A2cRow) -> f64 {
-        let d = &self.data;
+    fn success(&self, actor: &IntentionActor, row: &A2cRow, bar: &ProgressBar) -> f64 {
         let exec = &mut *self.exec.borrow_mut();
         let mut parts = Vec::new();
         let mut sum = 0.0;
-        for (name, tasks) in &d.val {
-            let take = &tasks[..tasks.len().min(d.cfg.eval_tasks)];
-            let r = evaluate(actor, exec, d.problem(), take, *name, "learned_rl");
+        for (name, tasks) in &self.val {
+            let take = &tasks[..tasks.len().min(self.cfg.eval_tasks)];
+            let r = evaluate(actor, exec, self.problem(), take, *name, "learned_rl");
             parts.push(format!("{} {:.1}%", name.name(), r.success));
             sum += r.success;
         }
-        self.bar.println(format!(
+        bar.println(format!(
             "iteration {}: cost {:.3}, val success {}",
             row.iteration,
-            row.stats.cost,
+            row.cost,
             parts.join(", ")
         ));
-        sum / d.val.len().max(1) as f64
+        sum / self.val.len().max(1) as f64
+    }
+}
+
+impl Trainer for A2c {
+    type Model = ActorCritic;
+    type Row = A2cRow;
+
+    fn total(&self) -> usize {
+        self.cfg.critic_pretrain_iterations + self.cfg.iterations
     }
 
-    /// The finished stage's files: ψθ (`actor.bpk`, what reusing the stage loads) and V_φ.
-    fn finish(&self, ac: &ActorCritic, total: usize) -> anyhow::Result<()> {
-        save_module(ac.actor.clone(), &self.dir.file("actor.bpk"))?;
-        save_module(ac.critic.clone(), &self.dir.file("critic.bpk"))?;
-        self.dir.set_progress(&Progress {
-            iteration: total,
-            done: true,
-            checkpoint: None,
-        })
+    fn checkpoint_every(&self) -> usize {
+        self.cfg.checkpoint_every
+    }
+
+    fn iteration(&self, learner: &mut Learner<ActorCritic>, it: usize) -> StepOutput<A2cRow> {
+        // Rollout with the current actor, losses (in the step), update.
+        let batch = self.batch(it, &learner.model().actor);
+        learner.lr_step();
+        let out = learner.train_step(batch);
+        learner.optimizer_step(out.grads);
+        let mut item = out.item;
+        item.row.iteration = it + 1;
+        item
+    }
+
+    fn validate(
+        &self,
+        learner: &Learner<ActorCritic>,
+        done: usize,
+        row: &mut A2cRow,
+        bar: &ProgressBar,
+    ) {
+        let joint = done.saturating_sub(self.cfg.critic_pretrain_iterations);
+        if row.phase == Phase::Joint
+            && (joint.is_multiple_of(self.cfg.eval_every) || done == self.total())
+        {
+            row.val_success = Some(self.success(&learner.model().actor, row, bar));
+        }
+    }
+
+    fn message(&self, row: &A2cRow) -> String {
+        format!("cost {:.3} critic {:.3}", row.cost, row.critic_loss)
+    }
+
+    /// ψθ (`actor.bpk`, what reusing the stage loads) and V_φ.
+    fn finish(&self, ac: &ActorCritic, dir: &RunDir) -> anyhow::Result<()> {
+        save_module(ac.actor.clone(), &dir.file("actor.bpk"))?;
+        save_module(ac.critic.clone(), &dir.file("critic.bpk"))
     }
 }
 
@@ -708,50 +628,17 @@ pub fn train(spec: &TrainSpec, exec: Exec, dir: &RunDir) -> anyhow::Result<Inten
         actor: spec.model.init_actor(&ad),
         critic: spec.model.init_critic(&ad),
     };
-    let launch = Launch::open(dir, &METRICS, spec.interrupter.clone())?;
-    if launch.progress.done {
+    if dir.progress()?.done {
         return Ok(load_module(fresh.actor, &dir.file("actor.bpk"))?.valid());
     }
-    ensure_resumable(dir, &launch.progress)?;
     anyhow::ensure!(!spec.train.is_empty(), "the training split is empty");
-    let cfg = &spec.a2c;
-    let total = cfg.critic_pretrain_iterations + cfg.iterations;
-    let data = A2cData {
-        world: spec.world.clone(),
-        assistant: spec.assistant,
-        env: spec.env.clone(),
-        train: spec.train.clone(),
-        val: spec.val.clone(),
-        cfg: cfg.clone(),
-        seed: spec.seed,
-        device: spec.device.clone(),
-        ad,
-    };
-    let start = launch.progress.iteration;
-    // burn-train takes a strategy as an `Arc` and runs it on the launching thread; the frozen
-    // π̂ it rolls out with shares its outputs with ψθ through an `Rc`, so the strategy is not
-    // `Send`.
-    #[allow(clippy::arc_with_non_send_sync)]
-    let strategy = Arc::new(A2cStrategy {
-        data,
-        exec: RefCell::new(exec),
+    let opts = StageOptions {
+        label: "train ψθ",
+        learning_rate: spec.a2c.learning_rate,
+        quiet: spec.quiet,
+        tui: spec.tui,
         stop_after: spec.stop_after,
-        bar: progress_bar(spec.quiet || spec.tui, "train ψθ", total, start),
-        dir: dir.clone(),
-        launch,
-        error: Mutex::new(None),
-    });
-    let mut training = strategy
-        .launch
-        .training(dir, &METRICS, spec.tui, strategy.clone());
-    for c in columns() {
-        training = training.metric_train_numeric(c);
-    }
-    let training = training
-        .metric_train_numeric(LossMetric::new())
-        .metric_train_numeric(LearningRateMetric::new())
-        .metric_train_numeric(IterationSpeedMetric::new());
-    let learner = Learner::new(fresh, AdamConfig::new().init(), cfg.learning_rate);
-    let result = training.launch(learner);
-    Ok(outcome(result, &strategy.error, dir)?.actor)
+        interrupter: spec.interrupter.clone(),
+    };
+    Ok(stage::run(A2c::new(spec, exec, ad), fresh, &opts, dir)?.actor)
 }

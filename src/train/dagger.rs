@@ -14,30 +14,23 @@
 //! goal room) with equal probability, and when g₁ is adjacent to s₁ one third each of dense,
 //! sparse, and the next ground-truth action.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use burn::config::Config;
-use burn::data::dataloader::Progress as LoaderProgress;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams};
+use burn::optim::{GradientsAccumulator, GradientsParams};
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use burn::train::metric::{
-    Adaptor, ItemLazy, IterationSpeedMetric, LearningRateMetric, LossInput, LossMetric,
-};
-use burn::train::{
-    EventProcessorTraining, InferenceStep, Interrupter, Learner, LearnerEvent,
-    SupervisedLearningStrategy, SupervisedTrainingEventProcessor, TrainLoader, TrainOutput,
-    TrainStep, TrainingComponents, TrainingItem, ValidLoader,
-};
+use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
+use indicatif::ProgressBar;
 use rand::seq::SliceRandom;
 use rand::{Rng as _, SeedableRng};
 use rayon::prelude::*;
+use serde::Serialize;
 
-use super::learner::{
-    Checkpointing, Column, Launch, STOP_AFTER, ensure_resumable, fit_stage, outcome,
-};
+use super::learner::{StepOutput, dp4, dp5, validated_by_its_stage};
 use super::replay::{DaggerTrace, TraceStep};
-use super::run::{Progress, RunDir, load_module, progress_bar, save_module};
+use super::run::{RunDir, load_module, save_module};
+use super::stage::{self, StageOptions, Trainer};
 use crate::agents::learned::LearnedExec;
 use crate::framework::{
     Assistant as _, ExecInput, ExecView, ExecutionPolicy as _, IntentionEnvConfig, Rng,
@@ -51,7 +44,6 @@ use crate::model::{
     argmax_rows,
 };
 use crate::streams::{Stream, device_seed};
-use burn::tensor::ExecutionError;
 
 /// What DAgger's episodes and data are, beside its hyper-parameters. Part of every π̂ run's
 /// configuration, so that a π̂ trained under other rules is never reused (a config hash alone
@@ -284,26 +276,6 @@ fn draw_event(
         n += 1;
     }
     Some(legal[rng.random_range(0..n)])
-}
-
-/// One DAgger iteration on `tasks` (house indices resolved): the loss's Adam step. Returns the
-/// updated model (the stage itself steps through burn-train's learner, [`TrainStep`] below).
-#[allow(clippy::too_many_arguments)]
-pub fn dagger_step(
-    model: ExecutionModel,
-    optim: &mut burn::optim::ModuleOptimizer,
-    cfg: &DaggerConfig,
-    world: &World,
-    assistant: &HanAssistant,
-    env: &IntentionEnvConfig,
-    tasks: &[(u16, &HanTask)],
-    beta: f64,
-    device: &Device,
-    rng: &mut Rng,
-) -> (ExecutionModel, IterStats) {
-    let (grads, _, stats) =
-        dagger_grads(&model, cfg, world, assistant, env, tasks, beta, device, rng);
-    (optim.step(cfg.learning_rate, model, grads), stats)
 }
 
 /// The gradients of one DAgger iteration's loss ([`dagger_loss`]), its (detached) value and its
@@ -948,42 +920,26 @@ pub struct PretrainSpec<'a> {
     pub interrupter: Option<Interrupter>,
 }
 
-/// Columns of the pre-training metrics CSV.
-pub const METRICS: [&str; 7] = [
-    "iteration",
-    "loss",
-    "agreement",
-    "beta",
-    "states",
-    "val_success_dense",
-    "val_success_sparse",
-];
-
-/// One row of the pre-training metrics (the [`Column`] metrics read it).
-#[derive(Copy, Clone, Debug, Default, PartialEq)]
+/// One row of the pre-training metrics: its fields are the columns of `metrics.csv`.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Serialize)]
 pub struct DaggerRow {
+    /// Iterations done.
     pub iteration: usize,
-    pub stats: IterStats,
+    #[serde(serialize_with = "dp5")]
+    pub loss: f32,
+    /// Share of learner moves that agreed with π*.
+    #[serde(serialize_with = "dp4")]
+    pub agreement: f32,
+    #[serde(serialize_with = "dp4")]
     pub beta: f64,
-    /// Greedy validation success with dense and sparse descriptions, when evaluated.
-    pub val: Option<(f64, f64)>,
-}
-
-/// The metrics of `metrics.csv`, in its column order, each formatted as the file holds it.
-fn columns() -> [Column<DaggerRow>; 7] {
-    [
-        Column::new("iteration", |r| Some(r.iteration.to_string())),
-        Column::new("loss", |r| Some(format!("{:.5}", r.stats.loss))),
-        Column::new("agreement", |r| Some(format!("{:.4}", r.stats.agreement))),
-        Column::new("beta", |r| Some(format!("{:.4}", r.beta))),
-        Column::new("states", |r| Some(r.stats.states.to_string())),
-        Column::new("val_success_dense", |r| {
-            r.val.map(|v| format!("{:.4}", v.0))
-        }),
-        Column::new("val_success_sparse", |r| {
-            r.val.map(|v| format!("{:.4}", v.1))
-        }),
-    ]
+    /// Labelled states in the batch.
+    pub states: usize,
+    /// Greedy validation success with dense descriptions, when evaluated.
+    #[serde(serialize_with = "dp4")]
+    pub val_success_dense: Option<f64>,
+    /// The same with sparse descriptions.
+    #[serde(serialize_with = "dp4")]
+    pub val_success_sparse: Option<f64>,
 }
 
 /// What DAgger's steps read: the world and its tasks, owned (burn-train's step inputs are
@@ -1005,40 +961,13 @@ pub struct DaggerBatch {
     pub rng: Rng,
 }
 
-/// A step's output: the loss (for burn-train's `LossMetric`) and the row of `metrics.csv`.
-pub struct DaggerOutput {
-    pub loss: Tensor<1>,
-    pub row: DaggerRow,
-}
-
-impl ItemLazy for DaggerOutput {
-    fn sync(self) -> Result<Self, ExecutionError> {
-        Ok(DaggerOutput {
-            loss: self.loss.without_autodiff(),
-            row: self.row,
-        })
-    }
-}
-
-impl Adaptor<LossInput> for DaggerOutput {
-    fn adapt(&self) -> LossInput {
-        LossInput::new(self.loss.clone())
-    }
-}
-
-impl Adaptor<DaggerRow> for DaggerOutput {
-    fn adapt(&self) -> DaggerRow {
-        self.row
-    }
-}
-
 /// DAgger's step: the rollout with the mixture of π̂ and π*, inside the step because its loss
 /// back-propagates through π̂'s belief recurrence.
 impl TrainStep for ExecutionModel {
     type Input = DaggerBatch;
-    type Output = DaggerOutput;
+    type Output = StepOutput<DaggerRow>;
 
-    fn step(&self, batch: DaggerBatch) -> TrainOutput<DaggerOutput> {
+    fn step(&self, batch: DaggerBatch) -> TrainOutput<StepOutput<DaggerRow>> {
         let DaggerBatch {
             data,
             tasks,
@@ -1062,58 +991,31 @@ impl TrainStep for ExecutionModel {
             &mut rng,
         );
         let row = DaggerRow {
-            stats,
+            loss: stats.loss,
+            agreement: stats.agreement,
             beta,
+            states: stats.states,
             ..DaggerRow::default()
         };
         TrainOutput {
             grads,
-            item: DaggerOutput { loss, row },
+            item: StepOutput::new(loss, row),
         }
     }
 }
 
-/// π̂ is validated by [`exec_success`] inside the strategy, not by burn-train's validation loop.
-impl InferenceStep for ExecutionModel {
-    type Input = ();
-    type Output = ();
+validated_by_its_stage!(ExecutionModel);
 
-    fn step(&self, _: ()) {}
-}
-
-/// DAgger on burn-train's learner: the iterations, validation and checkpoints of one stage.
-struct DaggerStrategy {
+/// DAgger as a stage's trainer.
+struct Dagger {
     data: Arc<DaggerData>,
     val: Vec<(u16, HanTask)>,
     plain: Device,
     top_k: usize,
     seed: u64,
-    stop_after: Option<usize>,
-    bar: indicatif::ProgressBar,
-    dir: RunDir,
-    launch: Launch,
-    error: Mutex<Option<anyhow::Error>>,
 }
 
-type Processor = SupervisedTrainingEventProcessor<ExecutionModel>;
-
-impl SupervisedLearningStrategy<ExecutionModel> for DaggerStrategy {
-    fn fit(
-        &self,
-        c: TrainingComponents<ExecutionModel>,
-        learner: Learner<ExecutionModel>,
-        _: TrainLoader<ExecutionModel>,
-        _: ValidLoader<ExecutionModel>,
-        _: usize,
-    ) -> (ExecutionModel, Processor) {
-        let last = self.launch.progress.checkpoint;
-        fit_stage(c, learner, last, &self.error, &self.bar, |l, p, ck, i| {
-            self.iterations(l, p, ck, i)
-        })
-    }
-}
-
-impl DaggerStrategy {
+impl Dagger {
     /// The batch of iteration `it`: everything random in it derives from (seed, it), so that
     /// resuming is exact.
     fn batch(&self, it: usize) -> DaggerBatch {
@@ -1134,55 +1036,8 @@ impl DaggerStrategy {
         }
     }
 
-    fn iterations(
-        &self,
-        learner: &mut Learner<ExecutionModel>,
-        processor: &mut Processor,
-        ckpt: &mut Checkpointing<ExecutionModel>,
-        interrupter: &Interrupter,
-    ) -> anyhow::Result<()> {
-        let cfg = &self.data.cfg;
-        let total = cfg.iterations;
-        for it in self.launch.progress.iteration..total {
-            // Rollout and loss (in the step), update.
-            learner.lr_step();
-            let out = learner.train_step(self.batch(it));
-            learner.optimizer_step(out.grads);
-            let mut item = out.item;
-            let done_it = it + 1;
-            item.row.iteration = done_it;
-            if done_it % cfg.eval_every == 0 || done_it == total {
-                item.row.val = Some(self.validate(&learner.model(), &item.row));
-            }
-            let loss = item.row.stats.loss;
-            let progress = LoaderProgress::new(done_it, total, None);
-            let lr = Some(learner.lr_current());
-            let event =
-                LearnerEvent::ProcessedItem(TrainingItem::new(item, progress, Some(done_it), lr));
-            interrupter.fail_on_error(processor.process_train(event));
-            self.bar.set_message(format!("loss {loss:.3}"));
-            self.bar.inc(1);
-            if self.stop_after == Some(done_it) && done_it < total {
-                interrupter.stop(Some(STOP_AFTER));
-            }
-            let stop = interrupter.should_stop();
-            if done_it % cfg.checkpoint_every == 0 || done_it == total || stop {
-                ckpt.save(learner, processor, &self.launch.csv, &self.dir, done_it)?;
-            }
-            if stop {
-                return Ok(());
-            }
-        }
-        save_module(learner.model(), &self.dir.file("model.bpk"))?;
-        self.dir.set_progress(&Progress {
-            iteration: total,
-            done: true,
-            checkpoint: None,
-        })
-    }
-
     /// Greedy validation success of the current π̂, dense and sparse.
-    fn validate(&self, model: &ExecutionModel, row: &DaggerRow) -> (f64, f64) {
+    fn success(&self, model: &ExecutionModel, row: &DaggerRow, bar: &ProgressBar) -> (f64, f64) {
         let cfg = &self.data.cfg;
         let mut exec = LearnedExec::new(model.valid(), self.plain.clone(), self.top_k);
         let mut val: Vec<(u16, &HanTask)> = self.val.iter().map(|(h, t)| (*h, t)).collect();
@@ -1191,14 +1046,60 @@ impl DaggerStrategy {
         let world = &self.data.world;
         let d = exec_success(&mut exec, world, &val, true, cfg.max_steps, 256);
         let s = exec_success(&mut exec, world, &val, false, cfg.max_steps, 256);
-        self.bar.println(format!(
+        bar.println(format!(
             "iteration {}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%",
             row.iteration,
-            row.stats.loss,
+            row.loss,
             100.0 * d,
             100.0 * s
         ));
         (d, s)
+    }
+}
+
+impl Trainer for Dagger {
+    type Model = ExecutionModel;
+    type Row = DaggerRow;
+
+    fn total(&self) -> usize {
+        self.data.cfg.iterations
+    }
+
+    fn checkpoint_every(&self) -> usize {
+        self.data.cfg.checkpoint_every
+    }
+
+    fn iteration(&self, learner: &mut Learner<ExecutionModel>, it: usize) -> StepOutput<DaggerRow> {
+        // Rollout and loss (in the step), update.
+        learner.lr_step();
+        let out = learner.train_step(self.batch(it));
+        learner.optimizer_step(out.grads);
+        let mut item = out.item;
+        item.row.iteration = it + 1;
+        item
+    }
+
+    fn validate(
+        &self,
+        learner: &Learner<ExecutionModel>,
+        done: usize,
+        row: &mut DaggerRow,
+        bar: &ProgressBar,
+    ) {
+        let cfg = &self.data.cfg;
+        if done.is_multiple_of(cfg.eval_every) || done == cfg.iterations {
+            let (dense, sparse) = self.success(&learner.model(), row, bar);
+            row.val_success_dense = Some(dense);
+            row.val_success_sparse = Some(sparse);
+        }
+    }
+
+    fn message(&self, row: &DaggerRow) -> String {
+        format!("loss {:.3}", row.loss)
+    }
+
+    fn finish(&self, model: &ExecutionModel, dir: &RunDir) -> anyhow::Result<()> {
+        save_module(model.clone(), &dir.file("model.bpk"))
     }
 }
 
@@ -1208,11 +1109,9 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionMo
     let ad = spec.device.clone().autodiff();
     crate::model::backend::seed(&ad, spec.seed);
     let fresh = spec.model.init(&ad);
-    let launch = Launch::open(dir, &METRICS, spec.interrupter.clone())?;
-    if launch.progress.done {
+    if dir.progress()?.done {
         return Ok(load_module(fresh, &dir.file("model.bpk"))?.valid());
     }
-    ensure_resumable(dir, &launch.progress)?;
     anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
     let owned = |v: &[(u16, &HanTask)]| v.iter().map(|&(h, t)| (h, t.clone())).collect();
     let data = DaggerData {
@@ -1223,30 +1122,20 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionMo
         train: owned(&spec.train),
         device: ad,
     };
-    let start = launch.progress.iteration;
-    let hidden = spec.quiet || spec.tui;
-    let strategy = Arc::new(DaggerStrategy {
+    let trainer = Dagger {
         data: Arc::new(data),
         val: owned(&spec.val),
         plain: spec.device.clone(),
         top_k: spec.top_k,
         seed: spec.seed,
+    };
+    let opts = StageOptions {
+        label: "pretrain π̂",
+        learning_rate: spec.dagger.learning_rate,
+        quiet: spec.quiet,
+        tui: spec.tui,
         stop_after: spec.stop_after,
-        bar: progress_bar(hidden, "pretrain π̂", spec.dagger.iterations, start),
-        dir: dir.clone(),
-        launch,
-        error: Mutex::new(None),
-    });
-    let l = &strategy.launch;
-    let mut training = l.training(dir, &METRICS, spec.tui, strategy.clone());
-    for c in columns() {
-        training = training.metric_train_numeric(c);
-    }
-    let training = training
-        .metric_train_numeric(LossMetric::new())
-        .metric_train_numeric(LearningRateMetric::new())
-        .metric_train_numeric(IterationSpeedMetric::new());
-    let learner = Learner::new(fresh, AdamConfig::new().init(), spec.dagger.learning_rate);
-    let result = training.launch(learner);
-    outcome(result, &strategy.error, dir)
+        interrupter: spec.interrupter.clone(),
+    };
+    stage::run(trainer, fresh, &opts, dir)
 }

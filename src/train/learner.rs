@@ -1,69 +1,181 @@
-//! What the trainers share on burn-train's `Learner`: the columns of `metrics.csv` as
-//! burn-train metrics, the `MetricLogger` that writes them, a quiet renderer, the empty data
-//! loaders a custom strategy is launched with, and the checkpoint/resume bookkeeping of a run
-//! directory (burn-train's checkpointer, numbered by checkpoint; `progress.json` says which one
-//! is complete).
-//!
-//! burn-train writes metrics and checkpoints on threads of its own. A checkpoint is complete
-//! only once they are on disk, so [`Checkpointing::save`] waits for both before it writes
-//! `progress.json`: kill -9 at any point leaves either the previous checkpoint or this one.
+//! burn-train's side of a stage ([`super::stage`]): a step's output ([`StepOutput`]: its loss and
+//! its row of `metrics.csv`, serialised into cells), the columns of `metrics.csv` as burn-train
+//! metrics, the `MetricLogger` that writes them, a quiet renderer and the empty data loaders a
+//! custom strategy is launched with.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use burn::data::dataloader::{DataLoader, DataLoaderIterator, Progress as LoaderProgress};
 use burn::data::dataset::DatasetError;
-use burn::tensor::{Device, TensorReadError};
-use burn::train::checkpoint::{FileCheckpointer, KeepLastNCheckpoints};
+use burn::tensor::{Device, ExecutionError, Tensor, TensorReadError};
+use burn::train::Interrupter;
 use burn::train::logger::{EvaluationProgressLogger, MetricLogger, TrainingProgressLogger};
-use burn::train::metric::store::{Aggregate, EpochSummary, EventStoreClient, MetricsUpdate, Split};
+use burn::train::metric::store::{EpochSummary, MetricsUpdate, Split};
 use burn::train::metric::{
-    Metric, MetricAttributes, MetricDefinition, MetricId, MetricMetadata, MetricName, Numeric,
-    NumericAttributes, NumericEntry, SerializedEntry,
+    Adaptor, ItemLazy, LossInput, Metric, MetricAttributes, MetricDefinition, MetricId,
+    MetricMetadata, MetricName, Numeric, NumericAttributes, NumericEntry, SerializedEntry,
 };
 use burn::train::renderer::{
     EvaluationName, MetricState, MetricsRenderer, MetricsRendererEvaluation,
     MetricsRendererTraining,
 };
-use burn::train::{
-    EventProcessorTraining, Interrupter, Learner, LearnerModel, LearningCheckpointer,
-    SupervisedTraining, SupervisedTrainingEventProcessor, TrainingStrategy,
-};
+use serde::Serialize;
 
-use super::run::{MetricsCsv, Progress, RunDir};
+use super::run::MetricsCsv;
+
+/// A row of `metrics.csv` as its cells, in the file's column order (the row serialised: see
+/// [`cells`]).
+#[derive(Clone, Debug, Default)]
+pub struct Cells(pub Vec<String>);
+
+/// The header and the cells of `row`, as the `csv` crate serialises it: one column per field, in
+/// order, `None` an empty cell.
+pub fn cells<R: Serialize>(row: &R) -> (Vec<String>, Vec<String>) {
+    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+    w.serialize(row).expect("a metrics row serialises");
+    let bytes = w.into_inner().expect("an in-memory writer");
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(&bytes[..]);
+    let mut records = r
+        .records()
+        .map(|rec| rec.expect("its own CSV").iter().map(String::from).collect());
+    let header = records.next().expect("a header");
+    let cells = records.next().expect("a record");
+    (header, cells)
+}
+
+/// A number that a metrics row writes with a fixed count of decimals.
+pub trait Fixed {
+    fn fixed(&self, decimals: usize) -> Option<String>;
+}
+
+impl Fixed for f32 {
+    fn fixed(&self, decimals: usize) -> Option<String> {
+        Some(format!("{self:.decimals$}"))
+    }
+}
+
+impl Fixed for f64 {
+    fn fixed(&self, decimals: usize) -> Option<String> {
+        Some(format!("{self:.decimals$}"))
+    }
+}
+
+impl<T: Fixed> Fixed for Option<T> {
+    fn fixed(&self, decimals: usize) -> Option<String> {
+        self.as_ref().and_then(|v| v.fixed(decimals))
+    }
+}
+
+fn fixed<T: Fixed, S: serde::Serializer>(v: &T, decimals: usize, s: S) -> Result<S::Ok, S::Error> {
+    match v.fixed(decimals) {
+        Some(text) => s.serialize_str(&text),
+        None => s.serialize_none(),
+    }
+}
+
+/// `#[serde(serialize_with)]` of a metrics cell with 2 decimals (`None`: an empty cell).
+pub fn dp2<T: Fixed, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+    fixed(v, 2, s)
+}
+
+/// A metrics cell with 3 decimals.
+pub fn dp3<T: Fixed, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+    fixed(v, 3, s)
+}
+
+/// A metrics cell with 4 decimals.
+pub fn dp4<T: Fixed, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+    fixed(v, 4, s)
+}
+
+/// A metrics cell with 5 decimals.
+pub fn dp5<T: Fixed, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+    fixed(v, 5, s)
+}
+
+/// A step's output: the loss (for burn-train's `LossMetric`), the trainer's row of
+/// `metrics.csv` and, once the stage has completed the row, its cells (for the [`Column`]s).
+pub struct StepOutput<R> {
+    pub loss: Tensor<1>,
+    pub row: R,
+    pub cells: Cells,
+}
+
+impl<R> StepOutput<R> {
+    pub fn new(loss: Tensor<1>, row: R) -> Self {
+        StepOutput {
+            loss,
+            row,
+            cells: Cells::default(),
+        }
+    }
+}
+
+impl<R: Send> ItemLazy for StepOutput<R> {
+    fn sync(self) -> Result<Self, ExecutionError> {
+        Ok(StepOutput {
+            loss: self.loss.without_autodiff(),
+            ..self
+        })
+    }
+}
+
+impl<R> Adaptor<LossInput> for StepOutput<R> {
+    fn adapt(&self) -> LossInput {
+        LossInput::new(self.loss.clone())
+    }
+}
+
+impl<R> Adaptor<Cells> for StepOutput<R> {
+    fn adapt(&self) -> Cells {
+        self.cells.clone()
+    }
+}
+
+/// burn-train's validation step of a model whose stage validates inside its own iterations
+/// (nothing: its validation loop is never run).
+macro_rules! validated_by_its_stage {
+    ($model:ty) => {
+        impl burn::train::InferenceStep for $model {
+            type Input = ();
+            type Output = ();
+
+            fn step(&self, _: ()) {}
+        }
+    };
+}
+pub(crate) use validated_by_its_stage;
 
 /// One column of `metrics.csv` as a burn-train metric: its name is the column's, and its value
 /// is the cell exactly as the CSV holds it (empty where the row has none, e.g. validation
 /// columns between evaluations). Numeric cells are also plotted by the dashboard.
-pub struct Column<R> {
+#[derive(Clone)]
+pub struct Column {
     name: MetricName,
-    cell: fn(&R) -> Option<String>,
+    index: usize,
     last: Option<f64>,
 }
 
-impl<R> Clone for Column<R> {
-    fn clone(&self) -> Self {
-        Column {
-            name: self.name.clone(),
-            cell: self.cell,
-            last: self.last,
-        }
+impl Column {
+    /// The columns of `header`, in order.
+    pub fn all(header: &[String]) -> Vec<Self> {
+        header
+            .iter()
+            .enumerate()
+            .map(|(index, name)| Column {
+                name: Arc::new(name.clone()),
+                index,
+                last: None,
+            })
+            .collect()
     }
 }
 
-impl<R> Column<R> {
-    pub fn new(name: &str, cell: fn(&R) -> Option<String>) -> Self {
-        Column {
-            name: Arc::new(name.to_string()),
-            cell,
-            last: None,
-        }
-    }
-}
-
-impl<R: Send + Sync + 'static> Metric for Column<R> {
-    type Input = R;
+impl Metric for Column {
+    type Input = Cells;
 
     fn name(&self) -> MetricName {
         self.name.clone()
@@ -75,10 +187,10 @@ impl<R: Send + Sync + 'static> Metric for Column<R> {
 
     fn update(
         &mut self,
-        row: &R,
+        row: &Cells,
         _metadata: &MetricMetadata,
     ) -> Result<SerializedEntry, TensorReadError> {
-        let cell = (self.cell)(row).unwrap_or_default();
+        let cell = row.0[self.index].clone();
         self.last = cell.parse().ok();
         Ok(SerializedEntry::new(format!("{} {cell}", self.name), cell))
     }
@@ -93,7 +205,7 @@ impl<R: Send + Sync + 'static> Metric for Column<R> {
     }
 }
 
-impl<R> Numeric for Column<R> {
+impl Numeric for Column {
     fn value(&self) -> Option<NumericEntry> {
         self.last.map(NumericEntry::Value)
     }
@@ -108,7 +220,7 @@ impl<R> Numeric for Column<R> {
 }
 
 /// The `MetricLogger` of `metrics.csv`: one row per training item, its cells the [`Column`]
-/// metrics in the file's column order. Rows are kept in `csv` (shared with the trainer, which
+/// metrics in the file's column order. Rows are kept in `csv` (shared with the stage, which
 /// writes the file with every checkpoint).
 pub struct CsvLogger {
     csv: Arc<Mutex<MetricsCsv>>,
@@ -117,10 +229,10 @@ pub struct CsvLogger {
 }
 
 impl CsvLogger {
-    pub fn new(csv: Arc<Mutex<MetricsCsv>>, columns: &[&str]) -> Self {
+    pub fn new(csv: Arc<Mutex<MetricsCsv>>, columns: &[String]) -> Self {
         CsvLogger {
             csv,
-            columns: columns.iter().map(|c| c.to_string()).collect(),
+            columns: columns.to_vec(),
             names: HashMap::new(),
         }
     }
@@ -258,177 +370,4 @@ impl<O: 'static> DataLoader<O> for OnPolicy {
     fn slice(&self, _start: usize, _end: usize) -> Arc<dyn DataLoader<O>> {
         Arc::new(OnPolicy)
     }
-}
-
-/// How a stage is launched: its run directory, the rows of its `metrics.csv`, its interrupter.
-pub struct Launch {
-    pub csv: Arc<Mutex<MetricsCsv>>,
-    pub progress: Progress,
-    pub interrupter: Interrupter,
-}
-
-impl Launch {
-    /// Opens the stage in `dir` at its last checkpoint (`metrics.csv` cut to it).
-    pub fn open(
-        dir: &RunDir,
-        columns: &[&str],
-        interrupter: Option<Interrupter>,
-    ) -> anyhow::Result<Self> {
-        let progress = dir.progress()?;
-        let csv = MetricsCsv::open(dir.file("metrics.csv"), columns, progress.iteration)?;
-        Ok(Launch {
-            csv: Arc::new(Mutex::new(csv)),
-            progress,
-            interrupter: interrupter.unwrap_or_default(),
-        })
-    }
-
-    /// burn-train's supervised training, configured for a custom on-policy strategy in `dir`:
-    /// checkpoints under `dir/checkpoint/` (the last two kept), `metrics.csv` through
-    /// [`CsvLogger`], the dashboard when `tui`.
-    pub fn training<M: LearnerModel>(
-        &self,
-        dir: &RunDir,
-        columns: &[&str],
-        tui: bool,
-        strategy: Arc<dyn burn::train::SupervisedLearningStrategy<M>>,
-    ) -> SupervisedTraining<M> {
-        let ckpt = checkpoint_dir(&dir.path);
-        let training = SupervisedTraining::new(&dir.path, Arc::new(OnPolicy), Arc::new(OnPolicy))
-            .with_training_strategy(TrainingStrategy::Custom(strategy))
-            .with_custom_checkpointers(
-                FileCheckpointer::new(&ckpt, "model"),
-                FileCheckpointer::new(&ckpt, "optim"),
-                FileCheckpointer::new(&ckpt, "scheduler"),
-            )
-            .with_checkpointing_strategy(KeepLastNCheckpoints::new(2))
-            .with_metric_logger(CsvLogger::new(self.csv.clone(), columns))
-            .with_application_logger(None)
-            .with_interrupter(self.interrupter.clone())
-            .renderer(renderer(tui, &self.interrupter, self.progress.iteration));
-        // burn-train resumes from the checkpoint before the strategy runs.
-        match self.progress.checkpoint {
-            Some(k) => training.checkpoint(k),
-            None => training,
-        }
-    }
-}
-
-/// Where burn-train's checkpointer writes in a run directory.
-pub fn checkpoint_dir(run: &Path) -> PathBuf {
-    run.join("checkpoint")
-}
-
-/// The checkpoint bookkeeping of a stage inside its strategy.
-/// The body of both stages' `SupervisedLearningStrategy::fit`: their checkpointing state from the
-/// components, the stage's iterations, an error kept for the caller (burn-train's `fit` cannot
-/// return one), the progress bar cleared.
-pub fn fit_stage<M: LearnerModel>(
-    c: burn::train::TrainingComponents<M>,
-    mut learner: Learner<M>,
-    last_checkpoint: Option<usize>,
-    error: &Mutex<Option<anyhow::Error>>,
-    bar: &indicatif::ProgressBar,
-    iterations: impl FnOnce(
-        &mut Learner<M>,
-        &mut SupervisedTrainingEventProcessor<M>,
-        &mut Checkpointing<M>,
-        &Interrupter,
-    ) -> anyhow::Result<()>,
-) -> (M, SupervisedTrainingEventProcessor<M>) {
-    let mut processor = c.event_processor;
-    let mut ckpt = Checkpointing {
-        checkpointer: c
-            .checkpointer
-            .expect("the stage configures its checkpointer"),
-        store: c.event_store,
-        number: last_checkpoint.unwrap_or(0),
-    };
-    if let Err(e) = iterations(&mut learner, &mut processor, &mut ckpt, &c.interrupter) {
-        *error.lock().unwrap() = Some(e);
-    }
-    bar.finish_and_clear();
-    (learner.model(), processor)
-}
-
-pub struct Checkpointing<M: LearnerModel> {
-    pub checkpointer: LearningCheckpointer<M>,
-    pub store: Arc<EventStoreClient>,
-    /// Number of the last complete checkpoint (0: none).
-    pub number: usize,
-}
-
-impl<M: LearnerModel> Checkpointing<M> {
-    /// Writes a checkpoint of `learner` after `iteration` iterations: waits for the metric rows
-    /// up to it (the event store answers queries in order), writes `metrics.csv`, the learner's
-    /// model, optimiser and scheduler (reading them back waits for the checkpointer's thread),
-    /// then `progress.json`.
-    pub fn save(
-        &mut self,
-        learner: &Learner<M>,
-        processor: &mut SupervisedTrainingEventProcessor<M>,
-        csv: &Mutex<MetricsCsv>,
-        dir: &RunDir,
-        iteration: usize,
-    ) -> anyhow::Result<()> {
-        processor
-            .flush()
-            .map_err(|e| anyhow::anyhow!("metrics: {e}"))?;
-        let _ = self
-            .store
-            .find_metric("iteration", 1, Aggregate::Mean, &Split::Train);
-        csv.lock().unwrap().flush()?;
-        self.number += 1;
-        self.checkpointer
-            .checkpoint(learner, self.number, &self.store);
-        let _ = self
-            .checkpointer
-            .load_checkpoint(learner.clone(), self.number);
-        dir.set_progress(&Progress {
-            iteration,
-            done: false,
-            checkpoint: Some(self.number),
-        })
-    }
-}
-
-/// What a launch ended with: the trained model on the plain device, or why not. A stop asked
-/// for by `stop_after` is a result (the tests' interruption); any other stop is an error that
-/// says how to resume.
-pub fn outcome<M: LearnerModel>(
-    result: burn::train::LearningResult<M>,
-    error: &Mutex<Option<anyhow::Error>>,
-    dir: &RunDir,
-) -> anyhow::Result<M> {
-    if let Some(e) = error.lock().unwrap().take() {
-        return Err(e);
-    }
-    if let Some(e) = result.error {
-        anyhow::bail!("{}: training failed: {e}", dir.path.display());
-    }
-    if let Some(i) = &result.interrupted
-        && i.reason.as_deref() != Some(STOP_AFTER)
-        && !dir.progress()?.done
-    {
-        anyhow::bail!(
-            "{}: interrupted after iteration {} (run the same command to resume)",
-            dir.path.display(),
-            dir.progress()?.iteration
-        );
-    }
-    Ok(result.model)
-}
-
-/// The interrupter's reason for a stop asked for by a spec's `stop_after`.
-pub const STOP_AFTER: &str = "stop_after";
-
-/// Refuses a run directory whose unfinished stage was checkpointed by the trainers before
-/// burn-train's (its checkpoints are not where the checkpointer looks).
-pub fn ensure_resumable(dir: &RunDir, progress: &Progress) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        progress.iteration == 0 || progress.checkpoint.is_some(),
-        "{}: an unfinished stage checkpointed by an earlier revision; delete the directory to restart",
-        dir.path.display()
-    );
-    Ok(())
 }

@@ -179,7 +179,7 @@ pub struct MetricsCsv {
 
 impl MetricsCsv {
     /// Opens `path` keeping rows whose first column (the iteration) is ≤ `upto`.
-    pub fn open(path: PathBuf, columns: &[&str], upto: usize) -> anyhow::Result<Self> {
+    pub fn open(path: PathBuf, columns: &[String], upto: usize) -> anyhow::Result<Self> {
         let header = columns.join(",");
         let mut rows = Vec::new();
         if path.exists() {
