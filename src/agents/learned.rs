@@ -32,9 +32,7 @@ pub fn feature_width(hidden: usize, top_k: usize) -> usize {
     hidden + top_k + 2
 }
 
-/// Entries of the optional stack context at the end of a feature row: |G_t| − 1, then a
-/// one-hot of the top goal's d^g kind (the request's sparse one, a dense one, a next action).
-pub const STACK_CONTEXT: usize = 4;
+pub use crate::model::intention::STACK_CONTEXT;
 
 /// The stack context of one π̂ input (see [`STACK_CONTEXT`]).
 fn stack_context(inp: &ExecInput<World>, out: &mut [f32]) {

@@ -8,7 +8,7 @@ use super::choices::ExecChoice;
 use super::{RunArgs, WorldArgs, pipeline};
 use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedExec, LearnedIntention, SkylineExec};
-use crate::agents::{NoisyOracle, Oracle, RandomBudgets, RuleAgent, RuleKind};
+use crate::agents::{AgentName, NoisyOracle, Oracle, RandomBudgets, RuleAgent};
 use crate::config::Preset;
 use crate::experiment::Variant;
 use crate::framework::{ExecutionPolicy, IntentionPolicy};
@@ -16,25 +16,6 @@ use crate::han::source::{WorldSource, datasets, load_world};
 use crate::han::tasks::Dataset;
 use crate::han::world::World;
 use crate::model::{ExecutionModel, IntentionActor};
-
-/// The rule-based agents of Table 1 by name (`all` in `hari eval`).
-pub const AGENTS: [&str; 5] = [
-    "no_assistance",
-    "dense_goal",
-    "dense_state",
-    "dense_goal_and_state",
-    "random_matched",
-];
-
-/// The learned ψθ's names, with their decoding.
-pub const LEARNED: [(&str, Decoding); 2] = [
-    ("learned_rl", Decoding::Sample),
-    ("learned_rl_greedy", Decoding::Greedy),
-];
-
-pub fn learned_decoding(name: &str) -> Option<Decoding> {
-    LEARNED.iter().find(|(n, _)| *n == name).map(|&(_, d)| d)
-}
 
 /// A privileged executor: `oracle` or `noisy:p` (π̂ is loaded by [`load`], not here).
 pub fn parse_exec(exec: ExecChoice) -> anyhow::Result<Box<dyn ExecutionPolicy<World>>> {
@@ -46,19 +27,12 @@ pub fn parse_exec(exec: ExecChoice) -> anyhow::Result<Box<dyn ExecutionPolicy<Wo
 }
 
 /// A ψ that needs no training, by name.
-pub fn make_agent(name: &str, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
-    if let Some(k) = RuleKind::ALL.into_iter().find(|k| k.name() == name) {
-        return Ok(Box::new(RuleAgent { kind: k }));
-    }
-    if name == "random_matched" {
-        return Ok(Box::new(RandomBudgets::new(preset.random_budgets)?));
-    }
-    bail!(
-        "unknown agent '{name}': expected one of {}, learned_rl, learned_rl_greedy or all \
-         (the skyline is `--skyline` with any of them; the uncertainty baselines need thresholds \
-         tuned on validation and run in `hari experiment main`)",
-        AGENTS.join(", ")
-    )
+pub fn make_agent(name: AgentName, preset: &Preset) -> anyhow::Result<Box<dyn IntentionPolicy>> {
+    Ok(match name {
+        AgentName::Rule(kind) => Box::new(RuleAgent { kind }),
+        AgentName::RandomMatched => Box::new(RandomBudgets::new(preset.random_budgets)?),
+        AgentName::Learned(_) => bail!("{name} is the trained ψθ: it is loaded with π̂"),
+    })
 }
 
 /// The trained models a command runs.

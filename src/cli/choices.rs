@@ -173,3 +173,34 @@ impl std::str::FromStr for ExecChoice {
         }
     }
 }
+
+/// `hari eval --agent`: one agent by name, or `all` (the rule-based agents and the random
+/// baseline).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AgentArg {
+    All,
+    One(crate::agents::AgentName),
+}
+
+impl std::str::FromStr for AgentArg {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "all" => Ok(AgentArg::All),
+            _ => s
+                .parse()
+                .map(AgentArg::One)
+                .map_err(|e| format!("{e}, or all")),
+        }
+    }
+}
+
+impl std::fmt::Display for AgentArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AgentArg::All => f.write_str("all"),
+            AgentArg::One(name) => write!(f, "{name}"),
+        }
+    }
+}

@@ -3,7 +3,9 @@
 
 use anyhow::Context;
 
-use super::agents::{AGENTS, Learned, Loaded, learned_decoding, load, make_agent, privileged_exec};
+use super::agents::{Learned, Loaded, load, make_agent, privileged_exec};
+use super::choices::AgentArg;
+use crate::agents::AgentName;
 use super::{EvalArgs, trace};
 use crate::agents::FirstIntention;
 use crate::agents::exec::Exec;
@@ -21,17 +23,16 @@ use crate::han::world::World;
 
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let splits = a.split.splits();
-    let agents: Vec<String> = if a.agent == "all" {
-        AGENTS.iter().map(|s| s.to_string()).collect()
-    } else {
-        vec![a.agent.clone()]
+    let agents: Vec<AgentName> = match a.agent {
+        AgentArg::All => AgentName::RULES.to_vec(),
+        AgentArg::One(name) => vec![name],
     };
     let mut preset = Preset::load(&a.world.preset)?;
     let variant = a.variant.apply(&mut preset)?;
-    for name in agents.iter().filter(|n| learned_decoding(n).is_none()) {
+    for &name in agents.iter().filter(|n| n.decoding().is_none()) {
         make_agent(name, &preset)?;
     }
-    let wants_psi = agents.iter().any(|n| learned_decoding(n).is_some());
+    let wants_psi = agents.iter().any(|n| n.decoding().is_some());
     if wants_psi && !a.exec.is_learned() {
         anyhow::bail!(
             "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {})",
@@ -54,7 +55,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let all = eval_datasets(&a, &loaded, &splits)?;
     let mut runner = Runner::new(&a, &preset, &variant, &loaded)?;
     let mut rows = Vec::new();
-    for name in &agents {
+    for &name in &agents {
         for d in &all {
             rows.push(runner.run(name, d)?);
         }
@@ -144,7 +145,7 @@ impl<'a> Runner<'a> {
     }
 
     /// Agent `name` on dataset `d`: its row, and its trace lines and pictures when asked for.
-    fn run(&mut self, name: &str, d: &Dataset) -> anyhow::Result<EvalRow> {
+    fn run(&mut self, name: AgentName, d: &Dataset) -> anyhow::Result<EvalRow> {
         let (a, preset) = (self.a, self.preset);
         let tasks = d.framework_tasks(self.world)?;
         let record = a.trace.is_some() || a.render.is_some();
@@ -154,7 +155,7 @@ impl<'a> Runner<'a> {
         let (mut policy, exec): (Box<dyn IntentionPolicy>, &mut dyn ExecutionPolicy<World>) =
             match &mut self.exec {
                 Executor::Learned(exec) => {
-                    let psi = match (learned_decoding(name), self.learned) {
+                    let psi = match (name.decoding(), self.learned) {
                         (Some(decoding), Some(l)) => {
                             Box::new(l.policy(exec, decoding).context("ψθ was loaded with π̂")?)
                                 as Box<dyn IntentionPolicy>

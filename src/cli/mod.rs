@@ -15,7 +15,7 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
 use choices::{
-    AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
+    AgentArg, AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
 };
 
 use crate::config::Preset;
@@ -286,7 +286,7 @@ pub struct PlayArgs {
     /// The agent a person assists: learned_rl (the trained π̂ + ψθ, sampled), learned_rl_greedy
     /// or a rule-based agent of `hari eval`.
     #[arg(long, default_value = "learned_rl")]
-    pub agent: String,
+    pub agent: crate::agents::AgentName,
     /// Its execution policy: learned (the pre-trained π̂), oracle or noisy:p.
     #[arg(long, default_value = "learned")]
     pub exec: ExecChoice,
@@ -310,7 +310,7 @@ pub struct EvalArgs {
     /// learned_rl or learned_rl_greedy: the trained ψθ, sampled or greedy, trained first if
     /// needed) or `all` (the rule-based agents).
     #[arg(long, default_value = "all")]
-    pub agent: String,
+    pub agent: AgentArg,
     /// Execution policy: learned (π̂ pre-trained with DAgger for this preset; trained first if
     /// needed), oracle, or noisy:p (optimal move with probability p).
     #[arg(long, default_value = "learned")]

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use super::PlayArgs;
-use super::agents::{learned_decoding, load, make_agent, parse_exec};
+use super::agents::{load, make_agent, parse_exec};
 use crate::agents::learned::Decoding;
 use crate::config::Preset;
 use crate::experiment::Variant;
@@ -14,9 +14,9 @@ use crate::play::{MakeAgent, Play, PlaySetup, serve};
 
 pub fn play(a: PlayArgs) -> anyhow::Result<()> {
     let preset = Preset::load(&a.world.preset)?;
-    let decoding = learned_decoding(&a.agent);
+    let decoding = a.agent.decoding();
     if decoding.is_none() {
-        make_agent(&a.agent, &preset)?;
+        make_agent(a.agent, &preset)?;
     } else if !a.exec.is_learned() {
         anyhow::bail!(
             "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned",
@@ -59,7 +59,7 @@ pub fn play(a: PlayArgs) -> anyhow::Result<()> {
         assistant: HanAssistant::new(preset.l_max)?,
         seed: preset.seed,
         l_max: preset.l_max,
-        agent_name: a.agent.clone(),
+        agent_name: a.agent.to_string(),
         signature,
         log,
         trace,
@@ -85,13 +85,13 @@ fn agent_factory(
     decoding: Option<Decoding>,
     learned: Option<super::agents::Learned>,
 ) -> anyhow::Result<MakeAgent> {
-    let (name, rules, exec_choice) = (a.agent.clone(), preset.clone(), a.exec);
+    let (name, rules, exec_choice) = (a.agent, preset.clone(), a.exec);
     Ok(match learned {
         Some(l) => Box::new(move || {
             let exec = l.exec(&rules, false);
             let policy = match decoding.and_then(|d| l.policy(&exec, d)) {
                 Some(p) => Box::new(p) as Box<dyn crate::framework::IntentionPolicy>,
-                None => make_agent(&name, &rules)?,
+                None => make_agent(name, &rules)?,
             };
             Ok(AgentPair {
                 exec: Box::new(exec),
@@ -101,7 +101,7 @@ fn agent_factory(
         None => Box::new(move || {
             Ok(AgentPair {
                 exec: parse_exec(exec_choice)?,
-                policy: make_agent(&name, &rules)?,
+                policy: make_agent(name, &rules)?,
             })
         }),
     })

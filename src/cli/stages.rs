@@ -1,7 +1,9 @@
 //! `hari pretrain`, `hari train` and `hari experiment`: the training stages and the §6 runs.
 
 use super::choices::ExperimentName;
-use super::{ExperimentArgs, PretrainArgs, TrainArgs, agents, pipeline, side_by_side};
+use super::{ExperimentArgs, PretrainArgs, TrainArgs, pipeline, side_by_side};
+use crate::agents::AgentName;
+use crate::agents::learned::Decoding;
 use crate::config::Preset;
 use crate::eval::table;
 use crate::experiment::{Agent, Evaluator, Study, variant_name};
@@ -29,7 +31,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let mut ev = Evaluator::new(&p, &exec);
     let mut rows = Vec::new();
     for s in Split::VAL {
-        for (name, decoding) in agents::LEARNED {
+        for decoding in [Decoding::Sample, Decoding::Greedy] {
+            let name = AgentName::Learned(decoding).name();
             rows.push(ev.row(name, &v, s, Agent::Learned(&actor, decoding))?);
         }
     }

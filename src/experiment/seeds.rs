@@ -8,6 +8,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
+use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
 use crate::agents::rules::RandomBudgets;
 use crate::eval::{EvalRow, write_csv};
@@ -71,9 +72,9 @@ pub fn seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
         for s in Split::TEST {
             let name = |a: &str| format!("{a}@seed{seed}");
             let learned = Agent::Learned(&ours, Decoding::Sample);
-            rows.push(ev.row(&name("learned_rl"), &coop, s, learned)?);
+            rows.push(ev.row(&name(AgentName::LEARNED_RL.name()), &coop, s, learned)?);
             let random = Agent::Policy(Box::new(RandomBudgets::new(fit.budgets)?));
-            rows.push(ev.row(&name("random_matched"), &coop, s, random)?);
+            rows.push(ev.row(&name(AgentName::RandomMatched.name()), &coop, s, random)?);
             let u = Agent::Learned(&unco_actor, Decoding::Sample);
             rows.push(ev.row(&name("learned_rl_uncooperative"), &unco, s, u)?);
         }

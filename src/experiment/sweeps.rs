@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
 use crate::eval::{EvalRow, table, write_csv};
 use crate::han::tasks::Split;
@@ -110,7 +111,7 @@ fn stack_over_seeds(
             let actor = p.trained(exec, &v)?;
             for (k, s) in Split::VAL.into_iter().enumerate() {
                 let r = ev.row(
-                    "learned_rl",
+                    AgentName::LEARNED_RL.name(),
                     &v,
                     s,
                     Agent::Learned(&actor, Decoding::Sample),

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
+use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
 use crate::agents::rules::{RandomBudgets, RuleAgent, RuleKind};
 use crate::agents::uncertainty::ThresholdAgent;
@@ -84,7 +85,7 @@ fn validate(ev: &mut Evaluator, t: &Trained) -> anyhow::Result<Validation> {
     let mut results = Vec::new();
     for s in Split::VAL {
         let r = ev.run(&t.base, s, Agent::Learned(&t.ours, Decoding::Sample), true)?;
-        rows.push(EvalRow::from_results("learned_rl", s, &r));
+        rows.push(EvalRow::from_results(AgentName::LEARNED_RL.name(), s, &r));
         all.extend(r.iter().cloned());
         results.push((s, r));
     }
@@ -106,15 +107,14 @@ fn table1_rows(ev: &mut Evaluator, t: &Trained, val: &Validation) -> anyhow::Res
             rows.push(ev.row(kind.name(), base, s, agent)?);
         }
         let random = RandomBudgets::new(val.random.budgets)?;
-        rows.push(ev.row("random_matched", base, s, Agent::Policy(Box::new(random)))?);
+        let name = AgentName::RandomMatched.name();
+        rows.push(ev.row(name, base, s, Agent::Policy(Box::new(random)))?);
         for &(agent, _) in &val.thresholds {
             let name = ThresholdAgent::name(agent.signal, agent.request);
             rows.push(ev.row(&name, base, s, Agent::Policy(Box::new(agent)))?);
         }
-        for (name, decoding) in [
-            ("learned_rl", Decoding::Sample),
-            ("learned_rl_greedy", Decoding::Greedy),
-        ] {
+        for decoding in [Decoding::Sample, Decoding::Greedy] {
+            let name = AgentName::Learned(decoding).name();
             rows.push(ev.row(name, base, s, Agent::Learned(&t.ours, decoding))?);
         }
         let unco = Agent::Learned(&t.unco_actor, Decoding::Sample);

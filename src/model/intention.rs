@@ -20,6 +20,10 @@ use super::execution::NEG_LOGIT;
 
 use crate::framework::Intention;
 
+/// Entries of the optional stack context at the end of a feature row: |G_t| − 1, then a
+/// one-hot of the top goal's d^g kind (the request's sparse one, a dense one, a next action).
+pub const STACK_CONTEXT: usize = 4;
+
 /// Number of intentions (the framework's |Ā|; the model's columns follow [`Intention::index`]).
 pub const N_INTENTIONS: usize = Intention::COUNT;
 /// Column of Cur (ask for a description of the current state).
@@ -66,14 +70,7 @@ pub struct IntentionModelConfig {
 impl IntentionModelConfig {
     /// Width of [`IntentionInput::features`]: `belief_size + top_k + 2` (+ the stack context).
     pub fn feature_size(&self) -> usize {
-        self.belief_size
-            + self.top_k
-            + 2
-            + if self.stack_context {
-                crate::agents::learned::STACK_CONTEXT
-            } else {
-                0
-            }
+        self.belief_size + self.top_k + 2 + if self.stack_context { STACK_CONTEXT } else { 0 }
     }
 
     fn init_core(&self, device: &Device) -> IntentionCore {
