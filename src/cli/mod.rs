@@ -5,6 +5,7 @@ pub mod choices;
 mod eval;
 mod play;
 mod side_by_side;
+mod slurm;
 mod stages;
 pub mod trace;
 mod world;
@@ -15,7 +16,8 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
 use choices::{
-    AgentArg, AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View, WorldKind,
+    AgentArg, AssistantKind, Backend, Density, ExecChoice, ExperimentName, SplitChoice, View,
+    WorldKind,
 };
 
 use crate::config::Preset;
@@ -172,6 +174,11 @@ pub struct ExperimentArgs {
     /// Every stage's numbers are the same either way.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Write a Slurm job-array script to this file instead of running: π̂, then every ψθ stage as
+    /// one array task (the `hari train` a `--jobs` run starts), then the tables; `bash FILE`
+    /// submits it with sbatch.
+    #[arg(long)]
+    pub slurm: Option<PathBuf>,
 }
 
 fn pipeline(

@@ -140,7 +140,7 @@ fn this_program() -> anyhow::Result<std::path::PathBuf> {
 }
 
 /// `hari train` arguments that open the run directory this process would for `v`.
-fn child_args(
+pub(super) fn child_args(
     a: &ExperimentArgs,
     p: &Pipeline,
     v: &Variant,

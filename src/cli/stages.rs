@@ -79,6 +79,16 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         }
     }
     let p = pipeline(&a.world, &a.run, preset)?;
+    if let Some(file) = &a.slurm {
+        super::slurm::write_script(&a, &p, &studies, file)?;
+        println!(
+            "wrote {}: `bash {}` submits it (sbatch), `bash {} pretrain | task K | tables` runs a part here",
+            file.display(),
+            file.display(),
+            file.display()
+        );
+        return Ok(());
+    }
     let out = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
     if jobs > 1 && !p.reuse_only {
         side_by_side::train(&a, &p, &studies, jobs, (cores / jobs).max(1))?;
