@@ -118,11 +118,43 @@ fn is_token(s: &str) -> bool {
 
 /// Reads and parses one request's head, by `deadline`.
 pub fn read_head(stream: &mut TcpStream, deadline: Instant) -> Result<Head, Failure> {
+    let (buf, end, sep) = read_head_bytes(stream, deadline)?;
+    if end > HEAD_LIMIT {
+        return Err(refuse(
+            431,
+            format!("the request line and headers exceed {HEAD_LIMIT} bytes"),
+        ));
+    }
+    let rest = buf[end + sep..].to_vec();
+    let text = std::str::from_utf8(&buf[..end])
+        .map_err(|_| refuse(400, "the request line and headers are not UTF-8 text"))?;
+    // Blank lines before the request line are allowed (RFC 9112 2.2).
+    let mut lines = text
+        .split('\n')
+        .map(|l| l.strip_suffix('\r').unwrap_or(l))
+        .skip_while(|l| l.is_empty());
+    let (method, target) = request_line(lines.next().unwrap_or(""))?;
+    let headers = header_fields(lines)?;
+    Ok(Head {
+        method: method.to_string(),
+        target: target.to_string(),
+        headers,
+        rest,
+    })
+}
+
+/// Reads until the head's end (a blank line) by `deadline`: returns what was read, where the
+/// head ends and the length of the blank line's separator.
+fn read_head_bytes(
+    stream: &mut TcpStream,
+    deadline: Instant,
+) -> Result<(Vec<u8>, usize, usize), Failure> {
     let mut buf = Vec::with_capacity(4096);
     let mut chunk = [0u8; 4096];
-    let (end, sep) = loop {
+    loop {
         if let Some(found) = head_end(&buf) {
-            break found;
+            let (end, sep) = found;
+            return Ok((buf, end, sep));
         }
         if buf.len() > HEAD_LIMIT {
             return Err(refuse(
@@ -139,22 +171,11 @@ pub fn read_head(stream: &mut TcpStream, deadline: Instant) -> Result<Head, Fail
             });
         }
         buf.extend_from_slice(&chunk[..n]);
-    };
-    if end > HEAD_LIMIT {
-        return Err(refuse(
-            431,
-            format!("the request line and headers exceed {HEAD_LIMIT} bytes"),
-        ));
     }
-    let rest = buf[end + sep..].to_vec();
-    let text = std::str::from_utf8(&buf[..end])
-        .map_err(|_| refuse(400, "the request line and headers are not UTF-8 text"))?;
-    // Blank lines before the request line are allowed (RFC 9112 2.2).
-    let mut lines = text
-        .split('\n')
-        .map(|l| l.strip_suffix('\r').unwrap_or(l))
-        .skip_while(|l| l.is_empty());
-    let line = lines.next().unwrap_or("");
+}
+
+/// The request line's method and target (`METHOD /path HTTP/1.1`).
+fn request_line(line: &str) -> Result<(&str, &str), Failure> {
     let parts: Vec<&str> = line.split(' ').collect();
     let [method, target, version] = parts[..] else {
         return Err(refuse(
@@ -175,6 +196,13 @@ pub fn read_head(stream: &mut TcpStream, deadline: Instant) -> Result<Head, Fail
         // (400, not 505: no request is answered with a server error)
         return Err(refuse(400, "only HTTP/1.0 and HTTP/1.1 are spoken here"));
     }
+    Ok((method, target))
+}
+
+/// The header fields (`Name: value` lines), at most [`HEADER_COUNT_LIMIT`] of them.
+fn header_fields<'a>(
+    lines: impl Iterator<Item = &'a str>,
+) -> Result<Vec<(String, String)>, Failure> {
     let mut headers = Vec::new();
     for l in lines {
         if l.starts_with([' ', '\t']) {
@@ -195,12 +223,7 @@ pub fn read_head(stream: &mut TcpStream, deadline: Instant) -> Result<Head, Fail
         }
         headers.push((name.to_string(), value.to_string()));
     }
-    Ok(Head {
-        method: method.to_string(),
-        target: target.to_string(),
-        headers,
-        rest,
-    })
+    Ok(headers)
 }
 
 /// The connection's bytes after the head: first those read with it, then the socket's, each
@@ -337,42 +360,10 @@ pub fn read_body(
     head: &Head,
     deadline: Instant,
 ) -> Result<Vec<u8>, Failure> {
-    let encodings: Vec<&str> = head.all("Transfer-Encoding").collect();
-    let lengths: Vec<&str> = head.all("Content-Length").collect();
-    let chunked = match (&encodings[..], &lengths[..]) {
-        ([], _) => false,
-        ([te], []) if te.eq_ignore_ascii_case("chunked") => true,
-        ([_], []) => {
-            return Err(refuse(
-                400,
-                "the only Transfer-Encoding accepted is chunked",
-            ));
-        }
-        _ => {
-            return Err(refuse(
-                400,
-                "one Transfer-Encoding (chunked) or one Content-Length, not both",
-            ));
-        }
-    };
-    let length = if chunked {
-        None
-    } else {
-        match &lengths[..] {
-            [] => return Ok(Vec::new()),
-            [l, rest @ ..] if rest.iter().all(|r| r == l) => {
-                if l.is_empty() || !l.bytes().all(|b| b.is_ascii_digit()) {
-                    return Err(refuse(400, format!("malformed Content-Length {l:?}")));
-                }
-                // Too many digits to parse is too large too.
-                let length = l.parse::<u64>().unwrap_or(u64::MAX);
-                if length > BODY_LIMIT as u64 {
-                    return Err(too_large());
-                }
-                Some(length)
-            }
-            _ => return Err(refuse(400, "conflicting Content-Length headers")),
-        }
+    let length = match framing(head)? {
+        Framing::Empty => return Ok(Vec::new()),
+        Framing::Length(n) => Some(n),
+        Framing::Chunked => None,
     };
     let expects_continue = head
         .get("Expect")
@@ -391,29 +382,7 @@ pub fn read_body(
         failure: None,
     };
     let mut body = Vec::new();
-    let result = match length {
-        Some(n) => (&mut source)
-            .take(n)
-            .read_to_end(&mut body)
-            .and_then(|got| {
-                if got as u64 == n {
-                    Ok(())
-                } else {
-                    Err(ErrorKind::UnexpectedEof.into())
-                }
-            }),
-        None => {
-            let mut decoded = Chunked {
-                inner: std::io::BufReader::with_capacity(8192, &mut source),
-                left: 0,
-                done: false,
-            };
-            (&mut decoded)
-                .take(BODY_LIMIT as u64 + 1)
-                .read_to_end(&mut body)
-                .map(|_| ())
-        }
-    };
+    let result = read_framed(&mut source, length, &mut body);
     match result {
         Ok(()) if body.len() > BODY_LIMIT => Err(too_large()),
         Ok(()) => Ok(body),
@@ -429,6 +398,85 @@ pub fn read_body(
             ),
             None => refuse(400, format!("malformed chunked body: {e}")),
         }),
+    }
+}
+
+/// How a request's body is framed.
+enum Framing {
+    /// No body (neither `Transfer-Encoding` nor `Content-Length`).
+    Empty,
+    /// `Content-Length` bytes, at most [`BODY_LIMIT`].
+    Length(u64),
+    Chunked,
+}
+
+/// The framing `head` announces: one `Transfer-Encoding: chunked` or one `Content-Length`
+/// (repeated alike at most), never both.
+fn framing(head: &Head) -> Result<Framing, Failure> {
+    let encodings: Vec<&str> = head.all("Transfer-Encoding").collect();
+    let lengths: Vec<&str> = head.all("Content-Length").collect();
+    let chunked = match (&encodings[..], &lengths[..]) {
+        ([], _) => false,
+        ([te], []) if te.eq_ignore_ascii_case("chunked") => true,
+        ([_], []) => {
+            return Err(refuse(
+                400,
+                "the only Transfer-Encoding accepted is chunked",
+            ));
+        }
+        _ => {
+            return Err(refuse(
+                400,
+                "one Transfer-Encoding (chunked) or one Content-Length, not both",
+            ));
+        }
+    };
+    if chunked {
+        return Ok(Framing::Chunked);
+    }
+    match &lengths[..] {
+        [] => Ok(Framing::Empty),
+        [l, rest @ ..] if rest.iter().all(|r| r == l) => {
+            if l.is_empty() || !l.bytes().all(|b| b.is_ascii_digit()) {
+                return Err(refuse(400, format!("malformed Content-Length {l:?}")));
+            }
+            // Too many digits to parse is too large too.
+            let length = l.parse::<u64>().unwrap_or(u64::MAX);
+            if length > BODY_LIMIT as u64 {
+                return Err(too_large());
+            }
+            Ok(Framing::Length(length))
+        }
+        _ => Err(refuse(400, "conflicting Content-Length headers")),
+    }
+}
+
+/// Reads `length` bytes of `source` into `body`, or (`None`) its chunked body, at most
+/// [`BODY_LIMIT`] + 1 bytes decoded.
+fn read_framed(
+    source: &mut Source<'_>,
+    length: Option<u64>,
+    body: &mut Vec<u8>,
+) -> std::io::Result<()> {
+    match length {
+        Some(n) => source.take(n).read_to_end(body).and_then(|got| {
+            if got as u64 == n {
+                Ok(())
+            } else {
+                Err(ErrorKind::UnexpectedEof.into())
+            }
+        }),
+        None => {
+            let mut decoded = Chunked {
+                inner: std::io::BufReader::with_capacity(8192, source),
+                left: 0,
+                done: false,
+            };
+            (&mut decoded)
+                .take(BODY_LIMIT as u64 + 1)
+                .read_to_end(body)
+                .map(|_| ())
+        }
     }
 }
 
