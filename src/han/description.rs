@@ -195,7 +195,7 @@ pub enum DescKind {
     GoalDense,
     /// Sparse d^g of a task request (object index of the target in `extra`, `u32::MAX` for
     /// none): by default the appendix's room name + target object; with
-    /// [`crate::han::tasks::SparseGoal::FrequentObjects`] also the frequent objects of the
+    /// [`SparseGoal::FrequentObjects`] also the frequent objects of the
     /// dense d^g.
     GoalSparse,
     /// The Action feature set of the move from `node` to the neighbour `extra` (the assistant's
@@ -317,4 +317,17 @@ impl HouseDescriptions {
         }
         d
     }
+}
+
+/// The sparse goal description d^g₁ the agent reads from a task request.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SparseGoal {
+    /// The appendix's sparse d^g: the target object's feature set and the goal room's name (the
+    /// variant π̂ is pre-trained on). The default: it reproduces Table 1's dense-goal gain.
+    TargetAndRoom,
+    /// §5 read literally: the dense d^g (room + objects within 3 m) less the objects outside the
+    /// 100 most frequent categories, plus the target. It keeps most of the dense d^g (9.2 of its
+    /// 11.4 feature sets on average in `small`), so Goal adds little.
+    FrequentObjects,
 }

@@ -16,6 +16,7 @@ use rand::Rng as _;
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 
+pub use super::description::SparseGoal;
 use super::description::{DescKind, GOAL_RADIUS, HanDesc};
 use super::house::UNREACHABLE;
 use super::world::{HanState, World};
@@ -224,19 +225,6 @@ impl DatasetConfig {
     pub fn houses(&self) -> usize {
         self.houses_pretrain + self.houses_train_only + self.houses_val_env + self.houses_test_env
     }
-}
-
-/// The sparse goal description d^g₁ the agent reads from a task request.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SparseGoal {
-    /// The appendix's sparse d^g: the target object's feature set and the goal room's name (the
-    /// variant π̂ is pre-trained on). The default: it reproduces Table 1's dense-goal gain.
-    TargetAndRoom,
-    /// §5 read literally: the dense d^g (room + objects within 3 m) less the objects outside the
-    /// 100 most frequent categories, plus the target. It keeps most of the dense d^g (9.2 of its
-    /// 11.4 feature sets on average in `small`), so Goal adds little.
-    FrequentObjects,
 }
 
 /// The role of each house in the partition.

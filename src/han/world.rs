@@ -7,10 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use super::description::{
     DescKind, DescTokens, EDIT_OBJECTS, FeatureSet, FeatureType, GOAL_RADIUS, HanDesc,
-    HouseDescriptions, MAX_OBJECTS, STATE_RADIUS, SparseState, relative, room_feature,
+    HouseDescriptions, MAX_OBJECTS, STATE_RADIUS, SparseGoal, SparseState, relative, room_feature,
 };
 use super::house::{House, HouseSpec, UNREACHABLE};
-use super::tasks::SparseGoal;
 use crate::framework::{ExecutionEnv, Rng};
 
 /// Number of object categories that survive in sparse descriptions (§5).
