@@ -8,7 +8,7 @@
 //! and PyTorch's, default 0 = one per core).
 //!
 //! The PyTorch reference: the timed DAgger iterations are recorded
-//! ([`hari::train::replay::DaggerTrace`]), replayed by burn without the rollout, and written as
+//! ([`hari::train::dagger::trace::DaggerTrace`]), replayed by burn without the rollout, and written as
 //! JSON for `benches/torch_dagger.py`, which runs the same π̂ on the same shapes in PyTorch
 //! (`python3` with `torch`; skipped with a note when it is missing).
 
@@ -28,8 +28,8 @@ use hari::han::tasks::Split;
 use hari::model::features::EXTRA_ROWS;
 use hari::model::{BackendKind, ExecutionModel};
 use hari::train::a2c::{A2c, ActorCritic, TrainSpec};
+use hari::train::dagger::trace::{DaggerTrace, TraceFile, trace_loss};
 use hari::train::dagger::{dagger_grads, dagger_loss};
-use hari::train::replay::{DaggerTrace, ReplayFile, replay_loss};
 use hari::train::stage::Trainer as _;
 use rand::{Rng as _, SeedableRng};
 
@@ -131,7 +131,7 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         per_update / sharded
     );
     let (model, burn_replay) = replay_in_burn(model, &traces, dcfg.learning_rate, &ad);
-    let file = ReplayFile {
+    let file = TraceFile {
         model: &cfg,
         embedding_rows: cfg.vocab_size + EXTRA_ROWS,
         learning_rate: dcfg.learning_rate,
@@ -255,7 +255,7 @@ fn replay_in_burn(
     for pass in 0..4 {
         for trace in traces {
             let t = Instant::now();
-            let loss = replay_loss(&model, trace, ad);
+            let loss = trace_loss(&model, trace, ad);
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             model = optim.step(lr, model, grads);
             if pass > 0 {
@@ -268,7 +268,7 @@ fn replay_in_burn(
 }
 
 /// Runs `benches/torch_dagger.py` on the recorded iterations; its line and median s/update.
-fn torch_reference(file: &ReplayFile, threads: usize) -> Result<(String, f64), String> {
+fn torch_reference(file: &TraceFile, threads: usize) -> Result<(String, f64), String> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/torch_dagger.py");
     let json = std::env::temp_dir().join("hari-bench-dagger-trace.json");
     std::fs::write(&json, serde_json::to_vec(file).map_err(|e| e.to_string())?)

@@ -16,11 +16,11 @@ use hari::han::source::WorldSource;
 use hari::han::tasks::{HanTask, Split};
 use hari::model::{BackendKind, ExecutionModel, ExecutionModelConfig};
 use hari::train::a2c::{TrainSpec, cost_to_go, train};
+use hari::train::dagger::trace::{DaggerTrace, trace_loss};
 use hari::train::dagger::{
     DaggerConfig, GoalVariant, PretrainSpec, dagger_grads, dagger_loss, drop_features,
     goal_features, goal_variant, oracle_index, pretrain,
 };
-use hari::train::replay::{DaggerTrace, replay_loss};
 use hari::train::run::RunDir;
 use rand::SeedableRng;
 
@@ -303,7 +303,7 @@ fn a_recorded_dagger_iteration_replays_to_the_same_loss() {
     let back: DaggerTrace = serde_json::from_str(&json).unwrap();
     assert_eq!(back, trace);
     let value = |t: burn::tensor::Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap()[0];
-    let (a, b) = (value(loss), value(replay_loss(&model, &back, &ad)));
+    let (a, b) = (value(loss), value(trace_loss(&model, &back, &ad)));
     assert_eq!(a, b, "rollout loss {a} against replayed {b}");
 }
 

@@ -27,7 +27,7 @@ pub const EXTRA_ROWS: usize = HORZ_BINS + VERT_BINS + DIST_BINS + TYPE_BINS;
 /// hold the row indices of an all-zero feature set (name 0 = padding token) and are flagged in
 /// `pad`. Building is one pass that fills two `Vec`s; [`DescBatch::to_tensors`] makes exactly two
 /// tensors from them. Serialisable so that a DAgger iteration can be recorded and replayed
-/// ([`crate::train::replay`]).
+/// ([`crate::train::dagger::trace`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DescBatch {
     /// Number of items.

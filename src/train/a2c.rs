@@ -2,8 +2,8 @@
 //! Algorithms"), with the critic pre-trained alone first.
 //!
 //! An iteration samples a batch of training tasks, rolls them out in the intention environment
-//! with the frozen π̂ ([`Exec`]) and ψθ sampling its intentions, then replays the recorded
-//! inputs through ψθ and V_φ with autodiff and takes one Adam step on
+//! with the frozen π̂ ([`Exec`]) and ψθ sampling its intentions, then runs the recorded
+//! inputs again through ψθ and V_φ with autodiff and takes one Adam step on
 //!
 //! * critic: ½ Σ_t (V_φ(b̄_t) − C_t)², whose gradient is the appendix's (V_φ − C_t) ∇V_φ;
 //! * actor:  Σ_t (C_t − V_φ(b̄_t)) log ψθ(ā_t | b̄_t) − λ_H H(ψθ(· | b̄_t)). The appendix writes the
@@ -97,7 +97,7 @@ pub struct ActorCritic {
 }
 
 /// Per-step arrays of a rollout, padded to the batch: what the A2C losses need.
-pub struct Replay {
+pub struct RolloutBuffer {
     pub steps: Vec<StepInputs>,
     /// `[t][i]` shaped cost summed from t to the end, or over n steps with bootstrapping
     /// (0 where the episode has ended).
@@ -131,14 +131,14 @@ pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize, n: usize) -> (Vec<Vec<f32>>
     (sums, boot)
 }
 
-/// The A2C losses over a replay: (actor loss, critic loss, mean entropy), each `[1]`.
+/// The A2C losses over a buffer: (actor loss, critic loss, mean entropy), each `[1]`.
 ///
 /// With `with_actor = false` (critic pre-training) ψθ is not run at all: an autodiff graph that
 /// is built but never back-propagated stays registered in burn-autodiff and makes every later
 /// `backward` slower (measured: 95 % of an iteration in its graph cleaner after 100 iterations).
 pub fn losses(
     ac: &ActorCritic,
-    replay: &Replay,
+    buffer: &RolloutBuffer,
     width: usize,
     entropy_weight: f64,
     with_actor: bool,
@@ -146,7 +146,7 @@ pub fn losses(
 ) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
     let mut actor_state = None;
     let mut critic_state = None;
-    let alive_total: usize = replay
+    let alive_total: usize = buffer
         .steps
         .iter()
         .map(|s| s.alive.iter().filter(|&&a| a).count())
@@ -154,9 +154,9 @@ pub fn losses(
     let norm = 1.0 / alive_total.max(1) as f32;
     let row = |v: &[f32]| Tensor::<1>::from_data(TensorData::new(v.to_vec(), [v.len()]), device);
     // Forward through every step first: an n-step target needs V_φ of a later step.
-    let mut values: Vec<Tensor<1>> = Vec::with_capacity(replay.steps.len());
+    let mut values: Vec<Tensor<1>> = Vec::with_capacity(buffer.steps.len());
     let mut actor_out: Vec<(Tensor<1>, Tensor<1>)> = Vec::new();
-    for step in &replay.steps {
+    for step in &buffer.steps {
         let n = step.alive.len();
         let input = batch_input(step, width, device);
         let (value, st) = ac.critic.step(input.clone(), critic_state.take());
@@ -175,16 +175,16 @@ pub fn losses(
     let mut actor_terms: Vec<Tensor<1>> = Vec::new();
     let mut critic_terms: Vec<Tensor<1>> = Vec::new();
     let mut entropy_terms: Vec<Tensor<1>> = Vec::new();
-    for (t, step) in replay.steps.iter().enumerate() {
+    for (t, step) in buffer.steps.iter().enumerate() {
         let weights: Vec<f32> = step
             .alive
             .iter()
             .map(|&a| if a { norm } else { 0.0 })
             .collect();
         let alive = row(&weights);
-        let mut target = row(&replay.cost_to_go[t]);
-        if replay.n > 0 && t + replay.n < values.len() {
-            target = target + values[t + replay.n].clone().detach() * row(&replay.bootstrap[t]);
+        let mut target = row(&buffer.cost_to_go[t]);
+        if buffer.n > 0 && t + buffer.n < values.len() {
+            target = target + values[t + buffer.n].clone().detach() * row(&buffer.bootstrap[t]);
         }
         let value = values[t].clone();
         if let Some((logp, ent)) = actor_out.get(t) {
@@ -254,7 +254,7 @@ impl<'a> Problem<'a> {
 }
 
 /// The rollout of one iteration: `tasks` in the intention environment with the frozen π̂ and ψθ
-/// sampling its intentions; returns the replay the losses need and the rollout's statistics.
+/// sampling its intentions; returns the buffer the losses need and the rollout's statistics.
 pub fn rollout(
     problem: Problem,
     actor: &IntentionActor,
@@ -262,7 +262,7 @@ pub fn rollout(
     tasks: &[Task<World>],
     bootstrap_steps: usize,
     rng: &mut Rng,
-) -> (Replay, A2cStats) {
+) -> (RolloutBuffer, A2cStats) {
     let mut psi = LearnedIntention::new(
         actor.valid(),
         problem.device.clone(),
@@ -287,7 +287,7 @@ pub fn rollout(
     let steps = std::mem::take(&mut psi.recorded);
     let n = bootstrap_steps;
     let (sums, bootstrap) = cost_to_go(&shaped, steps.len(), n);
-    let replay = Replay {
+    let buffer = RolloutBuffer {
         cost_to_go: sums,
         bootstrap,
         n,
@@ -307,12 +307,12 @@ pub fn rollout(
         counts,
         ..A2cStats::default()
     };
-    (replay, stats)
+    (buffer, stats)
 }
 
-/// One iteration's input to the update: the replay of its rollout and how to weigh it.
+/// One iteration's input to the update: the buffer of its rollout and how to weigh it.
 pub struct A2cBatch {
-    pub replay: Replay,
+    pub buffer: RolloutBuffer,
     /// π̂'s feature row width.
     pub width: usize,
     pub entropy_weight: f64,
@@ -412,7 +412,7 @@ pub fn update_loss(ac: &ActorCritic, b: &A2cBatch) -> (Tensor<1>, A2cStats) {
     let with_actor = !b.critic_only;
     let (actor_loss, critic_loss, entropy) = losses(
         ac,
-        &b.replay,
+        &b.buffer,
         b.width,
         b.entropy_weight,
         with_actor,
@@ -538,9 +538,9 @@ impl A2c {
             .collect();
         let exec = &mut *self.exec.borrow_mut();
         let n = self.cfg.bootstrap_steps;
-        let (replay, stats) = rollout(self.problem(), actor, exec, &tasks, n, &mut rng);
+        let (buffer, stats) = rollout(self.problem(), actor, exec, &tasks, n, &mut rng);
         A2cBatch {
-            replay,
+            buffer,
             width: exec.features().borrow().width,
             entropy_weight: self.cfg.entropy_weight,
             critic_only: it < self.cfg.critic_pretrain_iterations,

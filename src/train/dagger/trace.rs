@@ -1,8 +1,8 @@
-//! A recorded DAgger iteration, replayed: the same tensor computation without the rollout.
+//! A recorded DAgger iteration (a trace), re-run: the same tensor computation without the rollout.
 //!
-//! [`super::dagger::dagger_loss`] can record, for every step of its rollout, what it fed π̂:
+//! [`super::dagger_loss`] can record, for every step of its rollout, what it fed π̂:
 //! the padded state descriptions, the goal descriptions when they were encoded anew, the action
-//! candidates, π*'s labels and the episodes that went on. [`replay_loss`] runs exactly those
+//! candidates, π*'s labels and the episodes that went on. [`trace_loss`] runs exactly those
 //! encoder and decoder calls again and returns the same loss, so that the tensor work of one
 //! DAgger update can be timed on its own and, from the JSON of [`DaggerTrace`], beside the
 //! equivalent PyTorch step (`benches/torch_dagger.py`, run by `cargo bench --bench training`)
@@ -11,12 +11,12 @@
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::dagger::{carry_over, pi_hat_step, weighted_mean};
+use super::step::{carry_over, pi_hat_step, weighted_mean};
 use crate::model::{DescBatch, Encoded, ExecutionModel, ExecutionModelConfig};
 
 /// One step of a recorded rollout.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TraceStep {
+pub struct DaggerTraceStep {
     /// d^s of every live episode.
     pub state: DescBatch,
     /// d^g of every live episode when encoded anew at this step; `None` reuses the previous
@@ -34,7 +34,7 @@ pub struct TraceStep {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DaggerTrace {
     /// Steps in order.
-    pub steps: Vec<TraceStep>,
+    pub steps: Vec<DaggerTraceStep>,
 }
 
 impl DaggerTrace {
@@ -46,7 +46,7 @@ impl DaggerTrace {
 
 /// What `benches/torch_dagger.py` needs to build the same π̂ and run the same steps.
 #[derive(Clone, Debug, Serialize)]
-pub struct ReplayFile<'a> {
+pub struct TraceFile<'a> {
     /// π̂'s configuration (sizes, dropouts, LayerNorm epsilon).
     pub model: &'a ExecutionModelConfig,
     /// Rows of the fused feature-embedding table (vocabulary + bins).
@@ -58,8 +58,8 @@ pub struct ReplayFile<'a> {
 }
 
 /// The loss of the recorded iteration under `model`: the rollout's own step
-/// ([`pi_hat_step`], [`carry_over`]) on the recorded inputs, weighted as the rollout weights it.
-pub fn replay_loss(model: &ExecutionModel, trace: &DaggerTrace, device: &Device) -> Tensor<1> {
+/// (`pi_hat_step`, `carry_over`) on the recorded inputs, weighted as the rollout weights it.
+pub fn trace_loss(model: &ExecutionModel, trace: &DaggerTrace, device: &Device) -> Tensor<1> {
     let first = trace.steps.first().expect("a trace has at least one step");
     let mut belief = model.initial_belief(first.state.batch);
     let mut enc_goal: Option<Encoded> = None;
