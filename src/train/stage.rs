@@ -3,7 +3,7 @@
 //! interrupter. A trainer ([`Trainer`]) supplies only its iteration and its validation.
 //!
 //! burn-train writes metrics and checkpoints on threads of its own. A checkpoint is complete
-//! only once they are on disk, so [`Checkpointing::save`] waits for both before it writes
+//! only once they are on disk, so `Checkpointing::save` waits for both before it writes
 //! `progress.json`: kill -9 at any point leaves either the previous checkpoint or this one.
 
 use std::path::{Path, PathBuf};
