@@ -146,18 +146,9 @@ pub(super) fn child_args(
     v: &Variant,
     threads: usize,
 ) -> anyhow::Result<Vec<OsString>> {
-    let mut args: Vec<OsString> = vec![
-        "train".into(),
-        "--no-table".into(),
-        "--quiet".into(),
-        "--preset".into(),
-        a.world.preset.clone().into(),
-        "--world".into(),
-        choices::name(&a.world.world).into(),
-        "--backend".into(),
-        choices::name(&a.run.backend).into(),
-        "--runs".into(),
-        a.run.runs.clone().into(),
+    let mut args: Vec<OsString> = vec!["train".into(), "--no-table".into(), "--quiet".into()];
+    args.extend(world_run_args(a));
+    args.extend([
         "--threads".into(),
         threads.to_string().into(),
         "--stack-size".into(),
@@ -171,14 +162,8 @@ pub(super) fn child_args(
             &AssistantKind::Cooperative
         })
         .into(),
-    ];
-    if let Some(d) = &a.world.mp3d_dir {
-        args.extend(["--mp3d-dir".into(), d.clone().into()]);
-    }
-    match &p.stages {
-        Some(d) => args.extend(["--stages".into(), d.clone().into()]),
-        None => args.push("--retrain".into()),
-    }
+    ]);
+    args.extend(stages_args(p));
     if v.skyline {
         args.push("--skyline".into());
     }
@@ -195,4 +180,30 @@ pub(super) fn child_args(
         args.extend(["--cost".into(), c.to_string().into()]);
     }
     Ok(args)
+}
+
+/// The preset, world, backend and runs folder of `a`, as command-line arguments.
+pub(super) fn world_run_args(a: &ExperimentArgs) -> Vec<OsString> {
+    let mut args: Vec<OsString> = vec![
+        "--preset".into(),
+        a.world.preset.clone().into(),
+        "--world".into(),
+        choices::name(&a.world.world).into(),
+        "--backend".into(),
+        choices::name(&a.run.backend).into(),
+        "--runs".into(),
+        a.run.runs.clone().into(),
+    ];
+    if let Some(d) = &a.world.mp3d_dir {
+        args.extend(["--mp3d-dir".into(), d.clone().into()]);
+    }
+    args
+}
+
+/// Where a child finds finished stages: the pipeline's stages folder, or none (`--retrain`).
+pub(super) fn stages_args(p: &Pipeline) -> Vec<OsString> {
+    match &p.stages {
+        Some(d) => vec!["--stages".into(), d.clone().into()],
+        None => vec!["--retrain".into()],
+    }
 }

@@ -103,12 +103,9 @@ pub fn write_script(
 /// `hari pretrain` for the π̂ this experiment opens.
 fn pretrain_args(a: &ExperimentArgs, p: &Pipeline) -> Vec<OsString> {
     let mut args: Vec<OsString> = vec!["pretrain".into(), "--quiet".into()];
-    args.extend(common_args(a));
+    args.extend(super::side_by_side::world_run_args(a));
     args.extend(["--threads".into(), "1".into()]);
-    match &p.stages {
-        Some(d) => args.extend(["--stages".into(), d.clone().into()]),
-        None => args.push("--retrain".into()),
-    }
+    args.extend(super::side_by_side::stages_args(p));
     args
 }
 
@@ -116,7 +113,7 @@ fn pretrain_args(a: &ExperimentArgs, p: &Pipeline) -> Vec<OsString> {
 fn tables_args(a: &ExperimentArgs) -> Vec<OsString> {
     let mut args: Vec<OsString> = vec!["experiment".into()];
     args.extend(a.names.iter().map(|n| choices::name(n).into()));
-    args.extend(common_args(a));
+    args.extend(super::side_by_side::world_run_args(a));
     args.extend([
         "--out".into(),
         a.out.clone().into(),
@@ -132,23 +129,6 @@ fn tables_args(a: &ExperimentArgs) -> Vec<OsString> {
     }
     if a.run.quiet {
         args.push("--quiet".into());
-    }
-    args
-}
-
-fn common_args(a: &ExperimentArgs) -> Vec<OsString> {
-    let mut args: Vec<OsString> = vec![
-        "--preset".into(),
-        a.world.preset.clone().into(),
-        "--world".into(),
-        choices::name(&a.world.world).into(),
-        "--backend".into(),
-        choices::name(&a.run.backend).into(),
-        "--runs".into(),
-        a.run.runs.clone().into(),
-    ];
-    if let Some(d) = &a.world.mp3d_dir {
-        args.extend(["--mp3d-dir".into(), d.clone().into()]);
     }
     args
 }
