@@ -1,4 +1,4 @@
-//! Tasks "find <object> in <room>" and the data splits of §5 and the appendix (Tables 3–4).
+//! Tasks "find ⟨object⟩ in ⟨room⟩" and the data splits of §5 and the appendix (Tables 3–4).
 //!
 //! A task's goal is one viewpoint near an instance of the target object, in the instance's room
 //! (the human's imagined location: success means ending exactly there). Houses are partitioned
