@@ -5,8 +5,8 @@ use anyhow::Context;
 
 use super::agents::{Learned, Loaded, load, make_agent, privileged_exec};
 use super::choices::AgentArg;
-use crate::agents::AgentName;
 use super::{EvalArgs, trace};
+use crate::agents::AgentName;
 use crate::agents::FirstIntention;
 use crate::agents::exec::Exec;
 use crate::atomic::write_atomic;
