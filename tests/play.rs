@@ -272,7 +272,7 @@ fn the_api_refuses_bad_input_with_clear_messages() {
     let (st, v) = act(r#"{"intention": "fly"}"#, &tab);
     assert_eq!(st, 400);
     assert!(
-        error_of(&v).contains("expected cur, goal, sub, do or done"),
+        error_of(&v).contains("intention 'fly': expected one of cur, goal, sub, do, done"),
         "{v}"
     );
     let (st, v) = act(r#"{"intention": "do"}"#, &tab);
@@ -368,6 +368,96 @@ fn the_api_refuses_bad_input_with_clear_messages() {
         Some(r#"{"intention": "do", "move": 0}"#),
     );
     assert_eq!(st, 409, "{e}");
+}
+
+fn code_of(v: &Value) -> &str {
+    v["code"].as_str().unwrap_or("")
+}
+
+#[test]
+fn error_replies_carry_a_code_and_bad_bodies_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = spawn(&dir.path().join("ex.jsonl"));
+    let post = |body: &str| call(&s, "POST", "/api/episodes", None, Some(body));
+    // Bodies that do not fit the request: 400, bad_request, the field and the form named.
+    for (body, says) in [
+        ("{not json", "not valid JSON"),
+        ("[1]", "expected a JSON object"),
+        (r#"{"split": "val_unseen_str"}"#, "missing field `mode`"),
+        (
+            r#"{"mode": "agent", "split": "val_unseen_str", "seed": 1}"#,
+            "unknown field `seed`",
+        ),
+        (
+            r#"{"mode": 1, "split": "val_unseen_str"}"#,
+            "expected assist or agent",
+        ),
+        (r#"{"mode": "agent", "split": 7}"#, "split: unknown split"),
+    ] {
+        let (st, v) = post(body);
+        assert_eq!((st, code_of(&v)), (400, "bad_request"), "{body}: {v}");
+        assert!(error_of(&v).contains(says), "{body}: {v}");
+        assert!(
+            error_of(&v).contains(r#"{"mode": "assist" | "agent""#),
+            "{body}: names the form: {v}"
+        );
+    }
+    let (st, v) = call(&s, "GET", "/api/episodes/99", None, None);
+    assert_eq!((st, code_of(&v)), (404, "not_found"), "{v}");
+
+    let (id, tab, _) = start(&s, "agent", 0);
+    let ep = format!("/api/episodes/{id}");
+    let act = |body: &str, tab: &str| call(&s, "POST", &format!("{ep}/act"), Some(tab), Some(body));
+    for (body, says) in [
+        (
+            r#"{"intention": "do", "move": -1}"#,
+            "move -1: expected a move index",
+        ),
+        (r#"{"intention": "do", "step": 0}"#, "unknown field `step`"),
+        (r#"{"move": 0}"#, "missing field `intention`"),
+        (r#"{"intention": "fly"}"#, "intention 'fly'"),
+    ] {
+        let (st, v) = act(body, &tab);
+        assert_eq!((st, code_of(&v)), (400, "bad_request"), "{body}: {v}");
+        assert!(error_of(&v).contains(says), "{body}: {v}");
+        assert!(
+            error_of(&v).contains(r#"{"intention": "cur""#),
+            "{body}: names the form: {v}"
+        );
+    }
+    let (st, v) = call(&s, "GET", &format!("{ep}/map"), Some(&tab), None);
+    assert_eq!((st, code_of(&v)), (403, "forbidden"), "{v}");
+    let (st, v) = call(
+        &s,
+        "POST",
+        &format!("{ep}/answer"),
+        Some(&tab),
+        Some(r#"{"node": 1}"#),
+    );
+    assert_eq!((st, code_of(&v)), (409, "not_now"), "{v}");
+
+    // Another tab takes the episode over: this one is told so by its code (what the page reads),
+    // the message unchanged.
+    let (st, v) = call(&s, "POST", &format!("{ep}/takeover"), None, None);
+    assert_eq!(st, 200, "{v}");
+    let tab2 = v["tab"].as_str().unwrap().to_string();
+    let (st, v) = act(r#"{"intention": "cur"}"#, &tab);
+    assert_eq!((st, code_of(&v)), (409, "taken_over"), "{v}");
+    assert!(error_of(&v).contains("another browser tab"), "{v}");
+    let (st, v) = act(r#"{"intention": "done"}"#, &tab2);
+    assert_eq!(st, 200, "{v}");
+    assert!(v.get("code").is_none() && v.get("error").is_none(), "{v}");
+    assert!(v["over"].as_bool().unwrap(), "{v}");
+    let (st, v) = act(r#"{"intention": "cur"}"#, &tab2);
+    assert_eq!((st, code_of(&v)), (409, "ended"), "{v}");
+
+    // Refusals before the API: the gate and the HTTP layer.
+    let (st, v) = request(&s, "GET", "/api/info", &[], None);
+    assert_eq!((st, code_of(&v)), (403, "forbidden"), "{v}");
+    let big = vec![b' '; 65 * 1024];
+    let (st, body) = raw(&s, &req(&s, "POST", "/api/episodes", &[], &big)).unwrap();
+    let v: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!((st, code_of(&v)), (413, "too_large"), "{v}");
 }
 
 #[test]

@@ -1,19 +1,116 @@
 //! The HTTP API: routing, the episode requests and their replies.
 
-use serde_json::{Value, json};
+use std::path::Path;
 
-use super::episode::{self, Act, Answer, Mode, PlayEpisode, PlayError};
+use serde::de::{DeserializeOwned, Error as _};
+use serde::{Deserialize, Deserializer, Serialize};
+use serde_json::Value;
+
+use super::episode::{Act, Answer, Mode, PlayEpisode, PlayError};
 use super::log::{Record, now};
-use super::{PAGE, Play, Reply, parse_intention, view};
+use super::{ErrorCode, PAGE, Play, Reply, view};
 use crate::framework::Intention;
 use crate::han::tasks::Split;
 use crate::han::world::World;
 
-fn play_error(e: PlayError) -> Reply {
-    match e {
-        PlayError::Invalid(m) => Reply::error(400, m),
-        e => Reply::error(409, e.to_string()),
+/// `POST /api/episodes`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CreateRequest {
+    #[serde(deserialize_with = "mode")]
+    mode: Mode,
+    #[serde(deserialize_with = "split")]
+    split: Split,
+    /// The task's index in the split (checked, and any bad value named, once the split's size
+    /// is known); none or `null`: the next one this mode has not played.
+    #[serde(default, deserialize_with = "index")]
+    task: Option<Value>,
+}
+
+/// `POST /api/episodes/N/act`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActRequest {
+    #[serde(deserialize_with = "intention")]
+    intention: Intention,
+    /// For `do`: the move's index among the viewpoint's neighbours.
+    #[serde(default, deserialize_with = "move_index")]
+    r#move: Option<usize>,
+}
+
+const CREATE_FORM: &str = r#"{"mode": "assist" | "agent", "split": "<split>", "task": <index>}"#;
+const ANSWER_FORM: &str = r#"{"keep": [<feature set indices>]} or {"node": <viewpoint>}"#;
+const ACT_FORM: &str =
+    r#"{"intention": "cur" | "goal" | "sub" | "do" | "done", "move": <index, for do>}"#;
+
+/// A field given by name (`mode`, `split`, `intention`): an error names the field and the
+/// names it may take.
+fn named<'de, D: Deserializer<'de>, T>(
+    d: D,
+    parse: impl FnOnce(&str) -> Result<T, String>,
+) -> Result<T, D::Error> {
+    let v = Value::deserialize(d)?;
+    parse(v.as_str().unwrap_or_default()).map_err(D::Error::custom)
+}
+
+fn mode<'de, D: Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
+    named(d, Mode::parse)
+}
+
+fn split<'de, D: Deserializer<'de>>(d: D) -> Result<Split, D::Error> {
+    named(d, |s| Split::parse(s).map_err(|e| format!("split: {e}")))
+}
+
+fn intention<'de, D: Deserializer<'de>>(d: D) -> Result<Intention, D::Error> {
+    named(d, |s| {
+        s.parse::<Intention>().map_err(|e| format!("intention {e}"))
+    })
+}
+
+/// The task index, checked against its split's size once the split is known.
+fn index<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Value>, D::Error> {
+    Value::deserialize(d).map(|v| Some(v).filter(|v| !v.is_null()))
+}
+
+fn move_index<'de, D: Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+    match Value::deserialize(d)? {
+        Value::Null => Ok(None),
+        m => m
+            .as_u64()
+            .map(|m| Some(m as usize))
+            .ok_or_else(|| D::Error::custom(format!("move {m}: expected a move index (0, 1, …)"))),
     }
+}
+
+/// `GET /api/info`.
+#[derive(Serialize)]
+struct InfoReply<'a> {
+    agent: &'a str,
+    log: &'a Path,
+    server: &'a str,
+    splits: Vec<SplitInfo>,
+    trace: &'a Path,
+}
+
+/// A split the server serves, and its number of tasks.
+#[derive(Serialize)]
+struct SplitInfo {
+    name: &'static str,
+    tasks: usize,
+}
+
+fn play_error(e: PlayError) -> Reply {
+    let code = match e {
+        PlayError::Invalid(_) => ErrorCode::BadRequest,
+        PlayError::Over(_) => ErrorCode::Ended,
+        PlayError::NotNow(_) => ErrorCode::NotNow,
+    };
+    Reply::error(code, e.to_string())
+}
+
+/// A failure of the server itself (the log or trace not written, …).
+fn internal(e: anyhow::Error) -> Reply {
+    Reply::error(ErrorCode::Internal, format!("{e:#}"))
 }
 
 impl Play {
@@ -45,12 +142,12 @@ impl Play {
                     self.on_episode(m, id, rest, tab, body)
                 }
                 _ => Err(Reply::error(
-                    404,
+                    ErrorCode::NotFound,
                     format!("no episode {id} on this server (start one with POST /api/episodes)"),
                 )),
             },
             _ => Err(Reply::error(
-                404,
+                ErrorCode::NotFound,
                 format!("no such page or API: {method} {path}"),
             )),
         };
@@ -58,45 +155,41 @@ impl Play {
     }
 
     fn info(&self) -> Reply {
-        let splits: Vec<Value> = self
+        let splits = self
             .s
             .datasets
             .iter()
-            .map(|d| json!({"name": d.header.split.name(), "tasks": d.tasks.len()}))
+            .map(|d| SplitInfo {
+                name: d.header.split.name(),
+                tasks: d.tasks.len(),
+            })
             .collect();
         Reply::json(
             200,
-            json!({
-                "server": self.s.signature,
-                "agent": self.s.agent_name,
-                "splits": splits,
-                "log": self.log.path,
-                "trace": self.s.trace,
-            }),
+            &InfoReply {
+                agent: &self.s.agent_name,
+                log: &self.log.path,
+                server: &self.s.signature,
+                splits,
+                trace: &self.s.trace,
+            },
         )
     }
 
     fn create(&mut self, body: &str) -> Result<Reply, Reply> {
-        let v = parse_body(
-            body,
-            r#"{"mode": "assist" | "agent", "split": "<split>", "task": <index>}"#,
-        )?;
-        let mode =
-            Mode::parse(v["mode"].as_str().unwrap_or("")).map_err(|e| Reply::error(400, e))?;
-        let split = Split::parse(v["split"].as_str().unwrap_or(""))
-            .map_err(|e| Reply::error(400, format!("split: {e}")))?;
+        let CreateRequest { mode, split, task } = parse_body(body, CREATE_FORM)?;
         let n = self
             .dataset(split)
-            .map_err(|e| Reply::error(400, e.to_string()))?
+            .map_err(|e| Reply::error(ErrorCode::BadRequest, e.to_string()))?
             .tasks
             .len();
-        let index = match &v["task"] {
-            Value::Null => self.next_task(mode, split, n),
-            t => match t.as_u64() {
+        let index = match task {
+            None => self.next_task(mode, split, n),
+            Some(t) => match t.as_u64() {
                 Some(i) if (i as usize) < n => i as usize,
                 _ => {
                     return Err(Reply::error(
-                        400,
+                        ErrorCode::BadRequest,
                         format!("task {t}: split {} has tasks 0..{n}", split.name()),
                     ));
                 }
@@ -107,7 +200,7 @@ impl Play {
         let tab = format!("{:016x}", rand::random::<u64>());
         let p = self
             .start_episode(id, mode, split, index, seed)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
+            .map_err(internal)?;
         let start = Record::Start {
             episode: id,
             mode,
@@ -120,17 +213,14 @@ impl Play {
             server: self.s.signature.clone(),
             time: now(),
         };
-        self.log
-            .append(&start)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
+        self.log.append(&start).map_err(internal)?;
         self.next_id += 1;
         self.episodes.insert(id, p);
         self.tabs.insert(id, tab.clone());
-        self.finish(id)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
+        self.finish(id).map_err(internal)?;
         let mut view = self.view(id);
-        view["tab"] = json!(tab);
-        Ok(Reply::json(201, view))
+        view.tab = Some(tab);
+        Ok(Reply::json(201, &view))
     }
 
     /// The first task of `split` no episode of `mode` has started yet (cycling).
@@ -143,7 +233,7 @@ impl Play {
         played % n.max(1)
     }
 
-    fn view(&self, id: u64) -> Value {
+    fn view(&self, id: u64) -> view::EpisodeView {
         view::episode_view(&self.s.world, &self.s.assistant, &self.episodes[&id])
     }
 
@@ -163,15 +253,15 @@ impl Play {
                     tab: tab.clone(),
                     time: now(),
                 })
-                .map_err(|e| Reply::error(500, format!("{e:#}")))?;
+                .map_err(internal)?;
             self.tabs.insert(id, tab.clone());
             let mut view = self.view(id);
-            view["tab"] = json!(tab);
-            return Ok(Reply::json(200, view));
+            view.tab = Some(tab);
+            return Ok(Reply::json(200, &view));
         }
         if tab != self.tabs.get(&id).map(String::as_str) {
             return Err(Reply::error(
-                409,
+                ErrorCode::TakenOver,
                 format!(
                     "episode {id} is being played in another browser tab; close this one, or \
                      take the episode over here (POST /api/episodes/{id}/takeover)"
@@ -180,21 +270,21 @@ impl Play {
         }
         let p = &self.episodes[&id];
         match (method, rest) {
-            ("GET", []) => Ok(Reply::json(200, self.view(id))),
+            ("GET", []) => Ok(Reply::json(200, &self.view(id))),
             ("GET", ["map"]) => {
                 if p.mode == Mode::Agent && !p.is_over() {
                     return Err(Reply::error(
-                        403,
+                        ErrorCode::Forbidden,
                         "the map stays hidden while a person plays the agent: the agent sees \
                          only its descriptions",
                     ));
                 }
-                Ok(Reply::json(200, view::map_view(&self.s.world, p)))
+                Ok(Reply::json(200, &view::map_view(&self.s.world, p)))
             }
             ("POST", ["answer"]) => self.answer(id, body),
             ("POST", ["act"]) => self.act(id, body),
             _ => Err(Reply::error(
-                404,
+                ErrorCode::NotFound,
                 format!(
                     "no such episode API: {method} /api/episodes/{id}/{}",
                     rest.join("/")
@@ -204,10 +294,9 @@ impl Play {
     }
 
     fn answer(&mut self, id: u64, body: &str) -> Result<Reply, Reply> {
-        let expected = r#"{"keep": [<feature set indices>]} or {"node": <viewpoint>}"#;
-        let v = parse_body(body, expected)?;
-        let answer: Answer = serde_json::from_value(v)
-            .map_err(|_| Reply::error(400, format!("expected {expected}")))?;
+        let answer = parse_object(body, ANSWER_FORM)?;
+        let answer: Answer = serde_json::from_value(answer)
+            .map_err(|_| Reply::error(ErrorCode::BadRequest, format!("expected {ANSWER_FORM}")))?;
         let (world, assistant) = (&self.s.world, &self.s.assistant);
         let p = self.episodes.get_mut(&id).expect("checked");
         let (t, asked) = (p.ep.t, p.pending);
@@ -220,37 +309,20 @@ impl Play {
             episode: id,
             t,
             asked: asked.map_or("", |i| i.name()).to_string(),
-            proposed: match &proposed {
-                Some(episode::Proposal::Describe { keep, .. }) => json!({"keep": keep}),
-                Some(episode::Proposal::Subgoal { node }) => json!({"node": node}),
-                None => Value::Null,
-            },
+            proposed: proposed.map(|p| p.answer()),
             answer: answer.clone(),
             text,
             time: now(),
         };
-        self.log
-            .append(&record)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
+        self.log.append(&record).map_err(internal)?;
         let p = self.episodes.get_mut(&id).expect("checked");
         p.answer(world, assistant, &answer).map_err(play_error)?;
-        self.finish(id)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
-        Ok(Reply::json(200, self.view(id)))
+        self.finish(id).map_err(internal)?;
+        Ok(Reply::json(200, &self.view(id)))
     }
 
     fn act(&mut self, id: u64, body: &str) -> Result<Reply, Reply> {
-        let expected =
-            r#"{"intention": "cur" | "goal" | "sub" | "do" | "done", "move": <index, for do>}"#;
-        let v = parse_body(body, expected)?;
-        let intention = parse_intention(v["intention"].as_str().unwrap_or(""))
-            .map_err(|e| Reply::error(400, e))?;
-        let r#move = match &v["move"] {
-            Value::Null => None,
-            m => Some(m.as_u64().ok_or_else(|| {
-                Reply::error(400, format!("move {m}: expected a move index (0, 1, …)"))
-            })? as usize),
-        };
+        let ActRequest { intention, r#move } = parse_body(body, ACT_FORM)?;
         let act = Act { intention, r#move };
         let (world, assistant) = (&self.s.world, &self.s.assistant);
         let p = self.episodes.get_mut(&id).expect("checked");
@@ -264,14 +336,11 @@ impl Play {
             text: Vec::new(),
             time: now(),
         };
-        self.log
-            .append(&record)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
+        self.log.append(&record).map_err(internal)?;
         let p = self.episodes.get_mut(&id).expect("checked");
         p.act(world, assistant, act).map_err(play_error)?;
-        self.finish(id)
-            .map_err(|e| Reply::error(500, format!("{e:#}")))?;
-        Ok(Reply::json(200, self.view(id)))
+        self.finish(id).map_err(internal)?;
+        Ok(Reply::json(200, &self.view(id)))
     }
 }
 
@@ -297,15 +366,27 @@ fn answer_text(world: &World, p: &PlayEpisode, answer: &Answer) -> Vec<String> {
     }
 }
 
-fn parse_body(body: &str, expected: &str) -> Result<Value, Reply> {
+/// A request body as `T`: a JSON object of the form `expected` (named in every error).
+fn parse_body<T: DeserializeOwned>(body: &str, expected: &str) -> Result<T, Reply> {
+    let v = parse_object(body, expected)?;
+    serde_json::from_value(v).map_err(|e| {
+        Reply::error(
+            ErrorCode::BadRequest,
+            format!("{e}; the request body should be {expected}"),
+        )
+    })
+}
+
+/// A request body that is a JSON object, as a [`Value`].
+fn parse_object(body: &str, expected: &str) -> Result<Value, Reply> {
     match serde_json::from_str::<Value>(body) {
         Ok(v @ Value::Object(_)) => Ok(v),
         Ok(_) => Err(Reply::error(
-            400,
+            ErrorCode::BadRequest,
             format!("expected a JSON object: {expected}"),
         )),
         Err(e) => Err(Reply::error(
-            400,
+            ErrorCode::BadRequest,
             format!("the request body is not valid JSON ({e}); expected {expected}"),
         )),
     }

@@ -52,9 +52,9 @@ pub struct AgentPair {
     pub policy: Box<dyn IntentionPolicy>,
 }
 
-/// A person's answer to a request.
+/// A person's answer to a request (the body of `POST /api/episodes/N/answer`, and as logged).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, deny_unknown_fields)]
 pub enum Answer {
     /// Cur or Goal: the indices of [`World::edit_candidates`] to keep in the description.
     Keep { keep: Vec<usize> },
@@ -112,6 +112,16 @@ pub enum Proposal {
     Describe { desc: HanDesc, keep: Vec<usize> },
     /// Sub: ω_A's subgoal.
     Subgoal { node: u16 },
+}
+
+impl Proposal {
+    /// The answer that accepts the proposal as it is (what the log records as proposed).
+    pub fn answer(&self) -> Answer {
+        match self {
+            Proposal::Describe { keep, .. } => Answer::Keep { keep: keep.clone() },
+            Proposal::Subgoal { node } => Answer::Node { node: *node },
+        }
+    }
 }
 
 /// One episode in progress (or ended) with a person in the loop.

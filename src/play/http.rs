@@ -13,6 +13,8 @@ use std::io::{ErrorKind, Read, Write};
 use std::net::{Shutdown, TcpStream};
 use std::time::{Duration, Instant};
 
+use super::ErrorCode;
+
 /// The most bytes of request line and headers read.
 pub const HEAD_LIMIT: usize = 16 * 1024;
 /// The largest request body accepted (64 KiB).
@@ -59,14 +61,14 @@ impl Head {
 /// Why a request is not handled.
 #[derive(Debug)]
 pub enum Failure {
-    /// Answer with this status and message.
-    Refuse(u16, String),
+    /// Answer with this error (and its status) and message.
+    Refuse(ErrorCode, String),
     /// The client went away: nobody to answer.
     Gone,
 }
 
-fn refuse(status: u16, msg: impl Into<String>) -> Failure {
-    Failure::Refuse(status, msg.into())
+fn refuse(code: ErrorCode, msg: impl Into<String>) -> Failure {
+    Failure::Refuse(code, msg.into())
 }
 
 /// Reads once into `buf`, waiting at most until `deadline`.
@@ -92,7 +94,7 @@ fn read_by(stream: &mut TcpStream, buf: &mut [u8], deadline: Instant) -> Result<
 
 fn timed_out() -> Failure {
     refuse(
-        408,
+        ErrorCode::Timeout,
         format!("the request did not arrive within {} s", DEADLINE.as_secs()),
     )
 }
@@ -121,13 +123,17 @@ pub fn read_head(stream: &mut TcpStream, deadline: Instant) -> Result<Head, Fail
     let (buf, end, sep) = read_head_bytes(stream, deadline)?;
     if end > HEAD_LIMIT {
         return Err(refuse(
-            431,
+            ErrorCode::HeadersTooLarge,
             format!("the request line and headers exceed {HEAD_LIMIT} bytes"),
         ));
     }
     let rest = buf[end + sep..].to_vec();
-    let text = std::str::from_utf8(&buf[..end])
-        .map_err(|_| refuse(400, "the request line and headers are not UTF-8 text"))?;
+    let text = std::str::from_utf8(&buf[..end]).map_err(|_| {
+        refuse(
+            ErrorCode::BadRequest,
+            "the request line and headers are not UTF-8 text",
+        )
+    })?;
     // Blank lines before the request line are allowed (RFC 9112 2.2).
     let mut lines = text
         .split('\n')
@@ -158,7 +164,7 @@ fn read_head_bytes(
         }
         if buf.len() > HEAD_LIMIT {
             return Err(refuse(
-                431,
+                ErrorCode::HeadersTooLarge,
                 format!("the request line and headers exceed {HEAD_LIMIT} bytes"),
             ));
         }
@@ -167,7 +173,10 @@ fn read_head_bytes(
             return Err(if buf.iter().all(u8::is_ascii_whitespace) {
                 Failure::Gone
             } else {
-                refuse(400, "the connection closed in the middle of the request")
+                refuse(
+                    ErrorCode::BadRequest,
+                    "the connection closed in the middle of the request",
+                )
             });
         }
         buf.extend_from_slice(&chunk[..n]);
@@ -179,22 +188,25 @@ fn request_line(line: &str) -> Result<(&str, &str), Failure> {
     let parts: Vec<&str> = line.split(' ').collect();
     let [method, target, version] = parts[..] else {
         return Err(refuse(
-            400,
+            ErrorCode::BadRequest,
             "malformed request line: expected METHOD /path HTTP/1.1",
         ));
     };
     if !is_token(method) || method.len() > 32 {
-        return Err(refuse(400, "malformed request method"));
+        return Err(refuse(ErrorCode::BadRequest, "malformed request method"));
     }
     if !target.starts_with('/') || target.bytes().any(|b| b <= b' ' || b == 0x7f) {
         return Err(refuse(
-            400,
+            ErrorCode::BadRequest,
             "malformed request target: expected a path starting with /",
         ));
     }
     if version != "HTTP/1.1" && version != "HTTP/1.0" {
         // (400, not 505: no request is answered with a server error)
-        return Err(refuse(400, "only HTTP/1.0 and HTTP/1.1 are spoken here"));
+        return Err(refuse(
+            ErrorCode::BadRequest,
+            "only HTTP/1.0 and HTTP/1.1 are spoken here",
+        ));
     }
     Ok((method, target))
 }
@@ -206,18 +218,27 @@ fn header_fields<'a>(
     let mut headers = Vec::new();
     for l in lines {
         if l.starts_with([' ', '\t']) {
-            return Err(refuse(400, "folded header lines are not accepted"));
+            return Err(refuse(
+                ErrorCode::BadRequest,
+                "folded header lines are not accepted",
+            ));
         }
         let Some((name, value)) = l.split_once(':') else {
-            return Err(refuse(400, "malformed header line: expected Name: value"));
+            return Err(refuse(
+                ErrorCode::BadRequest,
+                "malformed header line: expected Name: value",
+            ));
         };
         let value = value.trim_matches([' ', '\t']);
         if !is_token(name) || value.chars().any(|c| c.is_control() && c != '\t') {
-            return Err(refuse(400, format!("malformed header {name:?}")));
+            return Err(refuse(
+                ErrorCode::BadRequest,
+                format!("malformed header {name:?}"),
+            ));
         }
         if headers.len() == HEADER_COUNT_LIMIT {
             return Err(refuse(
-                431,
+                ErrorCode::HeadersTooLarge,
                 format!("more than {HEADER_COUNT_LIMIT} headers"),
             ));
         }
@@ -389,14 +410,17 @@ pub fn read_body(
         Err(e) => Err(match source.failure.take() {
             Some(f) => f,
             None if e.kind() == ErrorKind::UnexpectedEof => refuse(
-                400,
+                ErrorCode::BadRequest,
                 format!(
                     "the body ended early (after {} bytes{})",
                     body.len(),
                     length.map_or(String::new(), |n| format!(" of its Content-Length {n}"))
                 ),
             ),
-            None => refuse(400, format!("malformed chunked body: {e}")),
+            None => refuse(
+                ErrorCode::BadRequest,
+                format!("malformed chunked body: {e}"),
+            ),
         }),
     }
 }
@@ -420,13 +444,13 @@ fn framing(head: &Head) -> Result<Framing, Failure> {
         ([te], []) if te.eq_ignore_ascii_case("chunked") => true,
         ([_], []) => {
             return Err(refuse(
-                400,
+                ErrorCode::BadRequest,
                 "the only Transfer-Encoding accepted is chunked",
             ));
         }
         _ => {
             return Err(refuse(
-                400,
+                ErrorCode::BadRequest,
                 "one Transfer-Encoding (chunked) or one Content-Length, not both",
             ));
         }
@@ -438,7 +462,10 @@ fn framing(head: &Head) -> Result<Framing, Failure> {
         [] => Ok(Framing::Empty),
         [l, rest @ ..] if rest.iter().all(|r| r == l) => {
             if l.is_empty() || !l.bytes().all(|b| b.is_ascii_digit()) {
-                return Err(refuse(400, format!("malformed Content-Length {l:?}")));
+                return Err(refuse(
+                    ErrorCode::BadRequest,
+                    format!("malformed Content-Length {l:?}"),
+                ));
             }
             // Too many digits to parse is too large too.
             let length = l.parse::<u64>().unwrap_or(u64::MAX);
@@ -447,7 +474,10 @@ fn framing(head: &Head) -> Result<Framing, Failure> {
             }
             Ok(Framing::Length(length))
         }
-        _ => Err(refuse(400, "conflicting Content-Length headers")),
+        _ => Err(refuse(
+            ErrorCode::BadRequest,
+            "conflicting Content-Length headers",
+        )),
     }
 }
 
@@ -482,7 +512,7 @@ fn read_framed(
 
 fn too_large() -> Failure {
     refuse(
-        413,
+        ErrorCode::TooLarge,
         format!("request bodies are limited to {} KiB", BODY_LIMIT / 1024),
     )
 }

@@ -37,7 +37,8 @@ pub enum Record {
         episode: u64,
         t: u32,
         asked: String,
-        proposed: serde_json::Value,
+        /// What the simulated assistant proposed, as the answer that accepts it.
+        proposed: Option<Answer>,
         answer: Answer,
         /// The answer as text (the description's feature sets, or the subgoal).
         text: Vec<String>,

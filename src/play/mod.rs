@@ -17,7 +17,8 @@
 //! request the `X-Hari-Tab` token its tab got):
 //! `GET /api/info`, `POST /api/episodes {"mode", "split", "task"?}`, `GET /api/episodes/N`,
 //! `GET /api/episodes/N/map`, `POST /api/episodes/N/answer {"keep": [..]} | {"node": v}`,
-//! `POST /api/episodes/N/act {"intention", "move"?}`, `POST /api/episodes/N/takeover`.
+//! `POST /api/episodes/N/act {"intention", "move"?}`, `POST /api/episodes/N/takeover`. Every
+//! error reply is `{"code", "error"}` ([`ErrorCode`], the message).
 
 mod api;
 pub mod episode;
@@ -30,7 +31,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
 use anyhow::Context;
-use serde_json::{Value, json};
+use serde::Serialize;
 
 use crate::eval::{trace_episodes, write_trace};
 use crate::framework::{Intention, IntentionEnvConfig};
@@ -72,16 +73,82 @@ pub struct Reply {
     pub body: String,
 }
 
-impl Reply {
-    fn json(status: u16, v: Value) -> Self {
-        Reply {
-            status,
-            content_type: "application/json",
-            body: v.to_string(),
+/// What an error reply is about, for the page to act on: every error reply's body is
+/// `{"code": …, "error": "<message>"}`. The code fixes the HTTP status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCode {
+    /// 400: a malformed request, or a body that does not fit the request (the message says
+    /// what is expected).
+    BadRequest,
+    /// 403: refused by the `Host`, `Origin` or token check, or the map while a person plays
+    /// the agent.
+    Forbidden,
+    /// 404: no such page, API or episode.
+    NotFound,
+    /// 408: the request did not arrive in time.
+    Timeout,
+    /// 409: another browser tab plays the episode (this one may take it over).
+    TakenOver,
+    /// 409: the episode has ended.
+    Ended,
+    /// 409: not possible at this point of the episode (nothing to answer, an illegal
+    /// intention).
+    NotNow,
+    /// 413: the body is over the limit.
+    TooLarge,
+    /// 431: the request line and headers are over the limit (code `too_large` too).
+    #[serde(rename = "too_large")]
+    HeadersTooLarge,
+    /// 500: the server failed (the log could not be written, …).
+    Internal,
+}
+
+impl ErrorCode {
+    pub fn status(self) -> u16 {
+        match self {
+            ErrorCode::BadRequest => 400,
+            ErrorCode::Forbidden => 403,
+            ErrorCode::NotFound => 404,
+            ErrorCode::Timeout => 408,
+            ErrorCode::TakenOver | ErrorCode::Ended | ErrorCode::NotNow => 409,
+            ErrorCode::TooLarge => 413,
+            ErrorCode::HeadersTooLarge => 431,
+            ErrorCode::Internal => 500,
         }
     }
-    fn error(status: u16, msg: impl Into<String>) -> Self {
-        Reply::json(status, json!({"error": msg.into()}))
+}
+
+/// The body of every error reply.
+#[derive(Serialize)]
+struct ErrorReply<'a> {
+    code: ErrorCode,
+    error: &'a str,
+}
+
+impl Reply {
+    fn json(status: u16, v: &impl Serialize) -> Self {
+        match serde_json::to_string(v) {
+            Ok(body) => Reply {
+                status,
+                content_type: "application/json",
+                body,
+            },
+            Err(e) => Reply::error(
+                ErrorCode::Internal,
+                format!("the reply could not be written as JSON: {e}"),
+            ),
+        }
+    }
+    fn error(code: ErrorCode, msg: impl Into<String>) -> Self {
+        let msg = msg.into();
+        let body = serde_json::to_string(&ErrorReply { code, error: &msg })
+            .expect("a code and a string are JSON");
+        Reply {
+            status: code.status(),
+            content_type: "application/json",
+            body,
+        }
     }
 }
 
@@ -191,7 +258,9 @@ impl Play {
                 Record::Act {
                     intention, r#move, ..
                 } => {
-                    let intention = parse_intention(&intention).map_err(anyhow::Error::msg)?;
+                    let intention = intention
+                        .parse::<Intention>()
+                        .map_err(|e| anyhow::anyhow!("{}: intention {e}", at()))?;
                     let p = self.episodes.get_mut(&id).with_context(at)?;
                     p.act(&self.s.world, &self.s.assistant, Act { intention, r#move })
                         .map_err(|e| anyhow::anyhow!("{}: {e}", at()))?;
@@ -294,13 +363,6 @@ impl Play {
         };
         self.log.append(&end)
     }
-}
-
-pub fn parse_intention(s: &str) -> Result<Intention, String> {
-    Intention::ALL
-        .into_iter()
-        .find(|i| i.name() == s)
-        .ok_or_else(|| format!("intention '{s}': expected cur, goal, sub, do or done"))
 }
 
 /// Appends `line` to `path` and syncs it.

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::{PAGE, Play, Reply, http};
+use super::{ErrorCode, PAGE, Play, Reply, http};
 
 /// Where the server's token is kept: beside the log (`<log>.token`, readable by its owner
 /// only), so that a server restarted on the same log keeps it and an open page goes on.
@@ -87,7 +87,7 @@ impl Gate {
         let hosts: Vec<&str> = head.all("Host").collect();
         let [host] = hosts[..] else {
             return Err(Reply::error(
-                403,
+                ErrorCode::Forbidden,
                 format!(
                     "a request needs exactly one Host header, {} or {}",
                     own[0], own[1]
@@ -96,7 +96,7 @@ impl Gate {
         };
         if !own.iter().any(|o| o.eq_ignore_ascii_case(host)) {
             return Err(Reply::error(
-                403,
+                ErrorCode::Forbidden,
                 format!(
                     "Host {host:?} is not this server: open http://127.0.0.1:{port}/ (or \
                      localhost:{port})"
@@ -110,7 +110,7 @@ impl Gate {
                     .any(|o| origin.eq_ignore_ascii_case(&format!("http://{o}")))
                 {
                     return Err(Reply::error(
-                        403,
+                        ErrorCode::Forbidden,
                         format!(
                             "cross-origin request refused: {} from Origin {origin:?}, not this \
                              server's page (http://127.0.0.1:{port})",
@@ -127,7 +127,7 @@ impl Gate {
         match tokens[..] {
             [t] if same_secret(t.as_bytes(), self.token.as_bytes()) => Ok(()),
             _ => Err(Reply::error(
-                403,
+                ErrorCode::Forbidden,
                 format!(
                     "missing or wrong X-Hari-Token: open the address `hari play` printed in \
                      its terminal when it started (http://127.0.0.1:{port}/?token=…); the \
@@ -158,7 +158,7 @@ fn connection(
 ) {
     let deadline = std::time::Instant::now() + http::DEADLINE;
     let refused = |f: http::Failure| match f {
-        http::Failure::Refuse(status, msg) => Some(Reply::error(status, msg)),
+        http::Failure::Refuse(code, msg) => Some(Reply::error(code, msg)),
         http::Failure::Gone => None,
     };
     let head = match http::read_head(&mut stream, deadline) {
@@ -187,7 +187,7 @@ fn connection(
             },
             Ok(body) => match String::from_utf8(body) {
                 Err(_) => (
-                    Reply::error(400, "the request body is not UTF-8 text"),
+                    Reply::error(ErrorCode::BadRequest, "the request body is not UTF-8 text"),
                     false,
                 ),
                 Ok(body) => {

@@ -36,8 +36,9 @@ function showError(msg, takeover) {
 
 function clearError() { $("error").hidden = true; $("error").textContent = ""; }
 
-// Every call goes through here: errors from the server are shown as they are; a server that
-// does not answer gets a message saying what to do.
+// Every call goes through here: errors from the server are shown as they are (their `code`
+// says what happened: "taken_over" offers to take the episode over); a server that does not
+// answer gets a message saying what to do.
 async function api(method, path, body) {
   const headers = { "Content-Type": "application/json" };
   const token = sessionStorage.getItem(TOKEN_KEY);
@@ -55,14 +56,14 @@ async function api(method, path, body) {
       "reload this page to go on.", offline: true };
   }
   const data = await res.json().catch(() => ({ error: "the server sent a reply that is not JSON" }));
-  if (!res.ok) throw { message: data.error || ("HTTP " + res.status), status: res.status };
+  if (!res.ok) throw { message: data.error || ("HTTP " + res.status), status: res.status, code: data.code };
   return data;
 }
 
 async function run(f) {
   try { clearError(); await f(); } catch (e) {
     const id = state.episode;
-    showError(e.message || String(e), e.status === 409 && /another browser tab/.test(e.message) ? id : null);
+    showError(e.message || String(e), e.code === "taken_over" ? id : null);
   }
 }
 
