@@ -105,7 +105,7 @@ impl EpisodeSummary {
 /// The random stream of every evaluation run on split `s`: each (agent, split) pair draws from
 /// its own, so adding an agent or a split changes no other row.
 pub fn split_rng(seed: u64, s: Split) -> Rng {
-    crate::streams::Stream::Evaluation(s).rng(seed)
+    crate::streams::Stream::Evaluation(s as u64).rng(seed)
 }
 
 /// Runs one agent (π̂ and ψ) on `tasks` in batches of `batch` episodes.

@@ -6,7 +6,6 @@
 use rand::SeedableRng;
 
 use crate::framework::Rng;
-use crate::han::tasks::Split;
 
 /// Golden-ratio multiplier (Fibonacci hashing): spreads consecutive indices over all 64 bits.
 const SPREAD: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -31,9 +30,10 @@ pub enum Stream {
     A2cIteration(usize),
     /// ψθ's validation during A2C training.
     A2cValidation,
-    /// Every evaluation run on split `s` (one per (agent, split), so adding an agent or a split
-    /// changes no other row).
-    Evaluation(Split),
+    /// Every evaluation run on the split of index `s` (`Split as u64`; one per (agent, split), so
+    /// adding an agent or a split changes no other row). An index, so that this table needs
+    /// nothing from HAN (whose data splits and houses draw from it).
+    Evaluation(u64),
     /// Episode `id` of a `hari play` session.
     PlayEpisode(u64),
 }
@@ -49,7 +49,7 @@ impl Stream {
             Stream::ExecValidation => 0,
             Stream::A2cIteration(it) => seed ^ 0xa2c ^ (it as u64).wrapping_mul(SPREAD),
             Stream::A2cValidation => seed ^ 0xe7a1,
-            Stream::Evaluation(s) => seed ^ ((s as u64) << 8),
+            Stream::Evaluation(s) => seed ^ (s << 8),
             Stream::PlayEpisode(id) => seed ^ id.wrapping_mul(SPREAD),
         }
     }

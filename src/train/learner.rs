@@ -324,18 +324,127 @@ impl MetricsRenderer for QuietRenderer {
     fn register_metric(&mut self, _definition: MetricDefinition) {}
 }
 
-/// The renderer of a run: burn-train's dashboard with `tui` (and the `tui` feature), else
-/// [`QuietRenderer`].
-pub fn renderer(tui: bool, interrupter: &Interrupter, start: usize) -> Box<dyn MetricsRenderer> {
+/// The renderer of a run: burn-train's dashboard with `tui` (and the `tui` feature), showing
+/// the stage's `total` iterations as its progress, else [`QuietRenderer`].
+pub fn renderer(tui: bool, interrupter: &Interrupter, total: usize) -> Box<dyn MetricsRenderer> {
     #[cfg(feature = "tui")]
     if tui {
-        return Box::new(burn::train::renderer::tui::TuiMetricsRendererWrapper::new(
-            interrupter.clone(),
-            (start > 0).then_some(start),
-        ));
+        return Box::new(dashboard::StageDashboard {
+            inner: burn::train::renderer::tui::TuiMetricsRendererWrapper::new(
+                interrupter.clone(),
+                None,
+            ),
+            total,
+        });
     }
-    let _ = (tui, interrupter, start);
+    let _ = (tui, interrupter, total);
     Box::new(QuietRenderer)
+}
+
+/// burn-train's dashboard for one stage: burn-train starts it as epoch `checkpoint + 1` of one
+/// epoch (its data loaders are empty), so its bars would read 100 % at once and past it after a
+/// resume. The stage is one epoch of `total` iterations, and its split is started with that total
+/// (`StartSplit` from the stage runner), so both bars read iterations done of the total.
+#[cfg(feature = "tui")]
+mod dashboard {
+    use burn::train::LearnerSummary;
+    use burn::train::logger::{EvaluationProgressLogger, TrainingProgressLogger};
+    use burn::train::metric::{MetricAttributes, MetricDefinition};
+    use burn::train::renderer::{
+        EvaluationName, MetricState, MetricsRenderer, MetricsRendererEvaluation,
+        MetricsRendererTraining,
+    };
+
+    pub struct StageDashboard<R> {
+        pub inner: R,
+        pub total: usize,
+    }
+
+    impl<R: MetricsRendererTraining> MetricsRendererTraining for StageDashboard<R> {
+        fn update_train(&mut self, state: MetricState) {
+            self.inner.update_train(state)
+        }
+        fn update_valid(&mut self, state: MetricState) {
+            self.inner.update_valid(state)
+        }
+        fn on_train_end(
+            &mut self,
+            summary: Option<LearnerSummary>,
+        ) -> Result<(), Box<dyn std::error::Error>> {
+            self.inner.on_train_end(summary)
+        }
+    }
+
+    impl<R: MetricsRendererEvaluation> MetricsRendererEvaluation for StageDashboard<R> {
+        fn update_test(&mut self, name: EvaluationName, state: MetricState) {
+            self.inner.update_test(name, state)
+        }
+    }
+
+    impl<R: TrainingProgressLogger> TrainingProgressLogger for StageDashboard<R> {
+        fn start(
+            &mut self,
+            _epochs: usize,
+            _start: usize,
+            _items: Option<usize>,
+            label: Option<&str>,
+        ) {
+            self.inner.start(1, 1, Some(self.total), label)
+        }
+        fn update_epoch(&mut self, epoch: usize) {
+            self.inner.update_epoch(epoch)
+        }
+        fn start_split(&mut self, split: &str, total_items: usize) {
+            self.inner.start_split(split, total_items)
+        }
+        fn update_split(&mut self, items_processed: usize) {
+            self.inner.update_split(items_processed)
+        }
+        fn end_split(&mut self) {
+            self.inner.end_split()
+        }
+        fn end(&mut self) {
+            self.inner.end()
+        }
+        fn log_event_training(&mut self, event: String) {
+            self.inner.log_event_training(event)
+        }
+    }
+
+    impl<R: EvaluationProgressLogger> EvaluationProgressLogger for StageDashboard<R> {
+        fn start_global_progress(&mut self, total_tests: usize) {
+            self.inner.start_global_progress(total_tests)
+        }
+        fn start_test(&mut self, name: &str, total_items: usize) {
+            self.inner.start_test(name, total_items)
+        }
+        fn update_test_progress(&mut self, items_processed: usize) {
+            self.inner.update_test_progress(items_processed)
+        }
+        fn end_test(&mut self) {
+            self.inner.end_test()
+        }
+        fn end_global_progress(&mut self) {
+            self.inner.end_global_progress()
+        }
+        fn log_event_evaluation(&mut self, event: String) {
+            self.inner.log_event_evaluation(event)
+        }
+    }
+
+    impl<R: MetricsRenderer> MetricsRenderer for StageDashboard<R> {
+        fn manual_close(&mut self) {
+            self.inner.manual_close()
+        }
+        /// The iteration is the progress, not a curve: registered without numeric attributes,
+        /// the dashboard lists it among the metrics and plots nothing for it.
+        fn register_metric(&mut self, mut definition: MetricDefinition) {
+            if definition.name.as_str() == "iteration" {
+                definition.attributes = MetricAttributes::None;
+            }
+            self.inner.register_metric(definition)
+        }
+    }
 }
 
 /// The data loader of an on-policy stage: no items (each step's data is generated by the

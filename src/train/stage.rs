@@ -85,7 +85,8 @@ pub fn run<T: Trainer>(
     let launch = Launch::open(dir, &header, opts.interrupter.clone())?;
     ensure_resumable(dir, &launch.progress)?;
     let start = launch.progress.iteration;
-    let bar = progress_bar(opts.quiet || opts.tui, opts.label, trainer.total(), start);
+    let trainer_total = trainer.total();
+    let bar = progress_bar(opts.quiet || opts.tui, opts.label, trainer_total, start);
     // burn-train takes a strategy as an `Arc` and runs it on the launching thread; A2C's frozen
     // π̂ shares its outputs with ψθ through an `Rc`, so a strategy need not be `Send`.
     #[allow(clippy::arc_with_non_send_sync)]
@@ -97,11 +98,17 @@ pub fn run<T: Trainer>(
         launch,
         error: Mutex::new(None),
     });
-    let mut training = strategy
-        .launch
-        .training(dir, &header, opts.tui, strategy.clone());
-    for c in Column::all(&header) {
-        training = training.metric_train_numeric(c);
+    let mut training =
+        strategy
+            .launch
+            .training(dir, &header, opts.tui, trainer_total, strategy.clone());
+    // The iteration is the dashboard's x-axis and its progress, not a curve to plot.
+    for (c, name) in Column::all(&header).into_iter().zip(&header) {
+        training = if name == "iteration" {
+            training.metric_train(c)
+        } else {
+            training.metric_train_numeric(c)
+        };
     }
     let training = training
         .metric_train_numeric(LossMetric::new())
@@ -160,6 +167,13 @@ impl<T: Trainer> Stage<T> {
         interrupter: &Interrupter,
     ) -> anyhow::Result<()> {
         let total = self.trainer.total();
+        // The dashboard's progress is the stage's: iterations done of its total (burn-train's
+        // own split counts the items of the data loaders, which an on-policy stage has none of).
+        let split = LearnerEvent::StartSplit {
+            epoch_number: 1,
+            total_items: total,
+        };
+        interrupter.fail_on_error(processor.process_train(split));
         for it in self.launch.progress.iteration..total {
             let mut item = self.trainer.iteration(learner, it);
             let done = it + 1;
@@ -225,6 +239,7 @@ impl Launch {
         dir: &RunDir,
         columns: &[String],
         tui: bool,
+        total: usize,
         strategy: Arc<dyn burn::train::SupervisedLearningStrategy<M>>,
     ) -> SupervisedTraining<M> {
         let ckpt = checkpoint_dir(&dir.path);
@@ -239,7 +254,7 @@ impl Launch {
             .with_metric_logger(CsvLogger::new(self.csv.clone(), columns))
             .with_application_logger(None)
             .with_interrupter(self.interrupter.clone())
-            .renderer(renderer(tui, &self.interrupter, self.progress.iteration));
+            .renderer(renderer(tui, &self.interrupter, total));
         // burn-train resumes from the checkpoint before the strategy runs.
         match self.progress.checkpoint {
             Some(k) => training.checkpoint(k),
