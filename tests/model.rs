@@ -208,10 +208,12 @@ fn eval_of_learned_psi_needs_the_learned_exec() {
     .unwrap();
     let err = hari::cli::run(cli).unwrap_err().to_string();
     assert!(err.contains("needs --exec learned"), "{err}");
-    let cli =
-        hari::cli::Cli::try_parse_from(["hari", "eval", "--agent", "learned_rl_sampled"]).unwrap();
-    let err = hari::cli::run(cli).unwrap_err().to_string();
+    // An unknown agent is refused as the command line is read, naming the known ones.
+    let err = hari::cli::Cli::try_parse_from(["hari", "eval", "--agent", "learned_rl_sampled"])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("unknown agent 'learned_rl_sampled'"), "{err}");
+    assert!(err.contains("learned_rl, learned_rl_greedy"), "{err}");
 }
 
 #[test]
