@@ -3,8 +3,8 @@
 //! trained tiny agent; the server's exchange log and trace must record exactly what was clicked.
 //! The page gets the server's token from the printed address (`?token=…`), as a person's would.
 //!
-//! Needs `bash tests/browser/install.sh` once; `bash tests/run.sh` (README "Quick start", and
-//! `.ci/run`) runs it before the tests.
+//! Needs `bash tests/browser/install.sh` once; README's test command (and `.ci/run`) runs it
+//! before `cargo test`.
 
 mod common;
 
