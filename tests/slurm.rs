@@ -44,23 +44,22 @@ fn slurm_script_parts_reproduce_a_jobs_run_and_submit_with_dependencies() {
     let (a, b) = (root.join("a"), root.join("b"));
     let script = root.join("job.sh");
     let s = |p: &Path| p.to_str().unwrap().to_string();
-    hari(
-        root,
-        &[
+    // `hari experiment stack --preset tiny --retrain` into `dir`, with `extra` options.
+    let stack = |dir: &Path, extra: &[&str]| {
+        let (runs, out) = (s(&dir.join("runs")), s(&dir.join("out")));
+        let mut args = vec![
             "experiment",
             "stack",
             "--preset",
             "tiny",
             "--retrain",
             "--quiet",
-            "--runs",
-            &s(&a.join("runs")),
-            "--out",
-            &s(&a.join("out")),
-            "--slurm",
-            &s(&script),
-        ],
-    );
+        ];
+        args.extend(["--runs", &runs, "--out", &out]);
+        args.extend(extra);
+        hari(root, &args);
+    };
+    stack(&a, &["--slurm", &s(&script)]);
     let text = std::fs::read_to_string(&script).unwrap();
     // --slurm opens the run directories (their config.json) but trains nothing itself.
     for st in files(&a.join("runs")) {
@@ -81,23 +80,7 @@ fn slurm_script_parts_reproduce_a_jobs_run_and_submit_with_dependencies() {
     }
     ok(bash(&script, &["tables"], None));
     // The same experiment with two ψθ stages side by side.
-    hari(
-        root,
-        &[
-            "experiment",
-            "stack",
-            "--preset",
-            "tiny",
-            "--retrain",
-            "--quiet",
-            "--jobs",
-            "2",
-            "--runs",
-            &s(&b.join("runs")),
-            "--out",
-            &s(&b.join("out")),
-        ],
-    );
+    stack(&b, &["--jobs", "2"]);
     let (oa, ob) = (a.join("out/tiny"), b.join("out/tiny"));
     assert_eq!(files(&oa), files(&ob));
     for f in files(&ob)

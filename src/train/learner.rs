@@ -151,7 +151,8 @@ pub(crate) use validated_by_its_stage;
 
 /// One column of `metrics.csv` as a burn-train metric: its name is the column's, and its value
 /// is the cell exactly as the CSV holds it (empty where the row has none, e.g. validation
-/// columns between evaluations). Numeric cells are also plotted by the dashboard.
+/// columns between evaluations). Every column but the first (the iteration: the dashboard's
+/// progress, not a curve) is numeric, and plotted by the dashboard.
 #[derive(Clone)]
 pub struct Column {
     name: MetricName,
@@ -172,6 +173,11 @@ impl Column {
             })
             .collect()
     }
+
+    /// Whether burn-train registers it as a numeric metric.
+    pub fn is_numeric(&self) -> bool {
+        self.index > 0
+    }
 }
 
 impl Metric for Column {
@@ -182,7 +188,11 @@ impl Metric for Column {
     }
 
     fn attributes(&self) -> MetricAttributes {
-        NumericAttributes::default().into()
+        if self.is_numeric() {
+            NumericAttributes::default().into()
+        } else {
+            MetricAttributes::None
+        }
     }
 
     fn update(
@@ -349,7 +359,7 @@ pub fn renderer(tui: bool, interrupter: &Interrupter, total: usize) -> Box<dyn M
 mod dashboard {
     use burn::train::LearnerSummary;
     use burn::train::logger::{EvaluationProgressLogger, TrainingProgressLogger};
-    use burn::train::metric::{MetricAttributes, MetricDefinition};
+    use burn::train::metric::MetricDefinition;
     use burn::train::renderer::{
         EvaluationName, MetricState, MetricsRenderer, MetricsRendererEvaluation,
         MetricsRendererTraining,
@@ -436,12 +446,7 @@ mod dashboard {
         fn manual_close(&mut self) {
             self.inner.manual_close()
         }
-        /// The iteration is the progress, not a curve: registered without numeric attributes,
-        /// the dashboard lists it among the metrics and plots nothing for it.
-        fn register_metric(&mut self, mut definition: MetricDefinition) {
-            if definition.name.as_str() == "iteration" {
-                definition.attributes = MetricAttributes::None;
-            }
+        fn register_metric(&mut self, definition: MetricDefinition) {
             self.inner.register_metric(definition)
         }
     }

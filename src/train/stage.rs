@@ -102,12 +102,11 @@ pub fn run<T: Trainer>(
         strategy
             .launch
             .training(dir, &header, opts.tui, trainer_total, strategy.clone());
-    // The iteration is the dashboard's x-axis and its progress, not a curve to plot.
-    for (c, name) in Column::all(&header).into_iter().zip(&header) {
-        training = if name == "iteration" {
-            training.metric_train(c)
-        } else {
+    for c in Column::all(&header) {
+        training = if c.is_numeric() {
             training.metric_train_numeric(c)
+        } else {
+            training.metric_train(c)
         };
     }
     let training = training
