@@ -28,9 +28,10 @@ use hari::han::tasks::Split;
 use hari::model::features::EXTRA_ROWS;
 use hari::model::{BackendKind, ExecutionModel};
 use hari::train::a2c::{A2c, ActorCritic, TrainSpec};
+use hari::train::collective::Single;
 use hari::train::dagger::trace::{DaggerTrace, TraceFile, trace_loss};
 use hari::train::dagger::{dagger_grads, dagger_loss};
-use hari::train::stage::Trainer as _;
+use hari::train::stage::update;
 use rand::{Rng as _, SeedableRng};
 
 fn peak_rss_mib() -> f64 {
@@ -183,7 +184,8 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
     let (mut steps, mut secs) = (0.0f64, 0.0f64);
     for i in 0..iters {
         let t = Instant::now();
-        let out = trainer.iteration(&mut learner, spec.a2c.critic_pretrain_iterations + i);
+        let it = spec.a2c.critic_pretrain_iterations + i;
+        let out = update(&trainer, &mut learner, it, &Single, &device);
         if i > 0 {
             steps += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
             secs += t.elapsed().as_secs_f64();

@@ -405,6 +405,82 @@ fn sharded_dagger_gradients_are_the_batch_mean_cross_entropy() {
 }
 
 #[test]
+fn dagger_ranks_sum_to_the_one_process_shards_bit_for_bit() {
+    use hari::train::collective::{Collective, Single, Threads, sum_gradients};
+    use hari::train::dagger::rank_grads;
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let (ad, model) = seeded_exec(&p, BackendKind::Ndarray);
+    let plain = BackendKind::Ndarray.device();
+    let assistant = HanAssistant::new(3).unwrap();
+    let cfg = DaggerConfig::new().with_max_events(3).with_shards(2);
+    let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(10).collect();
+    let value = |t: burn::tensor::Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap()[0];
+    let run = |c: &dyn Collective, m: &ExecutionModel| {
+        let mut rng = Rng::seed_from_u64(9);
+        let (g, loss, stats) = if c.size() == 1 {
+            dagger_grads(
+                m,
+                &cfg,
+                w,
+                &assistant,
+                &p.preset.env,
+                &batch,
+                0.5,
+                &ad,
+                &mut rng,
+            )
+        } else {
+            rank_grads(
+                m,
+                &cfg,
+                w,
+                &assistant,
+                &p.preset.env,
+                &batch,
+                0.5,
+                &ad,
+                &mut rng,
+                c,
+            )
+        };
+        let g = sum_gradients(g, m, &plain, c);
+        (grads_of(m, &g), value(loss), stats)
+    };
+    let (want, want_loss, want_stats) = run(&Single, &model);
+    assert!(want.iter().any(|x| *x != 0.0), "the loss has gradients");
+    let group = Threads::group(2);
+    let ranks: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = group
+            .iter()
+            .map(|c| {
+                let m = model.clone();
+                s.spawn(move || run(c, &m))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (r, (got, loss, stats)) in ranks.iter().enumerate() {
+        assert!(
+            same(got, &want),
+            "rank {r}: its summed gradients are not the shards'"
+        );
+        assert_eq!(loss.to_bits(), want_loss.to_bits(), "rank {r}: loss");
+        assert_eq!(
+            stats.loss.to_bits(),
+            want_stats.loss.to_bits(),
+            "rank {r}: stats loss"
+        );
+        assert_eq!(
+            (stats.states, stats.agreed, stats.moves),
+            (want_stats.states, want_stats.agreed, want_stats.moves),
+            "rank {r}: counts"
+        );
+    }
+}
+
+#[test]
 fn sharded_dagger_gradients_do_not_depend_on_the_thread_count() {
     let _g = lock();
     let p = pipeline();
@@ -493,6 +569,7 @@ fn pretrain_spec<'a>(p: &'a Pipeline, stop_after: Option<usize>) -> PretrainSpec
         tui: false,
         stop_after,
         interrupter: None,
+        collective: std::sync::Arc::new(hari::train::collective::Single),
     }
 }
 

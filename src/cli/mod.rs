@@ -359,6 +359,12 @@ pub struct EvalArgs {
 /// to a worker and waited for, a cross-thread wake-up per op; on a worker, a one-thread pool runs
 /// each op inline (measured: 1.33× the A2C iterations per minute at `small`, same numbers).
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    let ranks = crate::train::collective::launched_ranks();
+    anyhow::ensure!(
+        ranks <= 1 || matches!(cli.command, Command::Pretrain(_)),
+        "started as one of {ranks} MPI ranks: only `hari pretrain` runs data-parallel (the other \
+         commands would run {ranks} times over the same files)"
+    );
     let threads = cli.command.cpu_threads()?;
     crate::model::backend::set_cpu_threads(threads);
     rayon::scope(|_| dispatch(cli))

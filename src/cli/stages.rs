@@ -9,11 +9,25 @@ use crate::eval::table;
 use crate::experiment::{Agent, Evaluator, Study, variant_name};
 use crate::han::tasks::Split;
 
+/// π̂'s pre-training; under `mpirun -np N` (a build with `--features mpi`), data-parallel over
+/// N ranks, one DAgger shard each, rank 0 writing the run directory.
 pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
+    let collective = crate::train::collective::of_process()?;
+    let rank = collective.rank();
     let preset = Preset::load(&a.world.preset)?;
-    let p = pipeline(&a.world, &a.run, preset)?;
+    let mut p = pipeline(&a.world, &a.run, preset)?;
+    p.quiet |= rank > 0;
+    p.collective = collective.clone();
+    // Rank 0 opens (creates, or fills from a committed stage) the run directory before any
+    // other rank reads it.
+    if rank == 0 {
+        p.pretrain_dir()?;
+    }
+    collective.barrier();
     p.pretrained()?;
-    println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
+    if rank == 0 {
+        println!("π̂ ready: {}", p.pretrain_dir()?.path.display());
+    }
     Ok(())
 }
 

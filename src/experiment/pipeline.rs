@@ -37,6 +37,8 @@ pub struct Pipeline {
     /// Refuse to train: every stage must already be finished in `runs` or `stages` (CI's
     /// regression check re-evaluates committed stages and must never retrain one silently).
     pub reuse_only: bool,
+    /// The ranks π̂'s pre-training shares its updates with (`mpirun`; one process: `Single`).
+    pub collective: std::sync::Arc<dyn crate::train::collective::Collective>,
     /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
     used: std::cell::RefCell<Vec<RunDir>>,
 }
@@ -61,6 +63,7 @@ impl Pipeline {
             tui: false,
             stages: None,
             reuse_only: false,
+            collective: std::sync::Arc::new(crate::train::collective::Single),
             used: Default::default(),
         })
     }
@@ -174,6 +177,7 @@ impl Pipeline {
             stop_after: None,
             tui: self.tui,
             interrupter: None,
+            collective: self.collective.clone(),
         };
         if !self.quiet {
             eprintln!("π̂ (trained here unless finished): {}", dir.path.display());

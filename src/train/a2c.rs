@@ -24,9 +24,10 @@ use indicatif::ProgressBar;
 use rand::Rng as _;
 use serde::Serialize;
 
+use super::collective::Single;
 use super::learner::{StepOutput, dp2, dp3, dp4, dp5, validated_by_its_stage};
 use super::run::{RunDir, load_module, save_module};
-use super::stage::{self, StageOptions, Trainer};
+use super::stage::{self, StageOptions, StageRow, Trainer};
 use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedIntention, StepInputs, batch_input};
 use crate::eval::{EvalRow, run_agent};
@@ -335,6 +336,12 @@ pub enum Phase {
     Joint,
 }
 
+impl StageRow for A2cRow {
+    fn set_iteration(&mut self, done: usize) {
+        self.iteration = done;
+    }
+}
+
 /// One row of the training metrics: its fields are the columns of `metrics.csv`.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Serialize)]
 pub struct A2cRow {
@@ -582,15 +589,9 @@ impl Trainer for A2c {
         self.cfg.checkpoint_every
     }
 
-    fn iteration(&self, learner: &mut Learner<ActorCritic>, it: usize) -> StepOutput<A2cRow> {
-        // Rollout with the current actor, losses (in the step), update.
-        let batch = self.batch(it, &learner.model().actor);
-        learner.lr_step();
-        let out = learner.train_step(batch);
-        learner.optimizer_step(out.grads);
-        let mut item = out.item;
-        item.row.iteration = it + 1;
-        item
+    fn batch(&self, learner: &Learner<ActorCritic>, it: usize) -> A2cBatch {
+        // The rollout with the current actor (the losses are the step's).
+        self.batch(it, &learner.model().actor)
     }
 
     fn validate(
@@ -639,6 +640,9 @@ pub fn train(spec: &TrainSpec, exec: Exec, dir: &RunDir) -> anyhow::Result<Inten
         tui: spec.tui,
         stop_after: spec.stop_after,
         interrupter: spec.interrupter.clone(),
+        // A2C is not data-parallel: its rollout draws every episode's actions from one stream.
+        collective: std::sync::Arc::new(Single),
+        device: spec.device.clone(),
     };
     Ok(stage::run(A2c::new(spec, exec, ad), fresh, &opts, dir)?.actor)
 }

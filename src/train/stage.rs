@@ -1,6 +1,11 @@
 //! One stage runner for both trainers: burn-train's launch, the run directory, checkpoints and
 //! resumption, `metrics.csv` (from the trainer's one `Serialize` row), the progress bar and the
-//! interrupter. A trainer ([`Trainer`]) supplies only its iteration and its validation.
+//! interrupter. A trainer ([`Trainer`]) supplies only its batch and its validation; the runner
+//! takes the update (burn-train's `train_step`, the gradients summed across the ranks of a
+//! data-parallel run, `optimizer_step`).
+//!
+//! With several ranks ([`Collective`]), rank 0 runs the stage as one process would; every other
+//! rank takes the same updates from the same checkpoint and writes nothing.
 //!
 //! burn-train writes metrics and checkpoints on threads of its own. A checkpoint is complete
 //! only once they are on disk, so `Checkpointing::save` waits for both before it writes
@@ -11,7 +16,8 @@ use std::sync::{Arc, Mutex};
 
 use burn::data::dataloader::Progress as LoaderProgress;
 use burn::optim::AdamConfig;
-use burn::train::checkpoint::{FileCheckpointer, KeepLastNCheckpoints};
+use burn::tensor::Device;
+use burn::train::checkpoint::{Checkpointer, FileCheckpointer, KeepLastNCheckpoints};
 use burn::train::metric::store::{Aggregate, EventStoreClient, Split};
 use burn::train::metric::{IterationSpeedMetric, LearningRateMetric, LossMetric};
 use burn::train::{
@@ -21,23 +27,26 @@ use burn::train::{
 };
 use serde::Serialize;
 
+use super::collective::{Collective, checksum, sum_gradients};
 use super::learner::{Column, CsvLogger, OnPolicy, StepOutput, cells, renderer};
 use super::run::{MetricsCsv, Progress, RunDir, progress_bar};
 
-/// A trainer on the stage: its model, its row of `metrics.csv`, one iteration and its validation.
+/// A trainer on the stage: its model, its row of `metrics.csv`, its batches and its validation.
 pub trait Trainer: 'static {
     /// What burn-train's learner trains (its step's output is the trainer's row).
     type Model: LearnerModel + TrainStep<Output = StepOutput<Self::Row>>;
     /// One row of `metrics.csv`: its fields are the columns, in order, each serialised as the
     /// file holds it (the first is the iteration).
-    type Row: Serialize + Default + Send + 'static;
+    type Row: StageRow;
 
     /// Iterations of the stage.
     fn total(&self) -> usize;
 
-    /// Iteration `it` (from 0) on `learner`: the algorithm's rollout, loss and update. Its row
-    /// has everything but the validation.
-    fn iteration(&self, learner: &mut Learner<Self::Model>, it: usize) -> StepOutput<Self::Row>;
+    /// The input of iteration `it` (from 0) for the current model of `learner`: everything random
+    /// in it derives from (seed, it), so that resuming is exact. Its step (the model's
+    /// `TrainStep`) rolls out, and returns the loss's gradients and the row without validation.
+    fn batch(&self, learner: &Learner<Self::Model>, it: usize)
+    -> <Self::Model as TrainStep>::Input;
 
     /// The validation due after `done` iterations, if any, into `row` (reported above `bar`).
     fn validate(
@@ -58,6 +67,12 @@ pub trait Trainer: 'static {
     fn finish(&self, model: &Self::Model, dir: &RunDir) -> anyhow::Result<()>;
 }
 
+/// A row of `metrics.csv`, numbered by the stage.
+pub trait StageRow: Serialize + Default + Send + 'static {
+    /// Sets the row's iteration column: iterations done.
+    fn set_iteration(&mut self, done: usize);
+}
+
 /// How a stage is run, beside its trainer.
 pub struct StageOptions<'a> {
     /// The progress bar's label.
@@ -71,6 +86,10 @@ pub struct StageOptions<'a> {
     pub stop_after: Option<usize>,
     /// Stops the run, after checkpointing, at the end of the iteration it is stopped in.
     pub interrupter: Option<Interrupter>,
+    /// The ranks that share each update (one process: [`super::collective::Single`]).
+    pub collective: Arc<dyn Collective>,
+    /// The plain device, where the summed gradients are put back.
+    pub device: Device,
 }
 
 /// Runs (or resumes) `trainer`'s stage in `dir` from `fresh` with one Adam, on burn-train's
@@ -81,6 +100,9 @@ pub fn run<T: Trainer>(
     opts: &StageOptions,
     dir: &RunDir,
 ) -> anyhow::Result<T::Model> {
+    if opts.collective.rank() > 0 {
+        return follow(trainer, fresh, opts, dir);
+    }
     let (header, _) = cells(&T::Row::default());
     let launch = Launch::open(dir, &header, opts.interrupter.clone())?;
     ensure_resumable(dir, &launch.progress)?;
@@ -91,7 +113,11 @@ pub fn run<T: Trainer>(
     // π̂ shares its outputs with ψθ through an `Rc`, so a strategy need not be `Send`.
     #[allow(clippy::arc_with_non_send_sync)]
     let strategy = Arc::new(Stage {
-        trainer,
+        update: Update {
+            trainer,
+            collective: opts.collective.clone(),
+            device: opts.device.clone(),
+        },
         stop_after: opts.stop_after,
         bar,
         dir: dir.clone(),
@@ -118,9 +144,126 @@ pub fn run<T: Trainer>(
     outcome(result, &strategy.error, dir)
 }
 
+/// Ranks other than 0: the same updates as rank 0 from its last checkpoint, no validation, no
+/// files. Returns the model, which is rank 0's.
+fn follow<T: Trainer>(
+    trainer: T,
+    fresh: T::Model,
+    opts: &StageOptions,
+    dir: &RunDir,
+) -> anyhow::Result<T::Model> {
+    let progress = dir.progress()?;
+    ensure_resumable(dir, &progress)?;
+    let mut learner = Learner::new(fresh, AdamConfig::new().init(), opts.learning_rate);
+    if let Some(k) = progress.checkpoint {
+        let ckpt = checkpoint_dir(&dir.path);
+        let restore = |name: &str| FileCheckpointer::new(&ckpt, name);
+        let context = |what: &str| format!("{}: checkpoint {k}'s {what}", dir.path.display());
+        learner.load_model(
+            restore("model")
+                .restore(k)
+                .map_err(|e| anyhow::anyhow!("{}: {e:?}", context("model")))?,
+        );
+        learner.load_optim(
+            restore("optim")
+                .restore(k)
+                .map_err(|e| anyhow::anyhow!("{}: {e:?}", context("optimiser")))?,
+        );
+        learner.load_scheduler(
+            restore("scheduler")
+                .restore(k)
+                .map_err(|e| anyhow::anyhow!("{}: {e:?}", context("scheduler")))?,
+        );
+    }
+    same_start(progress.iteration, &learner, &*opts.collective, dir)?;
+    let update = Update {
+        trainer,
+        collective: opts.collective.clone(),
+        device: opts.device.clone(),
+    };
+    let total = update.trainer.total();
+    for it in progress.iteration..total {
+        update.apply(&mut learner, it);
+        if opts.stop_after == Some(it + 1) {
+            break;
+        }
+    }
+    Ok(learner.model())
+}
+
+/// Fails unless every rank starts from the same iteration with the same parameters (a rank
+/// that read another checkpoint, or initialised otherwise, would take other updates): the sums
+/// over ranks of each value and of its square are N times this rank's exactly when all agree.
+/// Ranks initialise from the preset's seed, so they agree without a broadcast.
+fn same_start<M: LearnerModel>(
+    start: usize,
+    learner: &Learner<M>,
+    c: &dyn Collective,
+    dir: &RunDir,
+) -> anyhow::Result<()> {
+    if c.size() == 1 {
+        return Ok(());
+    }
+    let [total, squares] = checksum(&learner.model());
+    let own = [start as f64, total, squares];
+    let mut sums: Vec<f64> = own.iter().flat_map(|x| [*x, x * x]).collect();
+    c.sum_f64(&mut sums);
+    let n = c.size() as f64;
+    let agree = own.iter().enumerate().all(|(i, x)| {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
+        close(sums[2 * i], n * x) && close(sums[2 * i + 1], n * x * x)
+    });
+    anyhow::ensure!(
+        agree,
+        "{}: the {} ranks start from different iterations or parameters (this one: iteration \
+         {start}, parameter sum {total})",
+        dir.path.display(),
+        c.size()
+    );
+    Ok(())
+}
+
+/// One update of a stage: the trainer's batch, burn-train's step (rollout, loss, gradients),
+/// the gradients summed across the ranks, one Adam step; the row numbered.
+struct Update<T: Trainer> {
+    trainer: T,
+    collective: Arc<dyn Collective>,
+    device: Device,
+}
+
+impl<T: Trainer> Update<T> {
+    fn apply(&self, learner: &mut Learner<T::Model>, it: usize) -> StepOutput<T::Row> {
+        update(&self.trainer, learner, it, &*self.collective, &self.device)
+    }
+}
+
+/// Iteration `it` of `trainer` on `learner`: its batch, burn-train's step (rollout, loss,
+/// gradients), the gradients summed across the ranks of `c` (put back on the plain `device`),
+/// one Adam step; the row numbered.
+pub fn update<T: Trainer>(
+    trainer: &T,
+    learner: &mut Learner<T::Model>,
+    it: usize,
+    c: &dyn Collective,
+    device: &Device,
+) -> StepOutput<T::Row> {
+    let batch = trainer.batch(learner, it);
+    learner.lr_step();
+    let out = learner.train_step(batch);
+    let grads = if c.size() > 1 {
+        sum_gradients(out.grads, &learner.model(), device, c)
+    } else {
+        out.grads
+    };
+    learner.optimizer_step(grads);
+    let mut item = out.item;
+    item.row.set_iteration(it + 1);
+    item
+}
+
 /// A stage on burn-train's learner: the trainer's iterations, validation and checkpoints.
 struct Stage<T: Trainer> {
-    trainer: T,
+    update: Update<T>,
     stop_after: Option<usize>,
     bar: indicatif::ProgressBar,
     dir: RunDir,
@@ -165,7 +308,7 @@ impl<T: Trainer> Stage<T> {
         ckpt: &mut Checkpointing<T::Model>,
         interrupter: &Interrupter,
     ) -> anyhow::Result<()> {
-        let total = self.trainer.total();
+        let total = self.update.trainer.total();
         // The dashboard's progress is the stage's: iterations done of its total (burn-train's
         // own split counts the items of the data loaders, which an on-policy stage has none of).
         let split = LearnerEvent::StartSplit {
@@ -173,13 +316,21 @@ impl<T: Trainer> Stage<T> {
             total_items: total,
         };
         interrupter.fail_on_error(processor.process_train(split));
+        let collective = &*self.update.collective;
+        same_start(
+            self.launch.progress.iteration,
+            learner,
+            collective,
+            &self.dir,
+        )?;
         for it in self.launch.progress.iteration..total {
-            let mut item = self.trainer.iteration(learner, it);
+            let mut item = self.update.apply(learner, it);
             let done = it + 1;
-            self.trainer
+            self.update
+                .trainer
                 .validate(learner, done, &mut item.row, &self.bar);
             item.cells.0 = cells(&item.row).1;
-            let message = self.trainer.message(&item.row);
+            let message = self.update.trainer.message(&item.row);
             let progress = LoaderProgress::new(done, total, None);
             let lr = Some(learner.lr_current());
             let event =
@@ -191,14 +342,14 @@ impl<T: Trainer> Stage<T> {
                 interrupter.stop(Some(STOP_AFTER));
             }
             let stop = interrupter.should_stop();
-            if done % self.trainer.checkpoint_every() == 0 || done == total || stop {
+            if done % self.update.trainer.checkpoint_every() == 0 || done == total || stop {
                 ckpt.save(learner, processor, &self.launch.csv, &self.dir, done)?;
             }
             if stop {
                 return Ok(());
             }
         }
-        self.trainer.finish(&learner.model(), &self.dir)?;
+        self.update.trainer.finish(&learner.model(), &self.dir)?;
         self.dir.set_progress(&Progress {
             iteration: total,
             done: true,

@@ -24,7 +24,7 @@ use std::sync::Arc;
 use burn::config::Config;
 use burn::module::Module;
 use burn::optim::{GradientsAccumulator, GradientsParams};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
 use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
 use indicatif::ProgressBar;
 use rand::seq::SliceRandom;
@@ -32,9 +32,10 @@ use rand::{Rng as _, SeedableRng};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::collective::Collective;
 use super::learner::{StepOutput, dp4, dp5, validated_by_its_stage};
 use super::run::{RunDir, load_module, save_module};
-use super::stage::{self, StageOptions, Trainer};
+use super::stage::{self, StageOptions, StageRow, Trainer};
 use crate::agents::learned::LearnedExec;
 use crate::framework::{IntentionEnvConfig, Rng};
 use crate::han::assistant::HanAssistant;
@@ -362,6 +363,75 @@ pub fn dagger_grads(
     (sum.grads(), loss.expect("at least one shard"), stats)
 }
 
+/// This rank's part of [`dagger_grads`] when each of the [`DaggerConfig::shards`] shards is a
+/// rank of `c` (data-parallel DAgger): every rank draws the shards' streams from `rng` in shard
+/// order and rolls out shard `c.rank()` alone; the labelled states are summed across ranks for
+/// the weights N_k / N. The gradients returned are this shard's; the stage sums them across the
+/// ranks (in rank order for a thread group; with two MPI ranks a sum of two, so in any order)
+/// into what one process computes for all shards. The loss and statistics are already the
+/// batch's.
+#[allow(clippy::too_many_arguments)]
+pub fn rank_grads(
+    model: &ExecutionModel,
+    cfg: &DaggerConfig,
+    world: &World,
+    assistant: &HanAssistant,
+    env: &IntentionEnvConfig,
+    tasks: &[(u16, &HanTask)],
+    beta: f64,
+    device: &Device,
+    rng: &mut Rng,
+    c: &dyn Collective,
+) -> (GradientsParams, Tensor<1>, IterStats) {
+    assert_eq!(
+        cfg.shards,
+        c.size(),
+        "data-parallel DAgger runs one shard per rank"
+    );
+    let per = tasks.len().div_ceil(cfg.shards);
+    let seeds: Vec<u64> = tasks.chunks(per).map(|_| rng.random()).collect();
+    let own = tasks.chunks(per).nth(c.rank()).map(|chunk| {
+        let m = model.valid().train();
+        let mut r = Rng::seed_from_u64(seeds[c.rank()]);
+        let (loss, s) = dagger_loss(
+            &m, cfg, world, assistant, env, chunk, beta, device, &mut r, None,
+        );
+        (m, loss, s)
+    });
+    let mine = own.as_ref().map_or(IterStats::default(), |o| o.2);
+    let mut counts = [mine.states as f64, mine.agreed as f64, mine.moves as f64];
+    c.sum_f64(&mut counts);
+    let total = counts[0] as usize;
+    let share = mine.states as f32 / total as f32;
+    let (grads, weighted) = match own {
+        Some((m, loss, _)) => {
+            let weighted = loss.mul_scalar(share);
+            let grads = GradientsParams::from_grads(weighted.backward(), &m);
+            let value = weighted
+                .clone()
+                .into_data()
+                .convert::<f32>()
+                .try_to_vec::<f32>()
+                .unwrap()[0];
+            (grads, value)
+        }
+        None => (GradientsParams::new(), 0.0),
+    };
+    // The batch's loss as one process sums it: the shards' weighted losses (the tensor's) and
+    // their statistics' losses, in shard order.
+    let mut losses = [weighted, mine.loss * share];
+    c.sum_f32(&mut losses);
+    let stats = IterStats {
+        loss: losses[1],
+        states: total,
+        agreed: counts[1] as usize,
+        moves: counts[2] as usize,
+        agreement: agreement_share(counts[1] as usize, counts[2] as usize),
+    };
+    let loss = Tensor::<1>::from_data(TensorData::new(vec![losses[0]], [1]), device);
+    (grads, loss, stats)
+}
+
 /// The batch's statistics from its shards': the loss weighted by each shard's share of the
 /// `total` labelled states, the counts summed.
 fn merge_stats(shards: impl Iterator<Item = IterStats>, total: usize) -> IterStats {
@@ -403,6 +473,9 @@ pub struct PretrainSpec<'a> {
     pub stop_after: Option<usize>,
     /// Stops the run, after checkpointing, at the end of the iteration it is stopped in.
     pub interrupter: Option<Interrupter>,
+    /// The ranks of a data-parallel run (one process: [`super::collective::Single`]); with N
+    /// ranks, `dagger.shards` must be N.
+    pub collective: Arc<dyn Collective>,
 }
 
 /// One row of the pre-training metrics: its fields are the columns of `metrics.csv`.
@@ -427,6 +500,12 @@ pub struct DaggerRow {
     pub val_success_sparse: Option<f64>,
 }
 
+impl StageRow for DaggerRow {
+    fn set_iteration(&mut self, done: usize) {
+        self.iteration = done;
+    }
+}
+
 /// What DAgger's steps read: the world and its tasks, owned (burn-train's step inputs are
 /// `'static`), on the autodiff device.
 pub struct DaggerData {
@@ -436,6 +515,8 @@ pub struct DaggerData {
     pub cfg: DaggerConfig,
     pub train: Vec<(u16, HanTask)>,
     pub device: Device,
+    /// The ranks that share each iteration (rank r rolls out shard r).
+    pub collective: Arc<dyn Collective>,
 }
 
 /// One DAgger iteration's input: its batch of training tasks, β_i and the iteration's rng.
@@ -464,17 +545,32 @@ impl TrainStep for ExecutionModel {
             .iter()
             .map(|&i| (d.train[i].0, &d.train[i].1))
             .collect();
-        let (grads, loss, stats) = dagger_grads(
-            self,
-            &d.cfg,
-            &d.world,
-            &d.assistant,
-            &d.env,
-            &tasks,
-            beta,
-            &d.device,
-            &mut rng,
-        );
+        let (grads, loss, stats) = if d.collective.size() > 1 {
+            rank_grads(
+                self,
+                &d.cfg,
+                &d.world,
+                &d.assistant,
+                &d.env,
+                &tasks,
+                beta,
+                &d.device,
+                &mut rng,
+                &*d.collective,
+            )
+        } else {
+            dagger_grads(
+                self,
+                &d.cfg,
+                &d.world,
+                &d.assistant,
+                &d.env,
+                &tasks,
+                beta,
+                &d.device,
+                &mut rng,
+            )
+        };
         let row = DaggerRow {
             loss: stats.loss,
             agreement: stats.agreement,
@@ -502,7 +598,7 @@ struct Dagger {
 
 impl Dagger {
     /// The batch of iteration `it`: everything random in it derives from (seed, it), so that
-    /// resuming is exact.
+    /// resuming is exact (the rollout, loss and gradients are the step's).
     fn batch(&self, it: usize) -> DaggerBatch {
         let cfg = &self.data.cfg;
         let mut rng = Stream::DaggerIteration(it).rng(self.seed);
@@ -553,14 +649,8 @@ impl Trainer for Dagger {
         self.data.cfg.checkpoint_every
     }
 
-    fn iteration(&self, learner: &mut Learner<ExecutionModel>, it: usize) -> StepOutput<DaggerRow> {
-        // Rollout and loss (in the step), update.
-        learner.lr_step();
-        let out = learner.train_step(self.batch(it));
-        learner.optimizer_step(out.grads);
-        let mut item = out.item;
-        item.row.iteration = it + 1;
-        item
+    fn batch(&self, _: &Learner<ExecutionModel>, it: usize) -> DaggerBatch {
+        self.batch(it)
     }
 
     fn validate(
@@ -597,6 +687,14 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionMo
         return Ok(load_module(fresh, &dir.file("model.bpk"))?.valid());
     }
     anyhow::ensure!(!spec.train.is_empty(), "the pre-training split is empty");
+    let ranks = spec.collective.size();
+    anyhow::ensure!(
+        ranks == 1 || spec.dagger.shards == ranks,
+        "{} ranks with dagger.shards = {}: data-parallel DAgger runs one shard per rank \
+         (expected dagger.shards = {ranks} in the preset)",
+        ranks,
+        spec.dagger.shards
+    );
     let owned = |v: &[(u16, &HanTask)]| v.iter().map(|&(h, t)| (h, t.clone())).collect();
     let data = DaggerData {
         world: spec.world.clone(),
@@ -605,6 +703,7 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionMo
         cfg: spec.dagger.clone(),
         train: owned(&spec.train),
         device: ad,
+        collective: spec.collective.clone(),
     };
     let trainer = Dagger {
         data: Arc::new(data),
@@ -620,6 +719,8 @@ pub fn pretrain(spec: &PretrainSpec, dir: &RunDir) -> anyhow::Result<ExecutionMo
         tui: spec.tui,
         stop_after: spec.stop_after,
         interrupter: spec.interrupter.clone(),
+        collective: spec.collective.clone(),
+        device: spec.device.clone(),
     };
     stage::run(trainer, fresh, &opts, dir)
 }
