@@ -326,10 +326,9 @@ pub fn dagger_grads(
         let grads = GradientsParams::from_grads(loss.backward(), model);
         return (grads, loss.detach(), stats);
     }
-    let per = tasks.len().div_ceil(cfg.shards);
-    let shards: Vec<_> = tasks
-        .chunks(per)
-        .map(|c| (model.valid().train(), c, Rng::seed_from_u64(rng.random())))
+    let shards: Vec<_> = shard_streams(tasks, cfg.shards, rng)
+        .into_iter()
+        .map(|(c, r)| (model.valid().train(), c, r))
         .collect();
     let rolled: Vec<(ExecutionModel, Tensor<1>, IterStats)> = shards
         .into_par_iter()
@@ -363,6 +362,21 @@ pub fn dagger_grads(
     (sum.grads(), loss.expect("at least one shard"), stats)
 }
 
+/// A batch's shards: `shards` contiguous shares of `tasks`, each with its own stream drawn from
+/// `rng` in shard order. One process rolls them out side by side ([`dagger_grads`]); rank r of a
+/// data-parallel run rolls out shard r alone ([`rank_grads`]), so both draw them here.
+fn shard_streams<'a, 't>(
+    tasks: &'a [(u16, &'t HanTask)],
+    shards: usize,
+    rng: &mut Rng,
+) -> Vec<(&'a [(u16, &'t HanTask)], Rng)> {
+    let per = tasks.len().div_ceil(shards);
+    tasks
+        .chunks(per)
+        .map(|c| (c, Rng::seed_from_u64(rng.random())))
+        .collect()
+}
+
 /// This rank's part of [`dagger_grads`] when each of the [`DaggerConfig::shards`] shards is a
 /// rank of `c` (data-parallel DAgger): every rank draws the shards' streams from `rng` in shard
 /// order and rolls out shard `c.rank()` alone; the labelled states are summed across ranks for
@@ -388,16 +402,16 @@ pub fn rank_grads(
         c.size(),
         "data-parallel DAgger runs one shard per rank"
     );
-    let per = tasks.len().div_ceil(cfg.shards);
-    let seeds: Vec<u64> = tasks.chunks(per).map(|_| rng.random()).collect();
-    let own = tasks.chunks(per).nth(c.rank()).map(|chunk| {
-        let m = model.valid().train();
-        let mut r = Rng::seed_from_u64(seeds[c.rank()]);
-        let (loss, s) = dagger_loss(
-            &m, cfg, world, assistant, env, chunk, beta, device, &mut r, None,
-        );
-        (m, loss, s)
-    });
+    let own = shard_streams(tasks, cfg.shards, rng)
+        .into_iter()
+        .nth(c.rank())
+        .map(|(chunk, mut r)| {
+            let m = model.valid().train();
+            let (loss, s) = dagger_loss(
+                &m, cfg, world, assistant, env, chunk, beta, device, &mut r, None,
+            );
+            (m, loss, s)
+        });
     let mine = own.as_ref().map_or(IterStats::default(), |o| o.2);
     let mut counts = [mine.states as f64, mine.agreed as f64, mine.moves as f64];
     c.sum_f64(&mut counts);
