@@ -3,13 +3,16 @@
 The bench records DAgger iterations of hari's rollout (`hari::train::replay`) and writes them
 with pi-hat's configuration as JSON. This script builds the same model in PyTorch (summed
 feature-set embedding -> LayerNorm -> post-norm GELU Transformer encoder over one description;
-decoder over [b^s; enc(d^s); enc(d^g); candidates] with segment embeddings; bilinear candidate
-scores) and times what the bench times for burn's replay: every recorded step's encoder and
+decoder over [b^s; enc(d^s); enc(d^g); candidates] with segment embeddings, its last layer
+computed only at the rows pi-hat reads, as hari's decode_rows does; bilinear candidate scores)
+and times what the bench times for burn's replay: every recorded step's encoder and
 decoder calls, the learner's argmax read back per step, the weighted cross-entropy, backward and
 one Adam step. The recorded index tensors are built once before timing (as burn's are uploaded
 from prepared vectors), so Python's list handling is not counted.
 
-Usage: python3 torch_dagger.py TRACE.json THREADS REPEATS
+Usage: python3 torch_dagger.py TRACE.json THREADS REPEATS (the bench runs $HARI_PYTHON, default
+python3, e.g. HARI_PYTHON=.venv/bin/python after `python3 -m venv .venv && .venv/bin/pip install
+torch`)
 Prints one line: `torch <version> threads <n>: <median s/update> <labelled states/s>`.
 """
 
@@ -64,6 +67,20 @@ class ExecutionModel(nn.Module):
     def encode(self, ids, pad):
         return self.encoder(self.embed_sets(ids), src_key_padding_mask=pad), pad
 
+    def decode_rows(self, seq, mask, start):
+        """hari's decode_rows: every layer but the last in full; the last reads every token as
+        key and value but computes queries, attention output and feed-forward only at the rows
+        pi-hat reads (b^s_t, row 0, and the candidates, rows start..)."""
+        *earlier, last = self.decoder.layers
+        x = seq
+        for layer in earlier:
+            x = layer(x, src_key_padding_mask=mask)
+        rows = torch.cat([x[:, :1], x[:, start:]], 1)
+        attn = last.self_attn(rows, x, x, key_padding_mask=mask, need_weights=False)[0]
+        y = last.norm1(rows + last.dropout1(attn))
+        ff = last.linear2(last.dropout(last.activation(last.linear1(y))))
+        return last.norm2(y + last.dropout2(ff))
+
     def step(self, belief, state, goal, cand_ids, cand_pad):
         (hs, ps), (hg, pg) = state, goal
         b = belief.shape[0]
@@ -78,10 +95,10 @@ class ExecutionModel(nn.Module):
             1,
         )
         mask = torch.cat([torch.zeros(b, 1, dtype=torch.bool), ps, pg, cand_pad], 1)
-        out = self.decoder(seq, src_key_padding_mask=mask)
         start = 1 + hs.shape[1] + hg.shape[1]
+        out = self.decode_rows(seq, mask, start)
         new_belief = out[:, 0]
-        k = self.key(out[:, start : start + cand_ids.shape[1] // FIELDS])
+        k = self.key(out[:, 1:])
         q = self.query(new_belief).unsqueeze(2)
         logits = (k @ q).squeeze(2) / math.sqrt(self.d)
         return new_belief, logits.masked_fill(cand_pad, NEG_LOGIT)
@@ -130,6 +147,22 @@ def loss_of(model, steps):
     return sum(l * (w / total) for l, w in zip(losses, weights))
 
 
+def check_decode_rows(model):
+    """decode_rows equals the full decoder at the rows it returns (eval mode: no dropout)."""
+    model.eval()
+    b, n, start = 3, 12, 8
+    seq = torch.randn(b, n, model.d)
+    mask = torch.zeros(b, n, dtype=torch.bool)
+    mask[1, 5:8] = True
+    mask[1, 11] = True
+    with torch.no_grad():
+        full = model.decoder(seq, src_key_padding_mask=mask)
+        want = torch.cat([full[:, :1], full[:, start:]], 1)
+        got = model.decode_rows(seq, mask, start)
+    assert torch.allclose(got, want, atol=1e-5), "decode_rows differs from the full decoder"
+    model.train()
+
+
 def main():
     path, threads, repeats = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
     if threads > 0:
@@ -138,6 +171,7 @@ def main():
     with open(path) as f:
         spec = json.load(f)
     model = ExecutionModel(spec["model"], spec["embedding_rows"])
+    check_decode_rows(model)
     model.train()
     optim = torch.optim.Adam(model.parameters(), lr=spec["learning_rate"])
     iterations = [prepare(t) for t in spec["iterations"]]

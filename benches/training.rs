@@ -173,34 +173,50 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         interrupter: None,
     };
     // The production iteration (rollout, losses, one Adam over ψθ and V_φ, on burn-train's
-    // learner), in the joint phase.
-    let exec = Exec::new(p.learned_exec(&exec_model), false);
-    let trainer = A2c::new(&spec, exec, ad.clone());
-    let ac = ActorCritic {
-        actor: spec.model.init_actor(&ad),
-        critic: spec.model.init_critic(&ad),
-    };
-    let mut learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
-    let (mut steps, mut secs) = (0.0f64, 0.0f64);
-    for i in 0..iters {
-        let t = Instant::now();
-        let it = spec.a2c.critic_pretrain_iterations + i;
-        let out = update(&trainer, &mut learner, it, &Single, &device);
-        if i > 0 {
-            steps += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
-            secs += t.elapsed().as_secs_f64();
+    // learner), in the joint phase; then the same iterations with π̂'s training step (`step`:
+    // every state and goal token projected at every step instead of gathered from the
+    // per-description bank, the feed-forward at the batch's padding rows too): the same rows
+    // (asserted), so the ratio is what `step_with_memory` gains.
+    let a2c = |exec: hari::agents::learned::LearnedExec| {
+        let trainer = A2c::new(&spec, Exec::new(exec, false), ad.clone());
+        ad.seed(1);
+        let ac = ActorCritic {
+            actor: spec.model.init_actor(&ad),
+            critic: spec.model.init_critic(&ad),
+        };
+        let mut learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
+        let (mut steps, mut secs, mut rows) = (0.0f64, 0.0f64, Vec::new());
+        for i in 0..iters {
+            let t = Instant::now();
+            let it = spec.a2c.critic_pretrain_iterations + i;
+            let out = update(&trainer, &mut learner, it, &Single, &device);
+            if i > 0 {
+                steps += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
+                secs += t.elapsed().as_secs_f64();
+            }
+            rows.push(out.row);
         }
-    }
-    let per = secs / (iters - 1) as f64;
+        (secs / (iters - 1) as f64, steps / secs, rows)
+    };
+    let (per, rate, rows) = a2c(p.learned_exec(&exec_model));
+    let (per_all, rate_all, rows_all) = a2c(p.learned_exec(&exec_model).without_memory());
+    assert_eq!(
+        rows, rows_all,
+        "the key/value bank changed an A2C iteration"
+    );
     let total_it = spec.a2c.critic_pretrain_iterations + spec.a2c.iterations;
     println!(
-        "a2c[{preset_name}]: LSTM {} , batch {}: {:.2} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.1} h",
+        "a2c[{preset_name}]: LSTM {} , batch {}: {:.3} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.2} h",
         spec.model.hidden,
         spec.a2c.batch_size,
         per,
-        steps / secs,
+        rate,
         total_it,
         per * total_it as f64 / 3600.0
+    );
+    println!(
+        "a2c[{preset_name}], π̂ by its training step (no key/value bank, no row packing): {per_all:.3} s/iteration, {rate_all:.1} env steps/s; step_with_memory's speed-up {:.2}×",
+        per_all / per
     );
     println!("peak memory: {:.0} MiB", peak_rss_mib());
 }
@@ -275,13 +291,14 @@ fn torch_reference(file: &TraceFile, threads: usize) -> Result<(String, f64), St
     let json = std::env::temp_dir().join("hari-bench-dagger-trace.json");
     std::fs::write(&json, serde_json::to_vec(file).map_err(|e| e.to_string())?)
         .map_err(|e| format!("writing {}: {e}", json.display()))?;
-    let out = Command::new("python3")
+    let python = std::env::var("HARI_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(&python)
         .arg(&script)
         .arg(&json)
         .arg(threads.to_string())
         .arg("3")
         .output()
-        .map_err(|e| format!("python3 not runnable: {e}"))?;
+        .map_err(|e| format!("{python} not runnable: {e}"))?;
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
         let last = err.lines().last().unwrap_or("").to_string();

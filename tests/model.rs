@@ -772,3 +772,137 @@ fn flex_backend_trains_one_step() {
     let model = optim.step(1e-3, model, grads);
     assert_ne!(before, vec2(&model.query.weight.val()));
 }
+
+/// A frozen π̂ with a one-layer decoder gathers the state and goal tokens' keys and values,
+/// computed once per description (`step_with_memory`, what `LearnedExec` runs): bit for bit
+/// `step`'s belief and logits, on the flex backend at `small`'s sizes, for batches of 1 to 32
+/// with empty, one-token (gemm takes another kernel for a single row) and full descriptions,
+/// and with the tokens of many descriptions projected in one product or one at a time.
+#[test]
+fn memory_step_equals_step_bit_for_bit() {
+    use burn::tensor::Bool;
+    use rand::Rng as _;
+    let _g = lock();
+    let device = BackendKind::Flex.device();
+    device.seed(3);
+    let model = ExecutionModelConfig::new()
+        .with_vocab_size(VOCAB)
+        .with_hidden(64)
+        .with_layers(1)
+        .with_decoder_layers(1)
+        .with_heads(4)
+        .with_d_ff(128)
+        .with_attention_dropout(0.0)
+        .with_hidden_dropout(0.0)
+        .init(&device);
+    assert!(model.has_memory_path());
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let desc = |rng: &mut rand::rngs::StdRng, max: usize| -> Vec<FeatureSet> {
+        let n = rng.random_range(0..=max);
+        (0..n)
+            .map(|i| {
+                if i == 0 && rng.random_bool(0.5) {
+                    room(rng.random_range(1..VOCAB as u32))
+                } else {
+                    obj(
+                        rng.random_range(1..VOCAB as u32),
+                        rng.random_range(0..12),
+                        rng.random_range(0..5),
+                    )
+                }
+            })
+            .collect()
+    };
+    let vec3 = |t: Tensor<2>| t.to_data().try_to_vec::<f32>().unwrap();
+    for (round, batch) in [1usize, 1, 2, 5, 32].into_iter().enumerate() {
+        let states: Descs = (0..batch).map(|_| desc(&mut rng, 21)).collect();
+        let goals: Descs = (0..batch).map(|_| desc(&mut rng, 4)).collect();
+        let cands: Descs = (0..batch)
+            .map(|_| {
+                let n = rng.random_range(0..8);
+                let mut c: Vec<FeatureSet> = (0..n)
+                    .map(|_| go(rng.random_range(0..12), rng.random_range(0..5)))
+                    .collect();
+                c.push(stop());
+                c
+            })
+            .collect();
+        let enc = |d: &Vec<FeatureSet>| model.encode(DescTensors::from_descs(&[d], VOCAB, &device));
+        let enc_s: Vec<Encoded> = states.iter().map(enc).collect();
+        let enc_g: Vec<Encoded> = goals.iter().map(enc).collect();
+        let prev = Tensor::<2>::random(
+            [batch, 64],
+            burn::tensor::Distribution::Normal(0.0, 1.0),
+            &device,
+        );
+        let c = || DescTensors::from_descs(&refs(&cands), VOCAB, &device);
+        let (b_want, l_want) = model.step(
+            prev.clone(),
+            &Encoded::cat(enc_s.clone()),
+            &Encoded::cat(enc_g.clone()),
+            c(),
+        );
+        // Keys and values per description, padded with zeros as LearnedExec's bank gathers them.
+        let memory = |encs: &[Encoded], seg: Segment, together: bool| -> Memory {
+            let tokens: Vec<Option<Tensor<2>>> =
+                encs.iter().map(|e| model.memory_tokens(e, seg)).collect();
+            let kv: Vec<Option<(Tensor<2>, Tensor<2>)>> = if together {
+                let all: Vec<Tensor<2>> = tokens.iter().flatten().cloned().collect();
+                let (k, v) = model.memory_kv(Tensor::cat(all, 0));
+                let mut at = 0;
+                encs.iter()
+                    .map(|e| {
+                        let l = e.lengths[0];
+                        at += l;
+                        (l > 0).then(|| {
+                            (
+                                k.clone().slice(burn::tensor::s![at - l..at, ..]),
+                                v.clone().slice(burn::tensor::s![at - l..at, ..]),
+                            )
+                        })
+                    })
+                    .collect()
+            } else {
+                tokens
+                    .into_iter()
+                    .map(|t| t.map(|t| model.memory_kv(t)))
+                    .collect()
+            };
+            let len = encs.iter().map(|e| e.lengths[0].max(1)).max().unwrap();
+            let pad_to = |t: Option<Tensor<2>>, l: usize| {
+                let mut parts = Vec::new();
+                parts.extend(t);
+                if l < len {
+                    parts.push(Tensor::<2>::zeros([len - l, 64], &device));
+                }
+                Tensor::cat(parts, 0).reshape([1, len, 64])
+            };
+            let (mut ks, mut vs, mut pad) = (Vec::new(), Vec::new(), Vec::new());
+            for (e, kv) in encs.iter().zip(kv) {
+                let l = e.lengths[0];
+                let (k, v) = kv.unzip();
+                ks.push(pad_to(k, l));
+                vs.push(pad_to(v, l));
+                pad.extend((0..len).map(|j| j >= l));
+            }
+            Memory {
+                key: Tensor::cat(ks, 0),
+                value: Tensor::cat(vs, 0),
+                pad_mask: Tensor::<2, Bool>::from_data(
+                    TensorData::new(pad, [encs.len(), len]),
+                    &device,
+                ),
+            }
+        };
+        for together in [false, true] {
+            let (b, l) = model.step_with_memory(
+                prev.clone(),
+                &memory(&enc_s, Segment::State, together),
+                &memory(&enc_g, Segment::Goal, together),
+                c(),
+            );
+            assert_eq!(vec3(b), vec3(b_want.clone()), "belief, round {round}");
+            assert_eq!(vec3(l), vec3(l_want.clone()), "logits, round {round}");
+        }
+    }
+}

@@ -17,8 +17,8 @@ use crate::framework::{
 use crate::han::description::{DescKind, FeatureSet, HanDesc};
 use crate::han::world::World;
 use crate::model::{
-    DescTensors, Encoded, ExecutionModel, IntentionActor, IntentionInput, RecurrentState,
-    greedy_masked, sample_masked,
+    DescTensors, Encoded, ExecutionModel, IntentionActor, IntentionInput, Memory, RecurrentState,
+    Segment, greedy_masked, sample_masked,
 };
 
 /// What a row of [`ExecFeatures`] holds and what `Do` executes. Part of every ψθ run's
@@ -147,6 +147,8 @@ pub struct LearnedExec {
     pub top_k: usize,
     /// Encodings of viewpoint descriptions (they never change).
     cache: HashMap<HanDesc, Encoded>,
+    /// With a one-layer decoder: the keys and values of every description met so far.
+    memory: Option<MemoryBank>,
     /// b^s of the last step for all its inputs (`[rows, hidden]`), and each episode's row in it.
     last_belief: Option<Tensor<2>>,
     belief_row: Vec<Option<usize>>,
@@ -162,11 +164,15 @@ impl LearnedExec {
     pub fn new(model: ExecutionModel, device: Device, top_k: usize) -> Self {
         let belief = model.hidden;
         let width = feature_width(belief, top_k);
+        let memory = model
+            .has_memory_path()
+            .then(|| MemoryBank::new(belief, &device));
         LearnedExec {
             model,
             device,
             top_k,
             cache: HashMap::new(),
+            memory,
             last_belief: None,
             belief_row: Vec::new(),
             features: Rc::new(RefCell::new(ExecFeatures {
@@ -179,6 +185,14 @@ impl LearnedExec {
             probs: Vec::new(),
             sorted: Vec::new(),
         }
+    }
+
+    /// Runs π̂'s training step ([`ExecutionModel::step`]: every state and goal token projected
+    /// at every step, the feed-forward at padding rows too) instead of
+    /// [`ExecutionModel::step_with_memory`]: the same numbers, slower (for benchmarks).
+    pub fn without_memory(mut self) -> Self {
+        self.memory = None;
+        self
     }
 
     /// Appends the stack context ([`STACK_CONTEXT`]) to every feature row ψθ reads.
@@ -198,17 +212,22 @@ impl LearnedExec {
         if let Some(e) = self.cache.get(&d) {
             return e.clone();
         }
+        let e = self.encode(world, d);
+        self.cache.insert(d, e.clone());
+        e
+    }
+
+    /// The encoding of `d`, computed.
+    fn encode(&mut self, world: &World, d: HanDesc) -> Encoded {
         let buf = &mut self.scratch;
         buf.clear();
         world.features(d, buf);
         buf.truncate(self.model.max_desc_len);
-        let e = self.model.encode(DescTensors::from_descs(
+        self.model.encode(DescTensors::from_descs(
             &[buf.as_slice()],
             self.model.vocab_size,
             &self.device,
-        ));
-        self.cache.insert(d, e.clone());
-        e
+        ))
     }
 
     /// b^s_{t-1} of each input: one row gather when every episode stepped before (the usual
@@ -261,23 +280,39 @@ impl ExecutionPolicy<World> for LearnedExec {
         if inputs.is_empty() {
             return;
         }
-        // Descriptions of viewpoints and goals never change: their encodings are cached.
-        let mut states = Vec::with_capacity(inputs.len());
-        let mut goals = Vec::with_capacity(inputs.len());
-        for inp in inputs {
-            states.push(self.encoding(world, inp.state_desc));
-            goals.push(self.encoding(world, inp.goal_desc));
-        }
-        let enc_s = Encoded::cat(states);
-        let enc_g = Encoded::cat(goals);
         let prev = self.previous_belief(inputs);
         let cands: Vec<&[FeatureSet]> = inputs.iter().map(|i| world.candidates(i.state)).collect();
-        let (belief, logits) = self.model.step(
-            prev,
-            &enc_s,
-            &enc_g,
-            DescTensors::from_descs(&cands, self.model.vocab_size, &self.device),
-        );
+        let cands = DescTensors::from_descs(&cands, self.model.vocab_size, &self.device);
+        // Descriptions of viewpoints and goals never change: their encodings (with a one-layer
+        // decoder, their keys and values) are computed once.
+        let (belief, logits) = if let Some(mut bank) = self.memory.take() {
+            for inp in inputs {
+                for (d, seg) in [
+                    (inp.state_desc, Segment::State),
+                    (inp.goal_desc, Segment::Goal),
+                ] {
+                    if !bank.spans.contains_key(&(d, seg)) {
+                        let enc = self.encode(world, d);
+                        bank.add(&self.model, d, seg, &enc);
+                    }
+                }
+            }
+            bank.project(&self.model);
+            let state = bank.batch(inputs.iter().map(|i| (i.state_desc, Segment::State)));
+            let goal = bank.batch(inputs.iter().map(|i| (i.goal_desc, Segment::Goal)));
+            self.memory = Some(bank);
+            self.model.step_with_memory(prev, &state, &goal, cands)
+        } else {
+            let mut states = Vec::with_capacity(inputs.len());
+            let mut goals = Vec::with_capacity(inputs.len());
+            for inp in inputs {
+                states.push(self.encoding(world, inp.state_desc));
+                goals.push(self.encoding(world, inp.goal_desc));
+            }
+            let enc_s = Encoded::cat(states);
+            let enc_g = Encoded::cat(goals);
+            self.model.step(prev, &enc_s, &enc_g, cands)
+        };
         let [m, n_cand] = logits.dims();
         let d = self.model.hidden;
         let logit_rows = logits
@@ -307,6 +342,91 @@ impl ExecutionPolicy<World> for LearnedExec {
         }
         self.last_belief = Some(belief);
         debug_assert_eq!(m, inputs.len());
+    }
+}
+
+/// The keys and values of the one-layer decoder's attention at the tokens of every description
+/// a frozen π̂ has met, one row per token, so that a step gathers them instead of projecting
+/// every token again (see [`ExecutionModel::step_with_memory`]). Kept in host memory: it only
+/// grows, and a device tensor would be copied whole at every growth.
+struct MemoryBank {
+    /// `[rows * hidden]` each.
+    key: Vec<f32>,
+    value: Vec<f32>,
+    hidden: usize,
+    /// (description, segment) → (first row, number of tokens).
+    spans: HashMap<(HanDesc, Segment), (usize, usize)>,
+    /// Tokens of descriptions added since the last projection.
+    pending: Vec<Tensor<2>>,
+    pending_rows: usize,
+    device: Device,
+}
+
+impl MemoryBank {
+    fn new(hidden: usize, device: &Device) -> Self {
+        MemoryBank {
+            key: Vec::new(),
+            value: Vec::new(),
+            hidden,
+            spans: HashMap::new(),
+            pending: Vec::new(),
+            pending_rows: 0,
+            device: device.clone(),
+        }
+    }
+
+    fn rows(&self) -> usize {
+        self.key.len() / self.hidden
+    }
+
+    fn add(&mut self, model: &ExecutionModel, d: HanDesc, seg: Segment, enc: &Encoded) {
+        let len = enc.lengths[0];
+        self.spans
+            .insert((d, seg), (self.rows() + self.pending_rows, len));
+        if let Some(tokens) = model.memory_tokens(enc, seg) {
+            self.pending.push(tokens);
+            self.pending_rows += len;
+        }
+    }
+
+    /// Projects the pending tokens, all in one product, onto the bank.
+    fn project(&mut self, model: &ExecutionModel) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let (k, v) = model.memory_kv(Tensor::cat(std::mem::take(&mut self.pending), 0));
+        let host = |t: Tensor<2>| {
+            t.into_data()
+                .convert::<f32>()
+                .try_to_vec::<f32>()
+                .expect("f32")
+        };
+        self.key.extend(host(k));
+        self.value.extend(host(v));
+        self.pending_rows = 0;
+    }
+
+    /// The memory of one segment of a batch, padded (zeros) as [`Encoded::cat`] pads
+    /// encodings.
+    fn batch(&self, items: impl Iterator<Item = (HanDesc, Segment)>) -> Memory {
+        let spans: Vec<(usize, usize)> = items.map(|k| self.spans[&k]).collect();
+        let len = spans.iter().map(|&(_, l)| l.max(1)).max().unwrap_or(1);
+        let (n, d) = (spans.len(), self.hidden);
+        let mut key = vec![0.0f32; n * len * d];
+        let mut value = vec![0.0f32; n * len * d];
+        let mut pad = vec![true; n * len];
+        for (i, &(start, l)) in spans.iter().enumerate() {
+            let (from, to) = (start * d..(start + l) * d, i * len * d..(i * len + l) * d);
+            key[to.clone()].copy_from_slice(&self.key[from.clone()]);
+            value[to].copy_from_slice(&self.value[from]);
+            pad[i * len..i * len + l].fill(false);
+        }
+        let tensor = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, [n, len, d]), &self.device);
+        Memory {
+            key: tensor(key),
+            value: tensor(value),
+            pad_mask: Tensor::from_data(TensorData::new(pad, [n, len]), &self.device),
+        }
     }
 }
 

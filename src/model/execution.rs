@@ -13,13 +13,13 @@ use burn::config::Config;
 use burn::module::{Module, Param};
 use burn::nn::attention::MhaInput;
 use burn::nn::transformer::{
-    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
+    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput, TransformerEncoderLayer,
 };
 use burn::nn::{
     Dropout, DropoutConfig, Embedding, EmbeddingConfig, Initializer, LayerNorm, LayerNormConfig,
     Linear, LinearConfig,
 };
-use burn::tensor::activation::log_softmax;
+use burn::tensor::activation::{log_softmax, quiet_softmax, softmax};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData, s};
 
 use super::features::{DescTensors, FeatureEmbedding, FeatureEmbeddingConfig};
@@ -154,6 +154,23 @@ pub struct ExecutionModel {
     pub max_desc_len: usize,
     /// Most accepted candidates.
     pub max_candidates: usize,
+}
+
+/// Which segment a description's tokens take in the decoder.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Segment {
+    State,
+    Goal,
+}
+
+/// The state or the goal tokens of a batch as the one-layer decoder's attention reads them
+/// (see [`ExecutionModel::step_with_memory`]): keys and values `[batch, len, hidden]` (heads
+/// side by side, zeros at padding) and the padding mask `[batch, len]`.
+#[derive(Clone, Debug)]
+pub struct Memory {
+    pub key: Tensor<3>,
+    pub value: Tensor<3>,
+    pub pad_mask: Tensor<2, Bool>,
 }
 
 /// An encoded batch of descriptions: cache it while the description does not change.
@@ -344,6 +361,13 @@ impl ExecutionModel {
             1,
         );
         let out = decode_rows(&self.decoder, seq, mask, 1 + ls + lg);
+        self.score(out, candidates.pad_mask)
+    }
+
+    /// b^s_t and the candidate logits from the decoder's rows `[batch, 1 + n_cand, hidden]`.
+    fn score(&self, out: Tensor<3>, cand_pad: Tensor<2, Bool>) -> (Tensor<2>, Tensor<2>) {
+        let [batch, rows, d] = out.dims();
+        let n_cand = rows - 1;
         let belief = out.clone().slice(s![.., 0..1, ..]).reshape([batch, d]);
         let cand_out = out.slice(s![.., 1..1 + n_cand, ..]);
 
@@ -353,8 +377,149 @@ impl ExecutionModel {
             .matmul(q)
             .reshape([batch, n_cand])
             .div_scalar((d as f32).sqrt())
-            .mask_fill(candidates.pad_mask, NEG_LOGIT);
+            .mask_fill(cand_pad, NEG_LOGIT);
         (belief, logits)
+    }
+
+    /// Whether [`ExecutionModel::step_with_memory`] applies: a one-layer post-norm decoder
+    /// reads the state and goal tokens only through its attention's keys and values.
+    pub fn has_memory_path(&self) -> bool {
+        self.decoder.layers.len() == 1 && !self.decoder.layers[0].norm_first
+    }
+
+    /// The decoder's inputs at the real tokens of the one description `enc` holds, as segment
+    /// `segment` (`[l, hidden]`; `None` for an empty description).
+    pub fn memory_tokens(&self, enc: &Encoded, segment: Segment) -> Option<Tensor<2>> {
+        assert_eq!(enc.batch(), 1, "one description at a time");
+        let l = enc.lengths[0];
+        let seg = match segment {
+            Segment::State => SEG_STATE,
+            Segment::Goal => SEG_GOAL,
+        };
+        (l > 0).then(|| {
+            (enc.hidden.clone().slice(s![.., 0..l, ..]) + self.seg(seg)).reshape([l, self.hidden])
+        })
+    }
+
+    /// The keys and values of the decoder's attention at `tokens [rows, hidden]` (see
+    /// [`ExecutionModel::memory_tokens`]), each `[rows, hidden]`, heads side by side.
+    pub fn memory_kv(&self, tokens: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let mha = &self.decoder.layers[0].mha;
+        let k = mha.key.forward(tokens.clone());
+        let v = mha.value.forward(tokens);
+        (k, v)
+    }
+
+    /// [`ExecutionModel::step`] of a one-layer decoder ([`ExecutionModel::has_memory_path`])
+    /// with the state and goal tokens' keys and values given, as a frozen π̂ caches them per
+    /// description: only b^s_{t−1} and the candidates go through the key and value
+    /// projections, and the feed-forward after the attention runs at the real rows only (not
+    /// at the padding up to the batch's most candidates). Inference only (π̂'s training keeps
+    /// `step`, whose gradients these shapes would sum in another order). Row for row the same
+    /// operations on the same values as `step`, so the same bits (`tests/model.rs` checks it).
+    pub fn step_with_memory(
+        &self,
+        prev_belief: Tensor<2>,
+        state: &Memory,
+        goal: &Memory,
+        candidates: DescTensors,
+    ) -> (Tensor<2>, Tensor<2>) {
+        debug_assert!(self.has_memory_path());
+        let [batch, d] = prev_belief.dims();
+        let n_cand = candidates.len();
+        assert!(
+            n_cand <= self.max_candidates,
+            "{n_cand} candidates > max_candidates {}",
+            self.max_candidates
+        );
+        let device = prev_belief.device();
+        let layer = &self.decoder.layers[0];
+        let mha = &layer.mha;
+        let (h, dk) = (mha.n_heads, mha.d_k);
+        let x = Tensor::cat(
+            vec![
+                prev_belief.reshape([batch, 1, d]) + self.seg(SEG_BELIEF),
+                self.embed_sets(candidates.ids) + self.seg(SEG_CAND),
+            ],
+            1,
+        );
+        let rows = 1 + n_cand;
+        let belief_pad =
+            Tensor::<2, Bool>::from_data(TensorData::new(vec![false; batch], [batch, 1]), &device);
+        let mask = Tensor::cat(
+            vec![
+                belief_pad,
+                state.pad_mask.clone(),
+                goal.pad_mask.clone(),
+                candidates.pad_mask.clone(),
+            ],
+            1,
+        );
+        let len = mask.dims()[1];
+        // Keys and values in `step`'s token order: b^s_{t−1}, state, goal, candidates.
+        let in_order = |own: Tensor<3>, state: &Tensor<3>, goal: &Tensor<3>| {
+            Tensor::cat(
+                vec![
+                    own.clone().slice(s![.., 0..1, ..]),
+                    state.clone(),
+                    goal.clone(),
+                    own.slice(s![.., 1..rows, ..]),
+                ],
+                1,
+            )
+        };
+        let heads = |t: Tensor<3>, n: usize| t.reshape([batch, n, h, dk]).swap_dims(1, 2);
+        let key = heads(
+            in_order(mha.key.forward(x.clone()), &state.key, &goal.key),
+            len,
+        );
+        let value = heads(
+            in_order(mha.value.forward(x.clone()), &state.value, &goal.value),
+            len,
+        );
+        let query = heads(mha.query.forward(x.clone()), rows);
+        // burn's MultiHeadAttention::forward from here on, op for op.
+        let scores = query
+            .matmul(key.transpose())
+            .div_scalar((dk as f32).sqrt())
+            .mask_fill(mask.reshape([batch, 1, 1, len]), mha.min_float);
+        let weights = if mha.quiet_softmax {
+            quiet_softmax(scores, 3)
+        } else {
+            softmax(scores, 3)
+        };
+        let context = mha
+            .dropout
+            .forward(weights)
+            .matmul(value)
+            .swap_dims(1, 2)
+            .reshape([batch, rows, d]);
+        let context = mha.output.forward(context);
+        // The rest of the layer works row by row: only the real rows (b^s and each item's own
+        // candidates, not the batch's padding) go through it. Padding rows stay zero; their
+        // logits are masked.
+        let real: Vec<i64> = candidates
+            .lengths
+            .iter()
+            .enumerate()
+            .flat_map(|(i, &l)| (i * rows) as i64..(i * rows + 1 + l) as i64)
+            .collect();
+        let out = if real.len() == batch * rows {
+            last_layer_rest(layer, x, context)
+        } else {
+            let n = real.len();
+            let idx = Tensor::<1, Int>::from_data(TensorData::new(real, [n]), &device);
+            let packed = |t: Tensor<3>| {
+                t.reshape([batch * rows, d])
+                    .select(0, idx.clone())
+                    .reshape([1, n, d])
+            };
+            let y = last_layer_rest(layer, packed(x), packed(context)).reshape([n, d]);
+            Tensor::zeros([batch * rows, d], &device)
+                .select_assign(0, idx, y, burn::tensor::IndexingUpdateOp::Assign)
+                .reshape([batch, rows, d])
+        };
+        self.score(out, candidates.pad_mask)
     }
 }
 
@@ -393,7 +558,14 @@ pub fn decode_rows(
     };
     let attn = MhaInput::new(rows(kv.clone()), kv.clone(), kv).mask_pad(mask);
     let context = last.mha.forward(attn).context;
-    let mut y = rows(x) + last.dropout.forward(context);
+    last_layer_rest(last, rows(x), context)
+}
+
+/// The rest of burn's `TransformerEncoderLayer::forward` after the attention: residual,
+/// norms and feed-forward at the rows `x` (the layer's input there) with their attention
+/// output `context`.
+fn last_layer_rest(last: &TransformerEncoderLayer, x: Tensor<3>, context: Tensor<3>) -> Tensor<3> {
+    let mut y = x + last.dropout.forward(context);
     let residual = if last.norm_first {
         last.norm_1.forward(y.clone())
     } else {

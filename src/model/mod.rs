@@ -16,8 +16,8 @@ pub mod intention;
 
 pub use backend::{BackendKind, UnknownBackend};
 pub use execution::{
-    Encoded, ExecutionModel, ExecutionModelConfig, NEG_LOGIT, action_cross_entropy,
-    action_cross_entropy_from, argmax_rows, decode_rows,
+    Encoded, ExecutionModel, ExecutionModelConfig, Memory, NEG_LOGIT, Segment,
+    action_cross_entropy, action_cross_entropy_from, argmax_rows, decode_rows,
 };
 pub use features::{
     CandBatch, CandTensors, DescBatch, DescTensors, FeatureEmbedding, FeatureEmbeddingConfig,
