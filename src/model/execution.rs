@@ -336,7 +336,6 @@ impl ExecutionModel {
             candidates.lengths.iter().all(|&l| l > 0),
             "an item has no action candidate"
         );
-        let device = prev_belief.device();
         let (ls, lg) = (enc_state.len(), enc_goal.len());
 
         let cand = self.embed_sets(candidates.ids) + self.seg(SEG_CAND);
@@ -349,16 +348,10 @@ impl ExecutionModel {
             ],
             1,
         );
-        let belief_pad =
-            Tensor::<2, Bool>::from_data(TensorData::new(vec![false; batch], [batch, 1]), &device);
-        let mask = Tensor::cat(
-            vec![
-                belief_pad,
-                enc_state.pad_mask.clone(),
-                enc_goal.pad_mask.clone(),
-                candidates.pad_mask.clone(),
-            ],
-            1,
+        let mask = decoder_mask(
+            &enc_state.pad_mask,
+            &enc_goal.pad_mask,
+            &candidates.pad_mask,
         );
         let out = decode_rows(&self.decoder, seq, mask, 1 + ls + lg);
         self.score(out, candidates.pad_mask)
@@ -444,17 +437,7 @@ impl ExecutionModel {
             1,
         );
         let rows = 1 + n_cand;
-        let belief_pad =
-            Tensor::<2, Bool>::from_data(TensorData::new(vec![false; batch], [batch, 1]), &device);
-        let mask = Tensor::cat(
-            vec![
-                belief_pad,
-                state.pad_mask.clone(),
-                goal.pad_mask.clone(),
-                candidates.pad_mask.clone(),
-            ],
-            1,
-        );
+        let mask = decoder_mask(&state.pad_mask, &goal.pad_mask, &candidates.pad_mask);
         let len = mask.dims()[1];
         // Keys and values in `step`'s token order: b^s_{t−1}, state, goal, candidates.
         let in_order = |own: Tensor<3>, state: &Tensor<3>, goal: &Tensor<3>| {
@@ -559,6 +542,20 @@ pub fn decode_rows(
     let attn = MhaInput::new(rows(kv.clone()), kv.clone(), kv).mask_pad(mask);
     let context = last.mha.forward(attn).context;
     last_layer_rest(last, rows(x), context)
+}
+
+/// The decoder's padding mask `[batch, 1 + state + goal + candidates]` (b^s is never padding).
+fn decoder_mask(
+    state: &Tensor<2, Bool>,
+    goal: &Tensor<2, Bool>,
+    cands: &Tensor<2, Bool>,
+) -> Tensor<2, Bool> {
+    let batch = state.dims()[0];
+    let belief = Tensor::<2, Bool>::from_data(
+        TensorData::new(vec![false; batch], [batch, 1]),
+        &state.device(),
+    );
+    Tensor::cat(vec![belief, state.clone(), goal.clone(), cands.clone()], 1)
 }
 
 /// The rest of burn's `TransformerEncoderLayer::forward` after the attention: residual,
