@@ -173,37 +173,49 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         interrupter: None,
     };
     // The production iteration (rollout, losses, one Adam over ψθ and V_φ, on burn-train's
-    // learner), in the joint phase; then the same iterations with π̂'s training step (`step`:
+    // learner), in the joint phase, beside the same iterations with π̂'s training step (`step`:
     // every state and goal token projected at every step instead of gathered from the
     // per-description bank, the feed-forward at the batch's padding rows too): the same rows
     // (asserted), so the ratio is what `step_with_memory` gains.
-    let a2c = |exec: hari::agents::learned::LearnedExec| {
+    // The two run iteration by iteration in turn, which one first alternating, so that neither
+    // gains from going first (measured: two identical configurations run one after the other
+    // differed by 12 %).
+    let pair = |exec: hari::agents::learned::LearnedExec| {
         let trainer = A2c::new(&spec, Exec::new(exec, false), ad.clone());
         ad.seed(1);
         let ac = ActorCritic {
             actor: spec.model.init_actor(&ad),
             critic: spec.model.init_critic(&ad),
         };
-        let mut learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
-        let (mut steps, mut secs, mut rows) = (0.0f64, 0.0f64, Vec::new());
-        for i in 0..iters {
-            let t = Instant::now();
-            let it = spec.a2c.critic_pretrain_iterations + i;
-            let out = update(&trainer, &mut learner, it, &Single, &device);
-            if i > 0 {
-                steps += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
-                secs += t.elapsed().as_secs_f64();
-            }
-            rows.push(out.row);
-        }
-        (secs / (iters - 1) as f64, steps / secs, rows)
+        let learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
+        (trainer, learner)
     };
-    let (per, rate, rows) = a2c(p.learned_exec(&exec_model));
-    let (per_all, rate_all, rows_all) = a2c(p.learned_exec(&exec_model).without_memory());
+    let mut runs = [
+        pair(p.learned_exec(&exec_model)),
+        pair(p.learned_exec(&exec_model).without_memory()),
+    ];
+    let (mut steps, mut secs) = ([0.0f64; 2], [0.0f64; 2]);
+    let mut rows = [Vec::new(), Vec::new()];
+    for i in 0..iters {
+        let it = spec.a2c.critic_pretrain_iterations + i;
+        for k in [i % 2, 1 - i % 2] {
+            let (trainer, learner) = &mut runs[k];
+            let t = Instant::now();
+            let out = update(trainer, learner, it, &Single, &device);
+            if i > 0 {
+                steps[k] += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
+                secs[k] += t.elapsed().as_secs_f64();
+            }
+            rows[k].push(out.row);
+        }
+    }
     assert_eq!(
-        rows, rows_all,
-        "the key/value bank changed an A2C iteration"
+        rows[0], rows[1],
+        "step_with_memory changed an A2C iteration"
     );
+    let per_of = |k: usize| secs[k] / (iters - 1) as f64;
+    let (per, rate) = (per_of(0), steps[0] / secs[0]);
+    let (per_all, rate_all) = (per_of(1), steps[1] / secs[1]);
     let total_it = spec.a2c.critic_pretrain_iterations + spec.a2c.iterations;
     println!(
         "a2c[{preset_name}]: LSTM {} , batch {}: {:.3} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.2} h",
