@@ -93,18 +93,8 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
             .collect();
         let mut trace = DaggerTrace::default();
         let t = Instant::now();
-        let (loss, s) = dagger_loss(
-            &model,
-            &dcfg,
-            world,
-            &assistant,
-            &p.preset.env,
-            &batch,
-            0.5,
-            &ad,
-            &mut rng,
-            Some(&mut trace),
-        );
+        let at = p.dagger_problem(&dcfg, &assistant, &ad);
+        let (loss, s) = dagger_loss(&model, at, &batch, 0.5, &mut rng, Some(&mut trace));
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         model = optim.step(dcfg.learning_rate, model, grads);
         if i > 0 {
@@ -255,13 +245,9 @@ fn sharded_updates(
         let t = Instant::now();
         let (grads, _, _) = dagger_grads(
             &model,
-            &cfg,
-            &p.world.world,
-            &assistant,
-            &p.preset.env,
+            p.dagger_problem(&cfg, &assistant, &ad),
             &batch,
             0.5,
-            &ad,
             rng,
         );
         model = optim.step(cfg.learning_rate, model, grads);

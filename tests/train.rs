@@ -152,7 +152,6 @@ fn pretraining_events_add_labelled_steps_without_moves() {
     let ad = device.clone().autodiff();
     ad.seed(3);
     let assistant = HanAssistant::new(3).unwrap();
-    let env = p.preset.env.clone();
     let batch: Vec<_> = resolved(&p, Split::Pretrain)
         .into_iter()
         .filter(|(_, t)| t.hops() >= 3)
@@ -166,7 +165,12 @@ fn pretraining_events_add_labelled_steps_without_moves() {
             .with_max_events(3);
         let mut rng = Rng::seed_from_u64(7);
         let (_, s) = dagger_loss(
-            &model, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng, None,
+            &model,
+            p.dagger_problem(&cfg, &assistant, &ad),
+            &batch,
+            1.0,
+            &mut rng,
+            None,
         );
         s
     };
@@ -231,7 +235,6 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         .with_learning_rate(3e-3)
         .with_max_steps(15);
     let assistant = HanAssistant::new(3).unwrap();
-    let env = p.preset.env.clone();
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(8).collect();
     let mut losses = Vec::new();
     for it in 0..100 {
@@ -239,7 +242,11 @@ fn dagger_loss_falls_on_a_fixed_batch() {
         // d^g variants and dropped d^s features vary, as in pre-training).
         let mut rng = Rng::seed_from_u64(7 + it);
         let (grads, _, s) = dagger_grads(
-            &model, &cfg, w, &assistant, &env, &batch, 1.0, &ad, &mut rng,
+            &model,
+            p.dagger_problem(&cfg, &assistant, &ad),
+            &batch,
+            1.0,
+            &mut rng,
         );
         model = optim.step(cfg.learning_rate, model, grads);
         losses.push(s.loss);
@@ -277,7 +284,6 @@ fn seeded_exec(p: &Pipeline, kind: BackendKind) -> (burn::tensor::Device, Execut
 fn a_recorded_dagger_iteration_replays_to_the_same_loss() {
     let _g = lock();
     let p = pipeline();
-    let w = &p.world.world;
     let (ad, model) = seeded_exec(&p, BackendKind::Ndarray);
     // β = 0.5 and events: episodes end at different steps and goals change mid-rollout, so the
     // replay must follow the rollout's kept rows and goal re-encodings.
@@ -286,13 +292,9 @@ fn a_recorded_dagger_iteration_replays_to_the_same_loss() {
     let mut trace = DaggerTrace::default();
     let (loss, stats) = dagger_loss(
         &model,
-        &cfg,
-        w,
-        &HanAssistant::new(3).unwrap(),
-        &p.preset.env,
+        p.dagger_problem(&cfg, &HanAssistant::new(3).unwrap(), &ad),
         &batch,
         0.5,
-        &ad,
         &mut Rng::seed_from_u64(11),
         Some(&mut trace),
     );
@@ -337,21 +339,17 @@ fn sharded_dagger_gradients_are_the_batch_mean_cross_entropy() {
     use rand::Rng as _;
     let _g = lock();
     let p = pipeline();
-    let w = &p.world.world;
     let (ad, model) = seeded_exec(&p, BackendKind::Ndarray);
     let assistant = HanAssistant::new(3).unwrap();
     let cfg = DaggerConfig::new().with_max_events(3);
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(10).collect();
+    let two = cfg.clone().with_shards(2);
     let sharded = |seed: u64| {
-        hari::train::dagger::dagger_grads(
+        dagger_grads(
             &model,
-            &cfg.clone().with_shards(2),
-            w,
-            &assistant,
-            &p.preset.env,
+            p.dagger_problem(&two, &assistant, &ad),
             &batch,
             0.5,
-            &ad,
             &mut Rng::seed_from_u64(seed),
         )
     };
@@ -362,13 +360,9 @@ fn sharded_dagger_gradients_are_the_batch_mean_cross_entropy() {
         let mut r = Rng::seed_from_u64(rng.random());
         dagger_loss(
             &model,
-            &cfg,
-            w,
-            &assistant,
-            &p.preset.env,
+            p.dagger_problem(&cfg, &assistant, &ad),
             tasks,
             0.5,
-            &ad,
             &mut r,
             None,
         )
@@ -410,40 +404,20 @@ fn dagger_ranks_sum_to_the_one_process_shards_bit_for_bit() {
     use hari::train::dagger::rank_grads;
     let _g = lock();
     let p = pipeline();
-    let w = &p.world.world;
     let (ad, model) = seeded_exec(&p, BackendKind::Ndarray);
     let plain = BackendKind::Ndarray.device();
     let assistant = HanAssistant::new(3).unwrap();
     let cfg = DaggerConfig::new().with_max_events(3).with_shards(2);
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(10).collect();
     let value = |t: burn::tensor::Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap()[0];
+    // Built out here: the ranks' threads share it, not the pipeline.
+    let at = p.dagger_problem(&cfg, &assistant, &ad);
     let run = |c: &dyn Collective, m: &ExecutionModel| {
         let mut rng = Rng::seed_from_u64(9);
         let (g, loss, stats) = if c.size() == 1 {
-            dagger_grads(
-                m,
-                &cfg,
-                w,
-                &assistant,
-                &p.preset.env,
-                &batch,
-                0.5,
-                &ad,
-                &mut rng,
-            )
+            dagger_grads(m, at, &batch, 0.5, &mut rng)
         } else {
-            rank_grads(
-                m,
-                &cfg,
-                w,
-                &assistant,
-                &p.preset.env,
-                &batch,
-                0.5,
-                &ad,
-                &mut rng,
-                c,
-            )
+            rank_grads(m, at, &batch, 0.5, &mut rng, c)
         };
         let g = sum_gradients(g, m, &plain, c);
         (grads_of(m, &g), value(loss), stats)
@@ -484,29 +458,18 @@ fn dagger_ranks_sum_to_the_one_process_shards_bit_for_bit() {
 fn sharded_dagger_gradients_do_not_depend_on_the_thread_count() {
     let _g = lock();
     let p = pipeline();
-    let w = &p.world.world;
     let (ad, model) = seeded_exec(&p, BackendKind::Flex);
     let assistant = HanAssistant::new(3).unwrap();
     let cfg = DaggerConfig::new().with_max_events(3).with_shards(3);
     let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(12).collect();
+    let at = p.dagger_problem(&cfg, &assistant, &ad);
     let on = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
-        let (g, _, s) = pool.install(|| {
-            hari::train::dagger::dagger_grads(
-                &model,
-                &cfg,
-                w,
-                &assistant,
-                &p.preset.env,
-                &batch,
-                0.5,
-                &ad,
-                &mut Rng::seed_from_u64(4),
-            )
-        });
+        let (g, _, s) =
+            pool.install(|| dagger_grads(&model, at, &batch, 0.5, &mut Rng::seed_from_u64(4)));
         (grads_of(&model, &g), s.states)
     };
     let (one, states) = on(1);

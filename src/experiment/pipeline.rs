@@ -16,7 +16,7 @@ use crate::han::tasks::{Dataset, HanTask, Split};
 use crate::han::world::World;
 use crate::model::{BackendKind, ExecutionModel, IntentionActor};
 use crate::train::a2c::{TrainSpec, train};
-use crate::train::dagger::{PretrainSpec, pretrain};
+use crate::train::dagger::{DaggerConfig, DaggerProblem, PretrainSpec, pretrain};
 use crate::train::run::RunDir;
 
 use super::{Variant, variant_name};
@@ -183,6 +183,24 @@ impl Pipeline {
             eprintln!("π̂ (trained here unless finished): {}", dir.path.display());
         }
         pretrain(&spec, &dir)
+    }
+
+    /// What a DAgger rollout reads in this pipeline's world and intention environment, with
+    /// `cfg`, `assistant` and the autodiff `device` (benchmarks and tests call DAgger's
+    /// functions directly).
+    pub fn dagger_problem<'a>(
+        &'a self,
+        cfg: &'a DaggerConfig,
+        assistant: &'a HanAssistant,
+        device: &'a burn::tensor::Device,
+    ) -> DaggerProblem<'a> {
+        DaggerProblem {
+            cfg,
+            world: &self.world.world,
+            assistant,
+            env: &self.preset.env,
+            device,
+        }
     }
 
     pub fn learned_exec(&self, model: &ExecutionModel) -> LearnedExec {

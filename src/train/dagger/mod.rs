@@ -141,6 +141,18 @@ pub fn beta(cfg: &DaggerConfig, it: usize) -> f64 {
     (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0)
 }
 
+/// What a DAgger rollout reads besides π̂, its tasks, β and its stream: the configuration, the
+/// world, the assistant answering Sub events, the intention environment and the (autodiff)
+/// device.
+#[derive(Clone, Copy)]
+pub struct DaggerProblem<'a> {
+    pub cfg: &'a DaggerConfig,
+    pub world: &'a World,
+    pub assistant: &'a HanAssistant,
+    pub env: &'a IntentionEnvConfig,
+    pub device: &'a Device,
+}
+
 /// The rollout of one DAgger iteration on `tasks` and its loss: the mean cross-entropy of π̂'s
 /// action distributions against π*'s labels, back-propagating through the belief b^s.
 ///
@@ -149,19 +161,21 @@ pub fn beta(cfg: &DaggerConfig, it: usize) -> f64 {
 /// replaced mid-episode, a subgoal pushed and popped. Every step, event or move, is labelled
 /// with π*'s action toward the top goal. With `trace`, every step's tensor inputs are recorded
 /// (for [`trace`]'s like-for-like speed comparison; the numbers do not change).
-#[allow(clippy::too_many_arguments)]
 pub fn dagger_loss(
     model: &ExecutionModel,
-    cfg: &DaggerConfig,
-    world: &World,
-    assistant: &HanAssistant,
-    env: &IntentionEnvConfig,
+    p: DaggerProblem,
     tasks: &[(u16, &HanTask)],
     beta: f64,
-    device: &Device,
     rng: &mut Rng,
     mut trace: Option<&mut DaggerTrace>,
 ) -> (Tensor<1>, IterStats) {
+    let DaggerProblem {
+        cfg,
+        world,
+        assistant,
+        env,
+        device,
+    } = p;
     let b = tasks.len();
     let vocab = model.vocab_size;
     let mut eps: Vec<Episode> = tasks
@@ -307,35 +321,26 @@ fn agreement_share(agreed: usize, moves: usize) -> f32 {
 /// mean cross-entropy, weighted by N_k / N (its labelled states over the batch's), is
 /// back-propagated; the gradients are summed in shard order, so the result does not depend on
 /// which thread ran what.
-#[allow(clippy::too_many_arguments)]
 pub fn dagger_grads(
     model: &ExecutionModel,
-    cfg: &DaggerConfig,
-    world: &World,
-    assistant: &HanAssistant,
-    env: &IntentionEnvConfig,
+    p: DaggerProblem,
     tasks: &[(u16, &HanTask)],
     beta: f64,
-    device: &Device,
     rng: &mut Rng,
 ) -> (GradientsParams, Tensor<1>, IterStats) {
-    if cfg.shards <= 1 {
-        let (loss, stats) = dagger_loss(
-            model, cfg, world, assistant, env, tasks, beta, device, rng, None,
-        );
+    if p.cfg.shards <= 1 {
+        let (loss, stats) = dagger_loss(model, p, tasks, beta, rng, None);
         let grads = GradientsParams::from_grads(loss.backward(), model);
         return (grads, loss.detach(), stats);
     }
-    let shards: Vec<_> = shard_streams(tasks, cfg.shards, rng)
+    let shards: Vec<_> = shard_streams(tasks, p.cfg.shards, rng)
         .into_iter()
         .map(|(c, r)| (model.valid().train(), c, r))
         .collect();
     let rolled: Vec<(ExecutionModel, Tensor<1>, IterStats)> = shards
         .into_par_iter()
         .map(|(m, c, mut r)| {
-            let (loss, s) = dagger_loss(
-                &m, cfg, world, assistant, env, c, beta, device, &mut r, None,
-            );
+            let (loss, s) = dagger_loss(&m, p, c, beta, &mut r, None);
             (m, loss, s)
         })
         .collect();
@@ -384,32 +389,25 @@ fn shard_streams<'a, 't>(
 /// ranks (in rank order for a thread group; with two MPI ranks a sum of two, so in any order)
 /// into what one process computes for all shards. The loss and statistics are already the
 /// batch's.
-#[allow(clippy::too_many_arguments)]
 pub fn rank_grads(
     model: &ExecutionModel,
-    cfg: &DaggerConfig,
-    world: &World,
-    assistant: &HanAssistant,
-    env: &IntentionEnvConfig,
+    p: DaggerProblem,
     tasks: &[(u16, &HanTask)],
     beta: f64,
-    device: &Device,
     rng: &mut Rng,
     c: &dyn Collective,
 ) -> (GradientsParams, Tensor<1>, IterStats) {
     assert_eq!(
-        cfg.shards,
+        p.cfg.shards,
         c.size(),
         "data-parallel DAgger runs one shard per rank"
     );
-    let own = shard_streams(tasks, cfg.shards, rng)
+    let own = shard_streams(tasks, p.cfg.shards, rng)
         .into_iter()
         .nth(c.rank())
         .map(|(chunk, mut r)| {
             let m = model.valid().train();
-            let (loss, s) = dagger_loss(
-                &m, cfg, world, assistant, env, chunk, beta, device, &mut r, None,
-            );
+            let (loss, s) = dagger_loss(&m, p, chunk, beta, &mut r, None);
             (m, loss, s)
         });
     let mine = own.as_ref().map_or(IterStats::default(), |o| o.2);
@@ -442,7 +440,7 @@ pub fn rank_grads(
         moves: counts[2] as usize,
         agreement: agreement_share(counts[1] as usize, counts[2] as usize),
     };
-    let loss = Tensor::<1>::from_data(TensorData::new(vec![losses[0]], [1]), device);
+    let loss = Tensor::<1>::from_data(TensorData::new(vec![losses[0]], [1]), p.device);
     (grads, loss, stats)
 }
 
@@ -533,6 +531,19 @@ pub struct DaggerData {
     pub collective: Arc<dyn Collective>,
 }
 
+impl DaggerData {
+    /// What its rollouts read.
+    pub fn problem(&self) -> DaggerProblem<'_> {
+        DaggerProblem {
+            cfg: &self.cfg,
+            world: &self.world,
+            assistant: &self.assistant,
+            env: &self.env,
+            device: &self.device,
+        }
+    }
+}
+
 /// One DAgger iteration's input: its batch of training tasks, β_i and the iteration's rng.
 pub struct DaggerBatch {
     pub data: Arc<DaggerData>,
@@ -560,30 +571,9 @@ impl TrainStep for ExecutionModel {
             .map(|&i| (d.train[i].0, &d.train[i].1))
             .collect();
         let (grads, loss, stats) = if d.collective.size() > 1 {
-            rank_grads(
-                self,
-                &d.cfg,
-                &d.world,
-                &d.assistant,
-                &d.env,
-                &tasks,
-                beta,
-                &d.device,
-                &mut rng,
-                &*d.collective,
-            )
+            rank_grads(self, d.problem(), &tasks, beta, &mut rng, &*d.collective)
         } else {
-            dagger_grads(
-                self,
-                &d.cfg,
-                &d.world,
-                &d.assistant,
-                &d.env,
-                &tasks,
-                beta,
-                &d.device,
-                &mut rng,
-            )
+            dagger_grads(self, d.problem(), &tasks, beta, &mut rng)
         };
         let row = DaggerRow {
             loss: stats.loss,
