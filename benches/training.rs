@@ -146,14 +146,14 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
 
     let exec_model = model.valid();
     let v = Variant::of(&p.preset);
-    let spec = TrainSpec {
+    let spec = |shards: usize| TrainSpec {
         world,
         assistant: hari::han::assistant::HanAssistant::new(p.preset.l_max).unwrap(),
         env: v.env(&p.preset),
         train: p.tasks(Split::Train).unwrap(),
         val: Vec::new(),
         model: p.preset.intent_model.clone(),
-        a2c: p.preset.a2c.clone(),
+        a2c: p.preset.a2c.clone().with_shards(shards),
         skyline: false,
         seed: 1,
         device: device.clone(),
@@ -161,39 +161,46 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         tui: false,
         stop_after: None,
         interrupter: None,
+        collective: std::sync::Arc::new(Single),
     };
     // The production iteration (rollout, losses, one Adam over ψθ and V_φ, on burn-train's
-    // learner), in the joint phase, beside the same iterations with π̂'s training step (`step`:
-    // every state and goal token projected at every step instead of gathered from the
-    // per-description bank, the feed-forward at the batch's padding rows too): the same rows
-    // (asserted), so the ratio is what `step_with_memory` gains.
-    // The two run iteration by iteration in turn, which one first alternating, so that neither
-    // gains from going first (measured: two identical configurations run one after the other
+    // learner), in the joint phase, in three forms: (0) as configured; (1) with π̂'s training
+    // step (`step`: every state and goal token projected at every step instead of gathered from
+    // the per-description bank, the feed-forward at the batch's padding rows too), the same rows
+    // (asserted), so the ratio is what `step_with_memory` gains; (2) the batch in two shards
+    // rolled out and back-propagated side by side (`a2c.shards = 2`: other streams, so other
+    // rows; the same batch and updates).
+    // The three run iteration by iteration in turn, which one first rotating, so that none
+    // gains from its place (measured: two identical configurations run one after the other
     // differed by 12 %).
-    let pair = |exec: hari::agents::learned::LearnedExec| {
-        let trainer = A2c::new(&spec, Exec::new(exec, false), ad.clone());
+    let base = spec(1);
+    let make = |shards: usize, memory: bool| {
+        let s = spec(shards);
+        let exec = || {
+            let e = p.learned_exec(&exec_model);
+            Exec::new(if memory { e } else { e.without_memory() }, false)
+        };
+        let trainer = A2c::new(&s, &exec, ad.clone());
         ad.seed(1);
         let ac = ActorCritic {
-            actor: spec.model.init_actor(&ad),
-            critic: spec.model.init_critic(&ad),
+            actor: s.model.init_actor(&ad),
+            critic: s.model.init_critic(&ad),
         };
-        let learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
+        let learner = Learner::new(ac, AdamConfig::new().init(), s.a2c.learning_rate);
         (trainer, learner)
     };
-    let mut runs = [
-        pair(p.learned_exec(&exec_model)),
-        pair(p.learned_exec(&exec_model).without_memory()),
-    ];
-    let (mut steps, mut secs) = ([0.0f64; 2], [0.0f64; 2]);
-    let mut rows = [Vec::new(), Vec::new()];
+    let mut runs = [make(1, true), make(1, false), make(2, true)];
+    let (mut steps, mut secs) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut rows = [Vec::new(), Vec::new(), Vec::new()];
     for i in 0..iters {
-        let it = spec.a2c.critic_pretrain_iterations + i;
-        for k in [i % 2, 1 - i % 2] {
+        let it = base.a2c.critic_pretrain_iterations + i;
+        for j in 0..3 {
+            let k = (i + j) % 3;
             let (trainer, learner) = &mut runs[k];
             let t = Instant::now();
             let out = update(trainer, learner, it, &Single, &device);
             if i > 0 {
-                steps[k] += f64::from(out.row.intentions()) * spec.a2c.batch_size as f64;
+                steps[k] += f64::from(out.row.intentions()) * base.a2c.batch_size as f64;
                 secs[k] += t.elapsed().as_secs_f64();
             }
             rows[k].push(out.row);
@@ -206,11 +213,13 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
     let per_of = |k: usize| secs[k] / (iters - 1) as f64;
     let (per, rate) = (per_of(0), steps[0] / secs[0]);
     let (per_all, rate_all) = (per_of(1), steps[1] / secs[1]);
-    let total_it = spec.a2c.critic_pretrain_iterations + spec.a2c.iterations;
+    let (per_two, rate_two) = (per_of(2), steps[2] / secs[2]);
+    let total_it = base.a2c.critic_pretrain_iterations + base.a2c.iterations;
     println!(
-        "a2c[{preset_name}]: LSTM {} , batch {}: {:.3} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.2} h",
-        spec.model.hidden,
-        spec.a2c.batch_size,
+        "a2c[{preset_name}]: LSTM {} , batch {}, a2c.shards = {}: {:.3} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.2} h",
+        base.model.hidden,
+        base.a2c.batch_size,
+        base.a2c.shards,
         per,
         rate,
         total_it,
@@ -219,6 +228,10 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
     println!(
         "a2c[{preset_name}], π̂ by its training step (no key/value bank, no row packing): {per_all:.3} s/iteration, {rate_all:.1} env steps/s; step_with_memory's speed-up {:.2}×",
         per_all / per
+    );
+    println!(
+        "a2c[{preset_name}], a2c.shards = 2 (side by side): {per_two:.3} s/iteration, {rate_two:.1} env steps/s; {:.2}× the steps/s of one shard",
+        rate_two / rate
     );
     println!("peak memory: {:.0} MiB", peak_rss_mib());
 }

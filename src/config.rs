@@ -150,6 +150,7 @@ impl Preset {
             ("a2c.batch_size", self.a2c.batch_size),
             ("a2c.eval_every", self.a2c.eval_every),
             ("a2c.checkpoint_every", self.a2c.checkpoint_every),
+            ("a2c.shards", self.a2c.shards),
         ] {
             if v == 0 {
                 bail!("{name} = 0: expected ≥ 1");
@@ -163,6 +164,13 @@ impl Preset {
                 self.dagger.shards,
                 m.attention_dropout,
                 m.hidden_dropout
+            );
+        }
+        if self.a2c.shards > self.a2c.batch_size {
+            bail!(
+                "a2c.shards = {} with a2c.batch_size = {}: expected at most one shard per episode",
+                self.a2c.shards,
+                self.a2c.batch_size
             );
         }
         if self.eval_batch == 0 {
@@ -261,6 +269,11 @@ mod tests {
             ),
             ("l_max = 0", "l_max = 0: expected l_max ≥ 1"),
             ("[dagger]\nshards = 0", "dagger.shards = 0: expected ≥ 1"),
+            ("[a2c]\nshards = 0", "a2c.shards = 0: expected ≥ 1"),
+            (
+                "[a2c]\nbatch_size = 2\nshards = 3",
+                "a2c.shards = 3 with a2c.batch_size = 2",
+            ),
             (
                 "[dagger]\nshards = 2",
                 "dagger.shards = 2 with exec_model.attention_dropout = 0.1",
@@ -280,10 +293,14 @@ mod tests {
     }
 
     #[test]
-    fn one_dagger_shard_keeps_the_run_hash_of_before_the_option() {
+    fn one_shard_keeps_the_run_hash_of_before_the_option() {
         let c = crate::train::dagger::DaggerConfig::new();
         assert!(c.stamp().get("shards").is_none());
         assert!(c.stamp().get("iterations").is_some());
         assert_eq!(c.with_shards(2).stamp()["shards"], 2);
+        let a = crate::train::a2c::A2cConfig::new();
+        assert!(a.stamp().get("shards").is_none());
+        assert!(a.stamp().get("iterations").is_some());
+        assert_eq!(a.with_shards(2).stamp()["shards"], 2);
     }
 }

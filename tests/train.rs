@@ -479,6 +479,83 @@ fn sharded_dagger_gradients_do_not_depend_on_the_thread_count() {
     }
 }
 
+/// A2C's shards: the losses of a batch cut into two shards of episodes, each normalised by the
+/// whole batch's live (episode, step) pairs, add up to the whole batch's losses (so their summed
+/// gradients are the batch's).
+#[test]
+fn a2c_shard_losses_add_up_to_the_batch_losses() {
+    use hari::agents::learned::StepInputs;
+    use hari::train::a2c::{ActorCritic, RolloutBuffer, losses};
+    use rand::Rng as _;
+    let device = BackendKind::Ndarray.device();
+    let cfg = hari::model::IntentionModelConfig::new()
+        .with_belief_size(6)
+        .with_top_k(2)
+        .with_hidden(8);
+    let width = cfg.feature_size();
+    device.seed(3);
+    let ac = ActorCritic {
+        actor: cfg.init_actor(&device),
+        critic: cfg.init_critic(&device),
+    };
+    let mut rng = Rng::seed_from_u64(5);
+    let (episodes, steps) = (4, 3);
+    // Episode 3 ends after one step, episode 1 after two.
+    let alive = |t: usize, i: usize| !(i == 3 && t > 0 || i == 1 && t > 1);
+    let step = |t: usize, rng: &mut Rng| StepInputs {
+        features: (0..episodes * width).map(|_| rng.random::<f32>()).collect(),
+        prev: (0..episodes).map(|_| rng.random_range(0..6)).collect(),
+        legal: (0..episodes * 5)
+            .map(|k| k % 5 == 3 || rng.random_bool(0.7))
+            .collect(),
+        action: vec![3; episodes],
+        alive: (0..episodes).map(|i| alive(t, i)).collect(),
+    };
+    let full: Vec<StepInputs> = (0..steps).map(|t| step(t, &mut rng)).collect();
+    let cost: Vec<Vec<f32>> = (0..steps)
+        .map(|t| {
+            (0..episodes)
+                .map(|i| if alive(t, i) { rng.random() } else { 0.0 })
+                .collect()
+        })
+        .collect();
+    let columns = |from: usize, to: usize| RolloutBuffer {
+        steps: full
+            .iter()
+            .map(|s| StepInputs {
+                features: s.features[from * width..to * width].to_vec(),
+                prev: s.prev[from..to].to_vec(),
+                legal: s.legal[from * 5..to * 5].to_vec(),
+                action: s.action[from..to].to_vec(),
+                alive: s.alive[from..to].to_vec(),
+            })
+            .collect(),
+        cost_to_go: cost.iter().map(|c| c[from..to].to_vec()).collect(),
+        bootstrap: vec![vec![0.0; to - from]; steps],
+        n: 0,
+    };
+    let pairs = (0..steps)
+        .flat_map(|t| (0..episodes).map(move |i| (t, i)))
+        .filter(|&(t, i)| alive(t, i))
+        .count();
+    let value = |t: burn::tensor::Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap()[0];
+    let of = |b: &RolloutBuffer| {
+        let (a, c, e) = losses(&ac, b, width, 0.01, true, pairs, &device);
+        [value(a), value(c), value(e)]
+    };
+    let whole = of(&columns(0, episodes));
+    let (left, right) = (of(&columns(0, 2)), of(&columns(2, episodes)));
+    for k in 0..3 {
+        let sum = left[k] + right[k];
+        assert!(
+            (sum - whole[k]).abs() <= 1e-5 * whole[k].abs().max(1.0),
+            "loss {k}: shards {sum} against the batch's {}",
+            whole[k]
+        );
+    }
+    assert!(whole.iter().all(|x| *x != 0.0), "{whole:?}");
+}
+
 #[test]
 fn cost_to_go_sums_the_remaining_shaped_costs() {
     let (c, boot) = cost_to_go(&[vec![1.0, 2.0, 3.0], vec![0.5]], 3, 0);
@@ -683,6 +760,7 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
         tui: false,
         stop_after,
         interrupter: None,
+        collective: std::sync::Arc::new(hari::train::collective::Single),
     };
     let exec = || {
         Exec::new(
@@ -696,10 +774,10 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
     };
     let a = RunDir::open(&root.path().join("a"), "train", "t", serde_json::json!(2)).unwrap();
     let b = RunDir::open(&root.path().join("b"), "train", "t", serde_json::json!(2)).unwrap();
-    let full = train(&spec(None), exec(), &a).unwrap();
-    train(&spec(Some(3)), exec(), &b).unwrap();
+    let full = train(&spec(None), &exec, &a).unwrap();
+    train(&spec(Some(3)), &exec, &b).unwrap();
     assert_eq!(b.progress().unwrap().iteration, 3);
-    let resumed = train(&spec(None), exec(), &b).unwrap();
+    let resumed = train(&spec(None), &exec, &b).unwrap();
     let ma = std::fs::read_to_string(a.file("metrics.csv")).unwrap();
     let mb = std::fs::read_to_string(b.file("metrics.csv")).unwrap();
     assert_eq!(ma, mb, "same per-iteration metrics");
@@ -715,7 +793,7 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
             interrupter: stopped(),
             ..spec(None)
         };
-        match train(&s, exec(), &c) {
+        match train(&s, &exec, &c) {
             Ok(actor) => break actor,
             Err(e) => assert_eq!(c.progress().unwrap().iteration, launches, "{e}"),
         }
@@ -724,6 +802,126 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
     let mc = std::fs::read_to_string(c.file("metrics.csv")).unwrap();
     assert_eq!(ma, mc, "same per-iteration metrics");
     assert!(same(&params(&stepped), &params(&full)));
+}
+
+/// Data-parallel A2C: with `a2c.shards = 2`, one process (both shards side by side) and two
+/// ranks of a thread collective (one shard each, rank 0 writing the run directory) take the same
+/// updates, bit for bit; and two shards are another sample than one (their own streams).
+#[test]
+fn a2c_ranks_equal_the_one_process_shards_bit_for_bit() {
+    use hari::train::collective::{Collective, Single, Threads};
+    let _g = lock();
+    let p = pipeline();
+    let root = tempfile::tempdir().unwrap();
+    let exec_model = pretrain(
+        &pretrain_spec(&p, None),
+        &RunDir::open(root.path(), "pretrain", "t", serde_json::json!(1)).unwrap(),
+    )
+    .unwrap();
+    let v = Variant::of(&p.preset);
+    let mut intent = p.preset.intent_model.clone();
+    intent.belief_size = 16;
+    intent.top_k = 4;
+    let spec = |shards: usize, collective: std::sync::Arc<dyn Collective>| TrainSpec {
+        world: &p.world.world,
+        assistant: hari::han::assistant::HanAssistant::new(3).unwrap(),
+        env: v.env(&p.preset),
+        train: p.tasks(Split::Train).unwrap(),
+        val: vec![(
+            Split::ValUnseenEnv,
+            p.tasks(Split::ValUnseenEnv)
+                .unwrap()
+                .into_iter()
+                .take(10)
+                .collect(),
+        )],
+        model: intent.clone(),
+        a2c: hari::train::a2c::A2cConfig::new()
+            .with_critic_pretrain_iterations(2)
+            .with_iterations(4)
+            .with_batch_size(5)
+            .with_learning_rate(1e-3)
+            .with_eval_every(2)
+            .with_eval_tasks(10)
+            .with_checkpoint_every(2)
+            .with_shards(shards),
+        skyline: false,
+        seed: 9,
+        device: BackendKind::Ndarray.device(),
+        quiet: true,
+        tui: false,
+        stop_after: None,
+        interrupter: None,
+        collective,
+    };
+    let exec = || {
+        Exec::new(
+            hari::agents::learned::LearnedExec::new(
+                exec_model.clone(),
+                BackendKind::Ndarray.device(),
+                4,
+            ),
+            false,
+        )
+    };
+    let dir = |name: &str| {
+        RunDir::open(&root.path().join(name), "train", "t", serde_json::json!(2)).unwrap()
+    };
+    let metrics = |d: &RunDir| std::fs::read_to_string(d.file("metrics.csv")).unwrap();
+    let (one, two) = (dir("one"), dir("two"));
+    let whole = train(&spec(1, std::sync::Arc::new(Single)), &exec, &one).unwrap();
+    let sharded = train(&spec(2, std::sync::Arc::new(Single)), &exec, &two).unwrap();
+    assert_eq!(metrics(&two).lines().count(), 7, "header + 6 iterations");
+    assert_ne!(
+        metrics(&one),
+        metrics(&two),
+        "two shards draw from streams of their own"
+    );
+    assert!(!same(&params(&whole), &params(&sharded)));
+    let ranks_dir = dir("ranks");
+    // Built out here: the ranks' threads share the specs, not the pipeline.
+    let specs: Vec<TrainSpec> = Threads::group(2)
+        .into_iter()
+        .map(|c| spec(2, std::sync::Arc::new(c)))
+        .collect();
+    let exec_model = &exec_model;
+    let actors: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = specs
+            .iter()
+            .map(|rank| {
+                let d = &ranks_dir;
+                s.spawn(move || {
+                    let exec = || {
+                        Exec::new(
+                            hari::agents::learned::LearnedExec::new(
+                                exec_model.clone(),
+                                BackendKind::Ndarray.device(),
+                                4,
+                            ),
+                            false,
+                        )
+                    };
+                    train(rank, &exec, d).unwrap()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(metrics(&ranks_dir), metrics(&two), "the ranks' metrics");
+    for (r, actor) in actors.iter().enumerate() {
+        assert!(
+            same(&params(actor), &params(&sharded)),
+            "rank {r}: its ψθ is not the one process's"
+        );
+    }
+    // One rank per shard: three ranks for two shards are refused.
+    let three = Threads::group(3).into_iter().next().unwrap();
+    let e = train(&spec(2, std::sync::Arc::new(three)), &exec, &dir("three")).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("3 ranks with a2c.shards = 2: data-parallel A2C runs one shard per rank"),
+        "{e}"
+    );
 }
 
 /// A problem where one request clearly pays: with the skyline π̂ (subgoals executed perfectly)
@@ -766,14 +964,17 @@ fn a2c_learns_to_request_subgoals_when_they_pay() {
         tui: false,
         stop_after: None,
         interrupter: None,
+        collective: std::sync::Arc::new(hari::train::collective::Single),
     };
     let root = tempfile::tempdir().unwrap();
     let dir = RunDir::open(root.path(), "train", "t", serde_json::json!(3)).unwrap();
-    let exec = Exec::new(
-        hari::agents::learned::LearnedExec::new(exec_model, device, 4),
-        true,
-    );
-    train(&spec, exec, &dir).unwrap();
+    let exec = || {
+        Exec::new(
+            hari::agents::learned::LearnedExec::new(exec_model.clone(), device.clone(), 4),
+            true,
+        )
+    };
+    train(&spec, &exec, &dir).unwrap();
     let text = std::fs::read_to_string(dir.file("metrics.csv")).unwrap();
     let rows: Vec<Vec<f64>> = text
         .lines()
@@ -846,7 +1047,7 @@ fn skyline_executor_is_certain_and_psi_sees_it() {
     assert!(out[1].wants_stop && out[1].stop_prob == 1.0);
     assert!(out[0].stop_prob == 0.0);
     assert!(out[2].top_prob < 1.0, "the main goal is π̂'s own");
-    let f = feats.borrow();
+    let f = hari::agents::learned::features_of(&feats);
     let width = feature_width(hidden, 4);
     assert_eq!(f.width, width);
     let summary = |e: usize| f.rows[e * width + hidden..(e + 1) * width].to_vec();
@@ -899,7 +1100,7 @@ fn stack_context_follows_the_goal_stack() {
     sky.reset(3);
     let mut out = [ExecView::default(); 3];
     sky.step(w, &inputs, &mut rng, &mut out);
-    let f = feats.borrow();
+    let f = hari::agents::learned::features_of(&feats);
     let width = feature_width(hidden, 4) + STACK_CONTEXT;
     assert_eq!(f.width, width);
     let context = |e: usize| f.rows[(e + 1) * width - STACK_CONTEXT..(e + 1) * width].to_vec();

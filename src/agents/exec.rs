@@ -1,10 +1,7 @@
 //! The frozen π̂ as the execution policy of the intention phase: what A2C rolls out with and
 //! what the evaluations run ([`Exec`]; optionally the skyline, which fulfils subgoals perfectly).
 
-use std::cell::RefCell;
-use std::rc::Rc;
-
-use crate::agents::learned::{ExecFeatures, LearnedExec, SkylineExec};
+use crate::agents::learned::{LearnedExec, SharedFeatures, SkylineExec};
 use crate::framework::{ExecInput, ExecView, ExecutionPolicy, Rng};
 use crate::han::world::World;
 
@@ -23,7 +20,7 @@ impl Exec {
         }
     }
 
-    pub fn features(&self) -> Rc<RefCell<ExecFeatures>> {
+    pub fn features(&self) -> SharedFeatures {
         match self {
             Exec::Learned(e) => e.features.clone(),
             Exec::Skyline(s) => s.inner.features.clone(),

@@ -5,9 +5,8 @@
 //! their encodings are computed once and cached; a goal description is encoded once for as long
 //! as it stays on top of the stack.
 
-use std::cell::RefCell;
 use std::collections::HashMap;
-use std::rc::Rc;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use burn::tensor::{Device, Int, Tensor, TensorData, s};
 
@@ -47,6 +46,17 @@ fn stack_context(inp: &ExecInput<World>, out: &mut [f32]) {
         _ => 1,
     };
     out[kind] = 1.0;
+}
+
+/// [`ExecFeatures`] as π̂ and ψθ share them. A mutex rather than a `RefCell`, so that a frozen π̂
+/// can be moved to the thread that rolls out its shard (A2C's `a2c.shards`); it is never
+/// contended (π̂ writes, then ψθ reads, on one thread).
+pub type SharedFeatures = Arc<Mutex<ExecFeatures>>;
+
+/// The features behind `f`, locked (a panic while they were held leaves them usable: rows
+/// are rewritten at every step).
+pub fn features_of(f: &SharedFeatures) -> MutexGuard<'_, ExecFeatures> {
+    f.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Per-episode outputs of the last π̂ step, shared with the intention policy.
@@ -153,7 +163,7 @@ pub struct LearnedExec {
     last_belief: Option<Tensor<2>>,
     belief_row: Vec<Option<usize>>,
     /// Outputs of the last step, for ψθ.
-    pub features: Rc<RefCell<ExecFeatures>>,
+    pub features: SharedFeatures,
     scratch: Vec<FeatureSet>,
     probs: Vec<f32>,
     sorted: Vec<f32>,
@@ -175,7 +185,7 @@ impl LearnedExec {
             memory,
             last_belief: None,
             belief_row: Vec::new(),
-            features: Rc::new(RefCell::new(ExecFeatures {
+            features: Arc::new(Mutex::new(ExecFeatures {
                 width,
                 belief,
                 context: 0,
@@ -198,7 +208,7 @@ impl LearnedExec {
     /// Appends the stack context ([`STACK_CONTEXT`]) to every feature row ψθ reads.
     pub fn with_stack_context(self, on: bool) -> Self {
         {
-            let mut f = self.features.borrow_mut();
+            let mut f = features_of(&self.features);
             f.context = if on { STACK_CONTEXT } else { 0 };
             f.width = feature_width(f.belief, self.top_k) + f.context;
         }
@@ -264,7 +274,7 @@ impl ExecutionPolicy<World> for LearnedExec {
         self.last_belief = None;
         self.belief_row.clear();
         self.belief_row.resize(n, None);
-        let mut f = self.features.borrow_mut();
+        let mut f = features_of(&self.features);
         let w = f.width;
         f.rows.clear();
         f.rows.resize(n * w, 0.0);
@@ -328,7 +338,7 @@ impl ExecutionPolicy<World> for LearnedExec {
             .expect("f32 belief");
         // Rows of the new belief tensor: this step's inputs only.
         self.belief_row.iter_mut().for_each(|r| *r = None);
-        let mut feats = self.features.borrow_mut();
+        let mut feats = features_of(&self.features);
         for (k, inp) in inputs.iter().enumerate() {
             self.belief_row[inp.episode] = Some(k);
             let moves = world.house(inp.state.house).neighbours(inp.state.node);
@@ -437,7 +447,7 @@ impl MemoryBank {
 /// the executor it is paired with (b^s_t stays π̂'s).
 pub struct SkylineExec<P> {
     pub inner: P,
-    pub features: Option<Rc<RefCell<ExecFeatures>>>,
+    pub features: Option<SharedFeatures>,
 }
 
 impl<P> SkylineExec<P> {
@@ -471,7 +481,7 @@ impl<P: ExecutionPolicy<World>> ExecutionPolicy<World> for SkylineExec<P> {
         out: &mut [ExecView<u16>],
     ) {
         self.inner.step(world, inputs, rng, out);
-        let mut feats = self.features.as_ref().map(|f| f.borrow_mut());
+        let mut feats = self.features.as_ref().map(features_of);
         for (inp, v) in inputs.iter().zip(out.iter_mut()) {
             if inp.depth > 1 {
                 let h = world.house(inp.state.house);
@@ -516,7 +526,7 @@ pub enum Decoding {
 pub struct LearnedIntention {
     pub actor: IntentionActor,
     pub device: Device,
-    pub features: Rc<RefCell<ExecFeatures>>,
+    pub features: SharedFeatures,
     /// Sample from ψθ or take its most probable legal intention.
     pub decoding: Decoding,
     /// Keep [`StepInputs`] of every step (training).
@@ -530,7 +540,7 @@ impl LearnedIntention {
     pub fn new(
         actor: IntentionActor,
         device: Device,
-        features: Rc<RefCell<ExecFeatures>>,
+        features: SharedFeatures,
         decoding: Decoding,
     ) -> Self {
         LearnedIntention {
@@ -567,7 +577,7 @@ impl IntentionPolicy for LearnedIntention {
 
     fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
         let n = self.n;
-        let feats = self.features.borrow();
+        let feats = features_of(&self.features);
         let w = feats.width;
         let mut step = StepInputs {
             features: vec![0.0; n * w],

@@ -361,9 +361,9 @@ pub struct EvalArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     let ranks = crate::train::collective::launched_ranks();
     anyhow::ensure!(
-        ranks <= 1 || matches!(cli.command, Command::Pretrain(_)),
-        "started as one of {ranks} MPI ranks: only `hari pretrain` runs data-parallel (the other \
-         commands would run {ranks} times over the same files)"
+        ranks <= 1 || matches!(cli.command, Command::Pretrain(_) | Command::Train(_)),
+        "started as one of {ranks} MPI ranks: only `hari pretrain` and `hari train` run \
+         data-parallel (the other commands would run {ranks} times over the same files)"
     );
     let threads = cli.command.cpu_threads()?;
     crate::model::backend::set_cpu_threads(threads);

@@ -32,12 +32,37 @@ pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
 }
 
 /// ψθ for one variant, then (unless `--no-table`) its validation table, sampled and greedy.
+/// Under `mpirun -np N` (a build with `--features mpi`, `a2c.shards = N`), data-parallel over N
+/// ranks, one A2C shard each, rank 0 writing the run directory and the table; π̂ must be
+/// finished first.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
+    let collective = crate::train::collective::of_process()?;
+    let rank = collective.rank();
     let mut preset = Preset::load(&a.world.preset)?;
     let v = a.variant.apply(&mut preset)?;
-    let p = pipeline(&a.world, &a.run, preset)?;
+    let mut p = pipeline(&a.world, &a.run, preset)?;
+    p.quiet |= rank > 0;
+    if collective.size() > 1 {
+        // Rank 0 opens (or fills from a committed stage) both run directories first.
+        if rank == 0 {
+            p.pretrain_dir()?;
+            p.train_dir(&v)?;
+        }
+        collective.barrier();
+        let pre = p.pretrain_dir()?;
+        anyhow::ensure!(
+            pre.progress()?.done,
+            "{}: π̂ is not pre-trained: data-parallel `hari train` runs ψθ's A2C on a finished π̂ \
+             (run `hari pretrain` with the same preset first)",
+            pre.path.display()
+        );
+        p.collective = collective.clone();
+    }
     let exec = p.pretrained()?;
     let actor = p.trained(&exec, &v)?;
+    if rank > 0 {
+        return Ok(());
+    }
     if a.no_table {
         println!("ψθ ready: {}", p.train_dir(&v)?.path.display());
         return Ok(());

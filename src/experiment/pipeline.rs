@@ -37,7 +37,8 @@ pub struct Pipeline {
     /// Refuse to train: every stage must already be finished in `runs` or `stages` (CI's
     /// regression check re-evaluates committed stages and must never retrain one silently).
     pub reuse_only: bool,
-    /// The ranks π̂'s pre-training shares its updates with (`mpirun`; one process: `Single`).
+    /// The ranks π̂'s pre-training and ψθ's A2C share their updates with (`mpirun`; one
+    /// process: `Single`).
     pub collective: std::sync::Arc<dyn crate::train::collective::Collective>,
     /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
     used: std::cell::RefCell<Vec<RunDir>>,
@@ -225,7 +226,7 @@ impl Pipeline {
             "skyline": v.skyline,
             "semantics": crate::agents::learned::TRAINING_SEMANTICS,
             "intent_model": self.preset.intent_model,
-            "a2c": self.preset.a2c,
+            "a2c": self.preset.a2c.stamp(),
             "seed": v.train_seed(&self.preset),
             "backend": self.backend.name(),
         });
@@ -265,8 +266,12 @@ impl Pipeline {
             stop_after: None,
             tui: self.tui,
             interrupter: None,
+            collective: self.collective.clone(),
         };
-        let exec = Exec::new(self.learned_exec(exec_model), v.skyline);
-        train(&spec, exec, &dir)
+        train(
+            &spec,
+            &|| Exec::new(self.learned_exec(exec_model), v.skyline),
+            &dir,
+        )
     }
 }

@@ -137,3 +137,20 @@ impl FromStr for BackendKind {
 pub fn seed(device: &Device, seed: u64) {
     device.seed(seed);
 }
+
+/// Draws every parameter of `m` from the device's RNG now, in the module's order (as
+/// `Module::valid` does). burn 0.22 draws a parameter lazily, at its first use
+/// (`Module::materialize` does not force it), so a model first run later draws wherever that
+/// happens: after another seed, or interleaved with another thread's draws.
+pub fn draw_all<M: burn::module::Module>(m: &M) {
+    struct Draw;
+    impl burn::module::ModuleVisitor for Draw {
+        fn visit_float<const D: usize>(
+            &mut self,
+            p: &burn::module::Param<burn::tensor::Tensor<D>>,
+        ) {
+            let _ = p.val();
+        }
+    }
+    m.visit(&mut Draw);
+}

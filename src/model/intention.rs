@@ -91,7 +91,7 @@ impl IntentionModelConfig {
         }
     }
 
-    /// Actor ψθ, parameters materialised.
+    /// Actor ψθ (its parameters drawn lazily, at first use: see [`crate::model::backend::draw_all`]).
     pub fn init_actor(&self, device: &Device) -> IntentionActor {
         IntentionActor {
             core: self.init_core(device),
@@ -100,7 +100,7 @@ impl IntentionModelConfig {
         .materialize()
     }
 
-    /// Critic V_φ, parameters materialised.
+    /// Critic V_φ (its parameters drawn lazily, at first use).
     pub fn init_critic(&self, device: &Device) -> IntentionCritic {
         IntentionCritic {
             core: self.init_core(device),
@@ -324,6 +324,25 @@ impl IntentionCore {
     }
 }
 
+impl IntentionCore {
+    /// The parameters a first step reads, drawn (see [`IntentionCritic::draw_in_step_order`]):
+    /// the previous-intention embedding, then each layer's input projection.
+    fn draw_first_step(&self) {
+        let _ = self.prev_embed.weight.val();
+        for c in &self.cells {
+            let _ = c.input.weight.val();
+            let _ = c.input.bias.as_ref().map(|b| b.val());
+        }
+    }
+
+    /// Those a second step adds: each layer's recurrent projection.
+    fn draw_second_step(&self) {
+        for c in &self.cells {
+            let _ = c.recurrent.weight.val();
+        }
+    }
+}
+
 /// Actor ψθ.
 #[derive(Module, Debug)]
 pub struct IntentionActor {
@@ -356,6 +375,17 @@ pub struct IntentionCritic {
 }
 
 impl IntentionCritic {
+    /// Draws every parameter from the device's RNG now, in the order its first two steps read
+    /// them: the previous-intention embedding and each layer's input projection, the head, then
+    /// each layer's recurrent projection. burn 0.22 draws a parameter lazily, at its first use
+    /// (`Module::materialize` does not force it); this is where A2C's first update would.
+    pub fn draw_in_step_order(&self) {
+        self.core.draw_first_step();
+        let _ = self.head.weight.val();
+        let _ = self.head.bias.as_ref().map(|b| b.val());
+        self.core.draw_second_step();
+    }
+
     /// Values `[batch]` and the new state.
     pub fn step(
         &self,

@@ -15,21 +15,24 @@
 //! n-step form of A2C. Losses are averaged over the live (episode, step) pairs of the batch.
 
 use std::cell::RefCell;
+use std::sync::Arc;
 
 use burn::config::Config;
 use burn::module::Module;
+use burn::optim::{GradientsAccumulator, GradientsParams};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
 use indicatif::ProgressBar;
-use rand::Rng as _;
+use rand::{Rng as _, SeedableRng as _};
+use rayon::prelude::*;
 use serde::Serialize;
 
-use super::collective::Single;
+use super::collective::Collective;
 use super::learner::{StepOutput, dp2, dp3, dp4, dp5, validated_by_its_stage};
 use super::run::{RunDir, load_module, save_module};
 use super::stage::{self, StageOptions, StageRow, Trainer};
 use crate::agents::exec::Exec;
-use crate::agents::learned::{Decoding, LearnedIntention, StepInputs, batch_input};
+use crate::agents::learned::{Decoding, LearnedIntention, StepInputs, batch_input, features_of};
 use crate::eval::{EvalRow, run_agent};
 use crate::framework::{Intention, IntentionEnvConfig, Rng, Rollout, Task};
 use crate::han::assistant::HanAssistant;
@@ -73,6 +76,29 @@ pub struct A2cConfig {
     /// Write a checkpoint every this many iterations (critic pre-training included).
     #[config(default = 1000)]
     pub checkpoint_every: usize,
+    /// Shards of each iteration's batch: rolled out and back-propagated side by side on the CPU
+    /// pool's threads, or one per rank of a data-parallel run (`mpirun -np N hari train`, N =
+    /// shards). Shard k rolls out its contiguous share of the batch's tasks with a stream of its
+    /// own; every shard's losses are normalised by the live (episode, step) pairs of the whole
+    /// batch and their gradients summed, so the update is still the batch's. 1 is one rollout of
+    /// the whole batch from the iteration's stream. Not in the paper; the numbers depend on it
+    /// (other streams), not on the thread count or on how many ranks share the shards.
+    #[config(default = 1)]
+    pub shards: usize,
+}
+
+impl A2cConfig {
+    /// The configuration as recorded in ψθ's run hash: `shards` is left out when it is 1, so
+    /// that the stages trained before the option existed keep their names.
+    pub fn stamp(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).expect("A2C config serialises");
+        if self.shards == 1
+            && let Some(m) = v.as_object_mut()
+        {
+            m.remove("shards");
+        }
+        v
+    }
 }
 
 /// Losses and rollout statistics of one iteration.
@@ -87,6 +113,69 @@ pub struct A2cStats {
     pub success: f32,
     /// Mean intentions per episode, by index.
     pub counts: [f32; Intention::COUNT],
+}
+
+/// A shard's rollout statistics as sums over its episodes (each intention count already divided
+/// by the batch's episodes), so that the shards' sums, added in shard order, give the batch's.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct RolloutSums {
+    /// Σ c̄_t and Σ c̃_t over the shard's episodes.
+    pub cost: f32,
+    pub shaped_cost: f32,
+    /// Episodes that reached the goal.
+    pub successes: f32,
+    /// Σ over episodes of each intention's count ÷ the batch's episodes.
+    pub counts: [f32; Intention::COUNT],
+    /// Live (episode, step) pairs: what the losses are averaged over.
+    pub alive: f32,
+}
+
+impl RolloutSums {
+    const LEN: usize = 4 + Intention::COUNT;
+
+    fn to_array(self) -> [f32; Self::LEN] {
+        let mut a = [0.0; Self::LEN];
+        a[..4].copy_from_slice(&[self.cost, self.shaped_cost, self.successes, self.alive]);
+        a[4..].copy_from_slice(&self.counts);
+        a
+    }
+
+    fn from_array(a: [f32; Self::LEN]) -> Self {
+        let mut counts = [0.0; Intention::COUNT];
+        counts.copy_from_slice(&a[4..]);
+        RolloutSums {
+            cost: a[0],
+            shaped_cost: a[1],
+            successes: a[2],
+            alive: a[3],
+            counts,
+        }
+    }
+
+    /// Element-wise sum (shards in shard order, as a collective sums ranks in rank order).
+    fn add(self, o: Self) -> Self {
+        let (a, b) = (self.to_array(), o.to_array());
+        Self::from_array(std::array::from_fn(|i| a[i] + b[i]))
+    }
+
+    /// These sums added across the ranks of `c`.
+    fn across(self, c: &dyn Collective) -> Self {
+        let mut a = self.to_array();
+        c.sum_f32(&mut a);
+        Self::from_array(a)
+    }
+
+    /// The batch's statistics (losses unset) from its sums over `episodes` episodes.
+    pub fn stats(&self, episodes: usize) -> A2cStats {
+        let m = episodes as f32;
+        A2cStats {
+            cost: self.cost / m,
+            shaped_cost: self.shaped_cost / m,
+            success: self.successes / m,
+            counts: self.counts,
+            ..A2cStats::default()
+        }
+    }
 }
 
 /// The trainable pair (one module, so that one Adam carries its moments from critic
@@ -137,21 +226,20 @@ pub fn cost_to_go(shaped: &[Vec<f32>], steps: usize, n: usize) -> (Vec<Vec<f32>>
 /// With `with_actor = false` (critic pre-training) ψθ is not run at all: an autodiff graph that
 /// is built but never back-propagated stays registered in burn-autodiff and makes every later
 /// `backward` slower (measured: 95 % of an iteration in its graph cleaner after 100 iterations).
+///
+/// `alive_total` is the live (episode, step) pairs the losses are averaged over: the buffer's
+/// own, or the whole batch's when the buffer is one shard of it.
 pub fn losses(
     ac: &ActorCritic,
     buffer: &RolloutBuffer,
     width: usize,
     entropy_weight: f64,
     with_actor: bool,
+    alive_total: usize,
     device: &Device,
 ) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
     let mut actor_state = None;
     let mut critic_state = None;
-    let alive_total: usize = buffer
-        .steps
-        .iter()
-        .map(|s| s.alive.iter().filter(|&&a| a).count())
-        .sum();
     let norm = 1.0 / alive_total.max(1) as f32;
     let row = |v: &[f32]| Tensor::<1>::from_data(TensorData::new(v.to_vec(), [v.len()]), device);
     // Forward through every step first: an n-step target needs V_φ of a later step.
@@ -229,6 +317,9 @@ pub struct TrainSpec<'a> {
     pub stop_after: Option<usize>,
     /// Stops the run, after checkpointing, at the end of the iteration it is stopped in.
     pub interrupter: Option<Interrupter>,
+    /// The ranks of a data-parallel run (one process: [`super::collective::Single`]); with N
+    /// ranks, `a2c.shards` must be N, and rank r rolls out shard r.
+    pub collective: Arc<dyn Collective>,
 }
 
 /// What the A2C rollouts and evaluations read.
@@ -254,16 +345,19 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// The rollout of one iteration: `tasks` in the intention environment with the frozen π̂ and ψθ
-/// sampling its intentions; returns the buffer the losses need and the rollout's statistics.
+/// The rollout of one iteration's batch, or of one shard of it: `tasks` in the intention
+/// environment with the frozen π̂ and ψθ sampling its intentions; returns the buffer the losses
+/// need and the rollout's statistics as sums, the intention counts divided by the batch's
+/// `episodes`.
 pub fn rollout(
     problem: Problem,
     actor: &IntentionActor,
     exec: &mut Exec,
     tasks: &[Task<World>],
     bootstrap_steps: usize,
+    episodes: usize,
     rng: &mut Rng,
-) -> (RolloutBuffer, A2cStats) {
+) -> (RolloutBuffer, RolloutSums) {
     let mut psi = LearnedIntention::new(
         actor.valid(),
         problem.device.clone(),
@@ -294,26 +388,37 @@ pub fn rollout(
         n,
         steps,
     };
-    let m = results.len() as f32;
+    let m = episodes as f32;
     let mut counts = [0.0f32; Intention::COUNT];
     for r in &results {
         for (c, &k) in counts.iter_mut().zip(&r.counts) {
             *c += k as f32 / m;
         }
     }
-    let stats = A2cStats {
-        cost: results.iter().map(|r| r.total_cost).sum::<f32>() / m,
-        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>() / m,
-        success: results.iter().filter(|r| r.success).count() as f32 / m,
+    let alive: usize = buffer
+        .steps
+        .iter()
+        .map(|s| s.alive.iter().filter(|&&a| a).count())
+        .sum();
+    let sums = RolloutSums {
+        cost: results.iter().map(|r| r.total_cost).sum::<f32>(),
+        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>(),
+        successes: results.iter().filter(|r| r.success).count() as f32,
         counts,
-        ..A2cStats::default()
+        alive: alive as f32,
     };
-    (buffer, stats)
+    (buffer, sums)
 }
 
-/// One iteration's input to the update: the buffer of its rollout and how to weigh it.
+/// One iteration's input to the update: the buffers of its rollout and how to weigh them.
 pub struct A2cBatch {
-    pub buffer: RolloutBuffer,
+    /// One buffer per shard this process rolled out (all of them in one process; its own on
+    /// each rank of a data-parallel run).
+    pub shards: Vec<RolloutBuffer>,
+    /// Live (episode, step) pairs of the whole batch, every shard and rank included.
+    pub alive: usize,
+    /// The ranks that share the iteration (their loss values are summed across them).
+    pub collective: Arc<dyn Collective>,
     /// π̂'s feature row width.
     pub width: usize,
     pub entropy_weight: f64,
@@ -413,50 +518,91 @@ fn scalar(t: &Tensor<1>) -> f32 {
         .unwrap()[0]
 }
 
-/// The update's loss (critic pre-training: the critic's alone), and the batch's statistics with
-/// the losses filled in.
-pub fn update_loss(ac: &ActorCritic, b: &A2cBatch) -> (Tensor<1>, A2cStats) {
+/// One shard's loss (critic pre-training: the critic's alone, else actor + critic) and its
+/// [actor loss, critic loss, entropy] values, normalised by the whole batch's live pairs.
+pub fn update_loss(ac: &ActorCritic, b: &A2cBatch, shard: &RolloutBuffer) -> (Tensor<1>, [f32; 3]) {
     let with_actor = !b.critic_only;
     let (actor_loss, critic_loss, entropy) = losses(
         ac,
-        &b.buffer,
+        shard,
         b.width,
         b.entropy_weight,
         with_actor,
+        b.alive,
         &b.device,
     );
-    let stats = A2cStats {
-        actor_loss: scalar(&actor_loss),
-        critic_loss: scalar(&critic_loss),
-        entropy: scalar(&entropy),
-        ..b.stats
-    };
+    let values = [scalar(&actor_loss), scalar(&critic_loss), scalar(&entropy)];
     let loss = if b.critic_only {
         critic_loss
     } else {
         actor_loss + critic_loss
     };
-    (loss, stats)
+    (loss, values)
 }
 
-/// The update's step: its loss and the loss's gradients.
+/// The update's step: its loss and the loss's gradients. With several shards in this process,
+/// each is back-propagated apart, side by side, through a copy of the model whose parameters
+/// are fresh autodiff leaves (burn merges graphs that share a node), and the gradients are summed
+/// in shard order; so the result depends neither on which thread ran what nor on whether the
+/// shards ran here or on ranks (whose gradients the stage sums in rank order).
 impl TrainStep for ActorCritic {
     type Input = A2cBatch;
     type Output = StepOutput<A2cRow>;
 
     fn step(&self, b: A2cBatch) -> TrainOutput<StepOutput<A2cRow>> {
-        let (loss, stats) = update_loss(self, &b);
-        let grads = loss.backward();
+        let (grads, loss, mut values) = if let [shard] = &b.shards[..] {
+            let (loss, values) = update_loss(self, &b, shard);
+            let grads = GradientsParams::from_grads(loss.backward(), self);
+            (grads, loss.detach(), values)
+        } else {
+            let parts: Vec<(GradientsParams, Tensor<1>, [f32; 3])> = b
+                .shards
+                .par_iter()
+                .map(|shard| {
+                    let m = self.valid().train();
+                    let (loss, values) = update_loss(&m, &b, shard);
+                    let grads = GradientsParams::from_grads(loss.backward(), &m);
+                    (grads, loss.detach(), values)
+                })
+                .collect();
+            let mut sum = GradientsAccumulator::<ActorCritic>::new();
+            let mut total: Option<(Tensor<1>, [f32; 3])> = None;
+            for (grads, loss, v) in parts {
+                sum.accumulate(self, grads);
+                total = Some(match total {
+                    None => (loss, v),
+                    Some((l, a)) => (l + loss, std::array::from_fn(|i| a[i] + v[i])),
+                });
+            }
+            let (loss, values) = total.expect("at least one shard");
+            (sum.grads(), loss, values)
+        };
+        // Across ranks: the batch's loss values, summed in rank order as the shards are here.
+        let mut loss_value = [scalar(&loss)];
+        if b.collective.size() > 1 {
+            b.collective.sum_f32(&mut values);
+            b.collective.sum_f32(&mut loss_value);
+        }
+        let loss = if b.collective.size() > 1 {
+            Tensor::<1>::from_data(TensorData::new(loss_value.to_vec(), [1]), &b.device)
+        } else {
+            loss
+        };
+        let stats = A2cStats {
+            actor_loss: values[0],
+            critic_loss: values[1],
+            entropy: values[2],
+            ..b.stats
+        };
         let phase = if b.critic_only {
             Phase::Critic
         } else {
             Phase::Joint
         };
-        TrainOutput::new(
-            self,
+        TrainOutput {
             grads,
-            StepOutput::new(loss, A2cRow::new(phase, &stats)),
-        )
+            item: StepOutput::new(loss, A2cRow::new(phase, &stats)),
+        }
     }
 }
 
@@ -505,12 +651,20 @@ pub struct A2c {
     device: Device,
     /// The autodiff device the update runs on.
     ad: Device,
-    exec: RefCell<Exec>,
+    /// The frozen π̂ of each shard this process rolls out (its encodings and banks are its own).
+    execs: RefCell<Vec<Exec>>,
+    collective: Arc<dyn Collective>,
 }
 
 impl A2c {
-    /// The trainer of `spec`, rolling out with `exec` (the frozen π̂), updating on `ad`.
-    pub fn new(spec: &TrainSpec, exec: Exec, ad: Device) -> Self {
+    /// The trainer of `spec`, rolling out with frozen π̂s made by `exec` (one per shard this
+    /// process rolls out), updating on `ad`.
+    pub fn new(spec: &TrainSpec, exec: &dyn Fn() -> Exec, ad: Device) -> Self {
+        let local = if spec.collective.size() > 1 {
+            1
+        } else {
+            spec.a2c.shards
+        };
         A2c {
             world: spec.world.clone(),
             assistant: spec.assistant,
@@ -521,7 +675,8 @@ impl A2c {
             seed: spec.seed,
             device: spec.device.clone(),
             ad,
-            exec: RefCell::new(exec),
+            execs: RefCell::new((0..local).map(|_| exec()).collect()),
+            collective: spec.collective.clone(),
         }
     }
 
@@ -536,29 +691,71 @@ impl A2c {
     }
 
     /// The rollout of iteration `it` with the current ψθ: everything random in it derives from
-    /// (seed, it), so that resuming is exact.
+    /// (seed, it), so that resuming is exact. With [`A2cConfig::shards`] > 1 the batch's tasks
+    /// are cut into contiguous shards, each rolled out with its own stream (drawn from the
+    /// iteration's in shard order), side by side here or one per rank.
     fn batch(&self, it: usize, actor: &IntentionActor) -> A2cBatch {
         let mut rng = Stream::A2cIteration(it).rng(self.seed);
         self.ad.seed(device_seed(self.seed, it));
-        let tasks: Vec<Task<World>> = (0..self.cfg.batch_size)
+        let episodes = self.cfg.batch_size;
+        let tasks: Vec<Task<World>> = (0..episodes)
             .map(|_| self.train[rng.random_range(0..self.train.len())].clone())
             .collect();
-        let exec = &mut *self.exec.borrow_mut();
+        let execs = &mut *self.execs.borrow_mut();
         let n = self.cfg.bootstrap_steps;
-        let (buffer, stats) = rollout(self.problem(), actor, exec, &tasks, n, &mut rng);
+        let problem = self.problem();
+        let c = &*self.collective;
+        let parts: Vec<(RolloutBuffer, RolloutSums)> = if self.cfg.shards == 1 {
+            vec![rollout(
+                problem,
+                actor,
+                &mut execs[0],
+                &tasks,
+                n,
+                episodes,
+                &mut rng,
+            )]
+        } else {
+            let per = tasks.len().div_ceil(self.cfg.shards);
+            let shards: Vec<(&[Task<World>], Rng)> = tasks
+                .chunks(per)
+                .map(|chunk| (chunk, Rng::seed_from_u64(rng.random())))
+                .enumerate()
+                .filter(|(k, _)| c.size() == 1 || *k == c.rank())
+                .map(|(_, s)| s)
+                .collect();
+            execs
+                .par_iter_mut()
+                .zip(shards)
+                .map(|(exec, (chunk, mut r))| {
+                    rollout(problem, actor, exec, chunk, n, episodes, &mut r)
+                })
+                .collect()
+        };
+        let (shards, sums): (Vec<RolloutBuffer>, Vec<RolloutSums>) = parts.into_iter().unzip();
+        let mut sums = sums
+            .into_iter()
+            .reduce(RolloutSums::add)
+            .unwrap_or_default();
+        if c.size() > 1 {
+            sums = sums.across(c);
+        }
+        let width = features_of(&execs[0].features()).width;
         A2cBatch {
-            buffer,
-            width: exec.features().borrow().width,
+            shards,
+            alive: sums.alive as usize,
+            collective: self.collective.clone(),
+            width,
             entropy_weight: self.cfg.entropy_weight,
             critic_only: it < self.cfg.critic_pretrain_iterations,
-            stats,
+            stats: sums.stats(episodes),
             device: self.ad.clone(),
         }
     }
 
     /// Mean validation success of the current ψθ over the validation splits.
     fn success(&self, actor: &IntentionActor, row: &A2cRow, bar: &ProgressBar) -> f64 {
-        let exec = &mut *self.exec.borrow_mut();
+        let exec = &mut self.execs.borrow_mut()[0];
         let mut parts = Vec::new();
         let mut sum = 0.0;
         for (name, tasks) in &self.val {
@@ -621,13 +818,40 @@ impl Trainer for A2c {
 }
 
 /// Runs (or resumes, or reuses) critic pre-training + A2C in `dir` on burn-train's learner,
-/// rolling out with `exec` (the frozen π̂).
-pub fn train(spec: &TrainSpec, exec: Exec, dir: &RunDir) -> anyhow::Result<IntentionActor> {
+/// rolling out with frozen π̂s made by `exec` (one per shard this process rolls out). Under
+/// several ranks ([`TrainSpec::collective`]) each rolls out its shard, rank 0 alone writing
+/// `dir`.
+pub fn train(
+    spec: &TrainSpec,
+    exec: &dyn Fn() -> Exec,
+    dir: &RunDir,
+) -> anyhow::Result<IntentionActor> {
+    let ranks = spec.collective.size();
+    anyhow::ensure!(
+        ranks == 1 || spec.a2c.shards == ranks,
+        "{ranks} ranks with a2c.shards = {}: data-parallel A2C runs one shard per rank \
+         (expected a2c.shards = {ranks} in the preset)",
+        spec.a2c.shards
+    );
     let ad = spec.device.clone().autodiff();
-    crate::model::backend::seed(&ad, spec.seed);
-    let fresh = ActorCritic {
-        actor: spec.model.init_actor(&ad),
-        critic: spec.model.init_critic(&ad),
+    // The device's one RNG draws the parameters, eagerly, as a first iteration would draw them
+    // lazily (so the stages trained before keep their numbers): after iteration 0's device seed,
+    // ψθ's all at once in module order (the rollout's `valid()` copy), then V_φ's as its first
+    // two steps read them (the update). Under a lock, so that ranks that are threads of one
+    // process (the tests) take turns; without the eager draws the ranks would draw wherever
+    // they first read a parameter (rank > 0 in its start check), not the same values.
+    let fresh = {
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _turn = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        crate::model::backend::seed(&ad, spec.seed);
+        let fresh = ActorCritic {
+            actor: spec.model.init_actor(&ad),
+            critic: spec.model.init_critic(&ad),
+        };
+        ad.seed(device_seed(spec.seed, 0));
+        crate::model::backend::draw_all(&fresh.actor);
+        fresh.critic.draw_in_step_order();
+        fresh
     };
     if dir.progress()?.done {
         return Ok(load_module(fresh.actor, &dir.file("actor.bpk"))?.valid());
@@ -640,8 +864,7 @@ pub fn train(spec: &TrainSpec, exec: Exec, dir: &RunDir) -> anyhow::Result<Inten
         tui: spec.tui,
         stop_after: spec.stop_after,
         interrupter: spec.interrupter.clone(),
-        // A2C is not data-parallel: its rollout draws every episode's actions from one stream.
-        collective: std::sync::Arc::new(Single),
+        collective: spec.collective.clone(),
         device: spec.device.clone(),
     };
     Ok(stage::run(A2c::new(spec, exec, ad), fresh, &opts, dir)?.actor)
