@@ -164,17 +164,15 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         collective: std::sync::Arc::new(Single),
     };
     // The production iteration (rollout, losses, one Adam over ψθ and V_φ, on burn-train's
-    // learner), in the joint phase, in three forms: (0) as configured; (1) with π̂'s training
-    // step (`step`: every state and goal token projected at every step instead of gathered from
-    // the per-description bank, the feed-forward at the batch's padding rows too), the same rows
-    // (asserted), so the ratio is what `step_with_memory` gains; (2) the batch in two shards
-    // rolled out and back-propagated side by side (`a2c.shards = 2`: other streams, so other
-    // rows; the same batch and updates).
-    // The three run iteration by iteration in turn, which one first rotating, so that none
+    // learner), in the joint phase, beside the same iterations with π̂'s training step (`step`:
+    // every state and goal token projected at every step instead of gathered from the
+    // per-description bank, the feed-forward at the batch's padding rows too): the same rows
+    // (asserted), so the ratio is what `step_with_memory` gains.
+    // Runs compared go iteration by iteration in turn, which one first rotating, so that none
     // gains from its place (measured: two identical configurations run one after the other
     // differed by 12 %).
     let base = spec(1);
-    let make = |shards: usize, memory: bool| {
+    let make = |shards: usize, memory: bool, lr: f64| {
         let s = spec(shards);
         let exec = || {
             let e = p.learned_exec(&exec_model);
@@ -186,40 +184,43 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
             actor: s.model.init_actor(&ad),
             critic: s.model.init_critic(&ad),
         };
-        let learner = Learner::new(ac, AdamConfig::new().init(), s.a2c.learning_rate);
-        (trainer, learner)
+        (trainer, Learner::new(ac, AdamConfig::new().init(), lr))
     };
-    let mut runs = [make(1, true), make(1, false), make(2, true)];
-    let (mut steps, mut secs) = ([0.0f64; 3], [0.0f64; 3]);
-    let mut rows = [Vec::new(), Vec::new(), Vec::new()];
-    for i in 0..iters {
-        let it = base.a2c.critic_pretrain_iterations + i;
-        for j in 0..3 {
-            let k = (i + j) % 3;
-            let (trainer, learner) = &mut runs[k];
-            let t = Instant::now();
-            let out = update(trainer, learner, it, &Single, &device);
-            if i > 0 {
-                steps[k] += f64::from(out.row.intentions()) * base.a2c.batch_size as f64;
-                secs[k] += t.elapsed().as_secs_f64();
+    // Per run: its rows, environment steps and seconds over the timed iterations (the first is
+    // a warm-up).
+    let interleaved = |runs: &mut [(A2c, Learner<ActorCritic>)]| {
+        let n = runs.len();
+        let mut out = vec![(Vec::new(), 0.0f64, 0.0f64); n];
+        for i in 0..iters {
+            let it = base.a2c.critic_pretrain_iterations + i;
+            for j in 0..n {
+                let k = (i + j) % n;
+                let (trainer, learner) = &mut runs[k];
+                let t = Instant::now();
+                let o = update(trainer, learner, it, &Single, &device);
+                if i > 0 {
+                    out[k].1 += f64::from(o.row.intentions()) * base.a2c.batch_size as f64;
+                    out[k].2 += t.elapsed().as_secs_f64();
+                }
+                out[k].0.push(o.row);
             }
-            rows[k].push(out.row);
         }
-    }
+        out
+    };
+    let lr = base.a2c.learning_rate;
+    let memory = interleaved(&mut [make(1, true, lr), make(1, false, lr)]);
     assert_eq!(
-        rows[0], rows[1],
+        memory[0].0, memory[1].0,
         "step_with_memory changed an A2C iteration"
     );
-    let per_of = |k: usize| secs[k] / (iters - 1) as f64;
-    let (per, rate) = (per_of(0), steps[0] / secs[0]);
-    let (per_all, rate_all) = (per_of(1), steps[1] / secs[1]);
-    let (per_two, rate_two) = (per_of(2), steps[2] / secs[2]);
+    let per_of = |r: &(Vec<_>, f64, f64)| r.2 / (iters - 1) as f64;
+    let (per, rate) = (per_of(&memory[0]), memory[0].1 / memory[0].2);
+    let (per_all, rate_all) = (per_of(&memory[1]), memory[1].1 / memory[1].2);
     let total_it = base.a2c.critic_pretrain_iterations + base.a2c.iterations;
     println!(
-        "a2c[{preset_name}]: LSTM {} , batch {}, a2c.shards = {}: {:.3} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.2} h",
+        "a2c[{preset_name}]: LSTM {} , batch {}: {:.3} s/iteration, {:.1} env steps/s (π̂ + ψθ + V_φ); projected {} iterations: {:.2} h",
         base.model.hidden,
         base.a2c.batch_size,
-        base.a2c.shards,
         per,
         rate,
         total_it,
@@ -229,9 +230,20 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
         "a2c[{preset_name}], π̂ by its training step (no key/value bank, no row packing): {per_all:.3} s/iteration, {rate_all:.1} env steps/s; step_with_memory's speed-up {:.2}×",
         per_all / per
     );
+    // One shard against two side by side (`a2c.shards = 2`: other streams). At learning rate 0
+    // both keep ψθ's initial policy, so they roll out the same work in distribution (with
+    // learning, two samples' episode lengths part within a few iterations); the updates'
+    // arithmetic is the same as with learning.
+    let shards = interleaved(&mut [make(1, true, 0.0), make(2, true, 0.0)]);
+    let rates: Vec<f64> = shards.iter().map(|r| r.1 / r.2).collect();
     println!(
-        "a2c[{preset_name}], a2c.shards = 2 (side by side): {per_two:.3} s/iteration, {rate_two:.1} env steps/s; {:.2}× the steps/s of one shard",
-        rate_two / rate
+        "a2c[{preset_name}], ψθ held at its initial policy (learning rate 0): one shard {:.3} s/iteration, {:.1} env steps/s; a2c.shards = 2 side by side on {} pool thread(s) {:.3} s/iteration, {:.1} env steps/s: {:.2}× the steps/s",
+        per_of(&shards[0]),
+        rates[0],
+        rayon::current_num_threads(),
+        per_of(&shards[1]),
+        rates[1],
+        rates[1] / rates[0]
     );
     println!("peak memory: {:.0} MiB", peak_rss_mib());
 }

@@ -293,11 +293,14 @@ mod tests {
     }
 
     #[test]
-    fn one_shard_keeps_the_run_hash_of_before_the_option() {
+    fn one_shard_and_the_preset_seed_keep_the_run_hash_of_before_the_options() {
         let c = crate::train::dagger::DaggerConfig::new();
         assert!(c.stamp().get("shards").is_none());
         assert!(c.stamp().get("iterations").is_some());
-        assert_eq!(c.with_shards(2).stamp()["shards"], 2);
+        assert_eq!(c.clone().with_shards(2).stamp()["shards"], 2);
+        assert!(c.stamp().get("seed").is_none());
+        assert_eq!(c.clone().with_seed(2).stamp()["seed"], 2);
+        assert_eq!((c.seed_in(7), c.with_seed(2).seed_in(7)), (7, 2));
         let a = crate::train::a2c::A2cConfig::new();
         assert!(a.stamp().get("shards").is_none());
         assert!(a.stamp().get("iterations").is_some());

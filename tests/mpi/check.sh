@@ -7,7 +7,8 @@
 #     alone writes);
 #  2. killed with -9 in one rank after its first checkpoint, the same `mpirun` resumes to the
 #     same metrics.csv again;
-#  3. and 4. the same for `mpirun -np 2 hari train` (ψθ's A2C on that π̂).
+#  3. and 4. the same for `mpirun -np 2 hari train` (ψθ's A2C on that π̂);
+#  5. `cargo bench --features mpi --bench scale -- tiny` runs (its all-reduce under mpirun).
 # Usage: bash tests/mpi/check.sh OUT_DIR   (after tests/mpi/install.sh; builds --features mpi)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -65,3 +66,8 @@ target/release/hari pretrain --preset "$preset" --threads 2 --quiet --runs "$out
 check pretrain "$(basename "$(echo "$out"/one/pretrain-*)")"
 target/release/hari train --preset "$preset" --threads 2 --quiet --no-table --runs "$out/one" >/dev/null
 check train "$(basename "$(echo "$out"/one/train-*)")"
+# The scale bench's MPI path (its all-reduce ranks under mpirun) on `tiny`.
+cargo bench --quiet --features mpi --bench scale -- tiny >"$out/scale.log" 2>&1 ||
+  fail "the scale bench failed: $(tail -5 "$out/scale.log")"
+grep -q "all-reduce of π̂'s gradients" "$out/scale.log" || fail "the scale bench measured no all-reduce"
+echo "MPI: the scale bench ran on tiny"

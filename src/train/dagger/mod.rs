@@ -104,19 +104,37 @@ pub struct DaggerConfig {
     /// without dropout (the device's one RNG cannot be shared by shards deterministically).
     #[config(default = 1)]
     pub shards: usize,
+    /// π̂'s own seed: its parameter initialisation and DAgger's streams (0 = the preset's
+    /// `seed`). The world, the datasets, ψθ and the evaluation episodes keep the preset's, so
+    /// π̂ samples are compared on the same tasks (issue: findings judged over π̂ seeds).
+    #[config(default = 0)]
+    pub seed: u64,
 }
 
 impl DaggerConfig {
-    /// The configuration as recorded in π̂'s run hash: `shards` is left out when it is 1, so
-    /// that the stages trained before the option existed keep their names.
+    /// The configuration as recorded in π̂'s run hash: `shards` is left out when it is 1 and
+    /// `seed` when it is 0, so that the stages trained before the options existed keep their
+    /// names.
     pub fn stamp(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(self).expect("DAgger config serialises");
-        if self.shards == 1
-            && let Some(m) = v.as_object_mut()
-        {
-            m.remove("shards");
+        if let Some(m) = v.as_object_mut() {
+            if self.shards == 1 {
+                m.remove("shards");
+            }
+            if self.seed == 0 {
+                m.remove("seed");
+            }
         }
         v
+    }
+
+    /// The seed π̂'s pre-training draws from in a preset whose seed is `preset_seed`.
+    pub fn seed_in(&self, preset_seed: u64) -> u64 {
+        if self.seed == 0 {
+            preset_seed
+        } else {
+            self.seed
+        }
     }
 }
 
