@@ -116,31 +116,33 @@ pub struct A2cStats {
 }
 
 /// A shard's rollout statistics as sums over its episodes (each intention count already divided
-/// by the batch's episodes), so that the shards' sums, added in shard order, give the batch's.
+/// by the batch's episodes), so that the shards' sums give the batch's. A shard sums in `f32`
+/// (one shard: exactly the batch's sums); shards and ranks are added in `f64`, where a few `f32`
+/// values add exactly, so the sum does not depend on the order MPI adds the ranks in.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct RolloutSums {
     /// Σ c̄_t and Σ c̃_t over the shard's episodes.
-    pub cost: f32,
-    pub shaped_cost: f32,
+    pub cost: f64,
+    pub shaped_cost: f64,
     /// Episodes that reached the goal.
-    pub successes: f32,
+    pub successes: f64,
     /// Σ over episodes of each intention's count ÷ the batch's episodes.
-    pub counts: [f32; Intention::COUNT],
+    pub counts: [f64; Intention::COUNT],
     /// Live (episode, step) pairs: what the losses are averaged over.
-    pub alive: f32,
+    pub alive: f64,
 }
 
 impl RolloutSums {
     const LEN: usize = 4 + Intention::COUNT;
 
-    fn to_array(self) -> [f32; Self::LEN] {
+    fn to_array(self) -> [f64; Self::LEN] {
         let mut a = [0.0; Self::LEN];
         a[..4].copy_from_slice(&[self.cost, self.shaped_cost, self.successes, self.alive]);
         a[4..].copy_from_slice(&self.counts);
         a
     }
 
-    fn from_array(a: [f32; Self::LEN]) -> Self {
+    fn from_array(a: [f64; Self::LEN]) -> Self {
         let mut counts = [0.0; Intention::COUNT];
         counts.copy_from_slice(&a[4..]);
         RolloutSums {
@@ -152,7 +154,7 @@ impl RolloutSums {
         }
     }
 
-    /// Element-wise sum (shards in shard order, as a collective sums ranks in rank order).
+    /// Element-wise sum.
     fn add(self, o: Self) -> Self {
         let (a, b) = (self.to_array(), o.to_array());
         Self::from_array(std::array::from_fn(|i| a[i] + b[i]))
@@ -161,7 +163,7 @@ impl RolloutSums {
     /// These sums added across the ranks of `c`.
     fn across(self, c: &dyn Collective) -> Self {
         let mut a = self.to_array();
-        c.sum_f32(&mut a);
+        c.sum_f64(&mut a);
         Self::from_array(a)
     }
 
@@ -169,10 +171,10 @@ impl RolloutSums {
     pub fn stats(&self, episodes: usize) -> A2cStats {
         let m = episodes as f32;
         A2cStats {
-            cost: self.cost / m,
-            shaped_cost: self.shaped_cost / m,
-            success: self.successes / m,
-            counts: self.counts,
+            cost: self.cost as f32 / m,
+            shaped_cost: self.shaped_cost as f32 / m,
+            success: self.successes as f32 / m,
+            counts: self.counts.map(|c| c as f32),
             ..A2cStats::default()
         }
     }
@@ -401,11 +403,11 @@ pub fn rollout(
         .map(|s| s.alive.iter().filter(|&&a| a).count())
         .sum();
     let sums = RolloutSums {
-        cost: results.iter().map(|r| r.total_cost).sum::<f32>(),
-        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>(),
-        successes: results.iter().filter(|r| r.success).count() as f32,
-        counts,
-        alive: alive as f32,
+        cost: results.iter().map(|r| r.total_cost).sum::<f32>().into(),
+        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>().into(),
+        successes: results.iter().filter(|r| r.success).count() as f64,
+        counts: counts.map(f64::from),
+        alive: alive as f64,
     };
     (buffer, sums)
 }
@@ -550,10 +552,11 @@ impl TrainStep for ActorCritic {
     type Output = StepOutput<A2cRow>;
 
     fn step(&self, b: A2cBatch) -> TrainOutput<StepOutput<A2cRow>> {
+        // The loss values of the shards and ranks are added in f64, like the rollout's sums.
         let (grads, loss, mut values) = if let [shard] = &b.shards[..] {
             let (loss, values) = update_loss(self, &b, shard);
             let grads = GradientsParams::from_grads(loss.backward(), self);
-            (grads, loss.detach(), values)
+            (grads, loss.detach(), values.map(f64::from))
         } else {
             let parts: Vec<(GradientsParams, Tensor<1>, [f32; 3])> = b
                 .shards
@@ -566,32 +569,34 @@ impl TrainStep for ActorCritic {
                 })
                 .collect();
             let mut sum = GradientsAccumulator::<ActorCritic>::new();
-            let mut total: Option<(Tensor<1>, [f32; 3])> = None;
+            let mut values = [0.0f64; 3];
+            let mut loss_value = 0.0f64;
             for (grads, loss, v) in parts {
                 sum.accumulate(self, grads);
-                total = Some(match total {
-                    None => (loss, v),
-                    Some((l, a)) => (l + loss, std::array::from_fn(|i| a[i] + v[i])),
-                });
+                loss_value += f64::from(scalar(&loss));
+                for (a, x) in values.iter_mut().zip(v) {
+                    *a += f64::from(x);
+                }
             }
-            let (loss, values) = total.expect("at least one shard");
+            let loss = Tensor::<1>::from_data(
+                TensorData::new(vec![loss_value as f32], [1]),
+                &b.device,
+            );
             (sum.grads(), loss, values)
         };
-        // Across ranks: the batch's loss values, summed in rank order as the shards are here.
-        let mut loss_value = [scalar(&loss)];
-        if b.collective.size() > 1 {
-            b.collective.sum_f32(&mut values);
-            b.collective.sum_f32(&mut loss_value);
-        }
+        // Across ranks: the batch's loss values.
         let loss = if b.collective.size() > 1 {
-            Tensor::<1>::from_data(TensorData::new(loss_value.to_vec(), [1]), &b.device)
+            let mut loss_value = [f64::from(scalar(&loss))];
+            b.collective.sum_f64(&mut values);
+            b.collective.sum_f64(&mut loss_value);
+            Tensor::<1>::from_data(TensorData::new(vec![loss_value[0] as f32], [1]), &b.device)
         } else {
             loss
         };
         let stats = A2cStats {
-            actor_loss: values[0],
-            critic_loss: values[1],
-            entropy: values[2],
+            actor_loss: values[0] as f32,
+            critic_loss: values[1] as f32,
+            entropy: values[2] as f32,
             ..b.stats
         };
         let phase = if b.critic_only {
