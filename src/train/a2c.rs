@@ -404,7 +404,11 @@ pub fn rollout(
         .sum();
     let sums = RolloutSums {
         cost: results.iter().map(|r| r.total_cost).sum::<f32>().into(),
-        shaped_cost: results.iter().map(|r| r.total_shaped_cost).sum::<f32>().into(),
+        shaped_cost: results
+            .iter()
+            .map(|r| r.total_shaped_cost)
+            .sum::<f32>()
+            .into(),
         successes: results.iter().filter(|r| r.success).count() as f64,
         counts: counts.map(f64::from),
         alive: alive as f64,
@@ -578,10 +582,8 @@ impl TrainStep for ActorCritic {
                     *a += f64::from(x);
                 }
             }
-            let loss = Tensor::<1>::from_data(
-                TensorData::new(vec![loss_value as f32], [1]),
-                &b.device,
-            );
+            let loss =
+                Tensor::<1>::from_data(TensorData::new(vec![loss_value as f32], [1]), &b.device);
             (sum.grads(), loss, values)
         };
         // Across ranks: the batch's loss values.

@@ -157,23 +157,19 @@ fn follow<T: Trainer>(
     let mut learner = Learner::new(fresh, AdamConfig::new().init(), opts.learning_rate);
     if let Some(k) = progress.checkpoint {
         let ckpt = checkpoint_dir(&dir.path);
-        let restore = |name: &str| FileCheckpointer::new(&ckpt, name);
-        let context = |what: &str| format!("{}: checkpoint {k}'s {what}", dir.path.display());
-        learner.load_model(
-            restore("model")
-                .restore(k)
-                .map_err(|e| anyhow::anyhow!("{}: {e:?}", context("model")))?,
-        );
-        learner.load_optim(
-            restore("optim")
-                .restore(k)
-                .map_err(|e| anyhow::anyhow!("{}: {e:?}", context("optimiser")))?,
-        );
-        learner.load_scheduler(
-            restore("scheduler")
-                .restore(k)
-                .map_err(|e| anyhow::anyhow!("{}: {e:?}", context("scheduler")))?,
-        );
+        // Checkpoint k's record of one part (model, optim, scheduler), its error naming it.
+        macro_rules! restore {
+            ($name:literal, $what:literal) => {
+                FileCheckpointer::new(&ckpt, $name)
+                    .restore(k)
+                    .map_err(|e| {
+                        anyhow::anyhow!("{}: checkpoint {k}'s {}: {e:?}", dir.path.display(), $what)
+                    })?
+            };
+        }
+        learner.load_model(restore!("model", "model"));
+        learner.load_optim(restore!("optim", "optimiser"));
+        learner.load_scheduler(restore!("scheduler", "scheduler"));
     }
     same_start(progress.iteration, &learner, &*opts.collective, dir)?;
     let update = Update {
