@@ -105,10 +105,7 @@ fn all_reduce_rank(presets: &[String]) {
         let mut cfg = p.preset.exec_model.clone();
         cfg.vocab_size = p.world.world.tokens.len();
         let exec = cfg.init(&device);
-        let ac = ActorCritic {
-            actor: p.preset.intent_model.init_actor(&device),
-            critic: p.preset.intent_model.init_critic(&device),
-        };
+        let ac = ActorCritic::fresh(&p.preset.intent_model, 1, &device);
         let time = |model: &str, run: &dyn Fn()| {
             let mut secs = Vec::new();
             for i in 0..22 {
@@ -175,30 +172,14 @@ fn compute(p: &Pipeline, episodes: usize, iters: usize) -> (f64, f64) {
     }
     let v = Variant::of(&p.preset);
     let spec = TrainSpec {
-        world,
-        assistant,
-        env: v.env(&p.preset),
-        train: p.tasks(Split::Train).unwrap(),
         val: Vec::new(),
-        model: p.preset.intent_model.clone(),
         a2c: p.preset.a2c.clone().with_batch_size(episodes),
-        skyline: false,
-        seed: 1,
-        device: device.clone(),
-        quiet: true,
-        tui: false,
-        stop_after: None,
-        interrupter: None,
-        collective: std::sync::Arc::new(Single),
+        ..p.train_spec(&v).unwrap()
     };
     let exec_model = model.valid();
     let exec = || Exec::new(p.learned_exec(&exec_model), false);
     let trainer = A2c::new(&spec, &exec, ad.clone());
-    ad.seed(1);
-    let ac = ActorCritic {
-        actor: spec.model.init_actor(&ad),
-        critic: spec.model.init_critic(&ad),
-    };
+    let ac = ActorCritic::fresh(&spec.model, spec.seed, &ad);
     let mut learner = Learner::new(ac, AdamConfig::new().init(), spec.a2c.learning_rate);
     let mut a2c = Vec::new();
     for i in 0..iters {

@@ -147,21 +147,9 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
     let exec_model = model.valid();
     let v = Variant::of(&p.preset);
     let spec = |shards: usize| TrainSpec {
-        world,
-        assistant: hari::han::assistant::HanAssistant::new(p.preset.l_max).unwrap(),
-        env: v.env(&p.preset),
-        train: p.tasks(Split::Train).unwrap(),
         val: Vec::new(),
-        model: p.preset.intent_model.clone(),
         a2c: p.preset.a2c.clone().with_shards(shards),
-        skyline: false,
-        seed: 1,
-        device: device.clone(),
-        quiet: true,
-        tui: false,
-        stop_after: None,
-        interrupter: None,
-        collective: std::sync::Arc::new(Single),
+        ..p.train_spec(&v).unwrap()
     };
     // The production iteration (rollout, losses, one Adam over ψθ and V_φ, on burn-train's
     // learner), in the joint phase, beside the same iterations with π̂'s training step (`step`:
@@ -179,11 +167,7 @@ fn bench(preset_name: &str, iters: usize, threads: usize) {
             Exec::new(if memory { e } else { e.without_memory() }, false)
         };
         let trainer = A2c::new(&s, &exec, ad.clone());
-        ad.seed(1);
-        let ac = ActorCritic {
-            actor: s.model.init_actor(&ad),
-            critic: s.model.init_critic(&ad),
-        };
+        let ac = ActorCritic::fresh(&s.model, s.seed, &ad);
         (trainer, Learner::new(ac, AdamConfig::new().init(), lr))
     };
     // Per run: its rows, environment steps and seconds over the timed iterations (the first is

@@ -3,7 +3,7 @@
 //! episode), so no two streams share draws and adding draws to one moves no other. The values are
 //! those the committed stages and tables were made with: changing one changes their numbers.
 
-use rand::SeedableRng;
+use rand::{Rng as _, SeedableRng};
 
 use crate::framework::Rng;
 
@@ -26,7 +26,8 @@ pub enum Stream {
     /// π̂'s validation episodes ([`crate::train::dagger::exec_success`]): fixed at 0, the same
     /// whatever the run's seed.
     ExecValidation,
-    /// A2C iteration `it`: the batch's tasks and the rollouts.
+    /// A2C iteration `it`: the batch's tasks and the rollouts (with `a2c.shards` > 1, each
+    /// shard then draws its own seed from it).
     A2cIteration(usize),
     /// ψθ's validation during A2C training.
     A2cValidation,
@@ -64,4 +65,15 @@ impl Stream {
 /// `it` of a trainer run with `seed`.
 pub fn device_seed(seed: u64, it: usize) -> u64 {
     seed.wrapping_add(it as u64)
+}
+
+/// A batch's shards: `shards` contiguous shares of `items`, each with its own stream drawn from
+/// the iteration's `rng` in shard order. One process rolls them out side by side; rank r of a
+/// data-parallel run rolls out shard r alone, so both draw them here (DAgger's and A2C's).
+pub fn shard_streams<'a, T>(items: &'a [T], shards: usize, rng: &mut Rng) -> Vec<(&'a [T], Rng)> {
+    let per = items.len().div_ceil(shards);
+    items
+        .chunks(per)
+        .map(|c| (c, Rng::seed_from_u64(rng.random())))
+        .collect()
 }

@@ -493,11 +493,7 @@ fn a2c_shard_losses_add_up_to_the_batch_losses() {
         .with_top_k(2)
         .with_hidden(8);
     let width = cfg.feature_size();
-    device.seed(3);
-    let ac = ActorCritic {
-        actor: cfg.init_actor(&device),
-        critic: cfg.init_critic(&device),
-    };
+    let ac = ActorCritic::fresh(&cfg, 3, &device);
     let mut rng = Rng::seed_from_u64(5);
     let (episodes, steps) = (4, 3);
     // Episode 3 ends after one step, episode 1 after two.
@@ -717,21 +713,13 @@ fn pretraining_stopped_by_the_interrupter_at_every_iteration_resumes_identically
     );
 }
 
-#[test]
-fn interrupted_a2c_resumes_to_the_same_metrics() {
-    let _g = lock();
-    let p = pipeline();
-    let root = tempfile::tempdir().unwrap();
-    let exec_model = pretrain(
-        &pretrain_spec(&p, None),
-        &RunDir::open(root.path(), "pretrain", "t", serde_json::json!(1)).unwrap(),
-    )
-    .unwrap();
-    let v = Variant::of(&p.preset);
+/// ψθ's training for the A2C tests, in one process: ψθ on π̂'s 16-wide belief (top 4), 2 + 4
+/// iterations of `batch` episodes, a checkpoint and a validation on 10 UnseenEnv tasks every 2.
+fn a2c_test_spec<'a>(p: &'a Pipeline, v: &Variant, batch: usize) -> TrainSpec<'a> {
     let mut intent = p.preset.intent_model.clone();
     intent.belief_size = 16;
     intent.top_k = 4;
-    let spec = |stop_after| TrainSpec {
+    TrainSpec {
         world: &p.world.world,
         assistant: hari::han::assistant::HanAssistant::new(3).unwrap(),
         env: v.env(&p.preset),
@@ -744,11 +732,11 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
                 .take(10)
                 .collect(),
         )],
-        model: intent.clone(),
+        model: intent,
         a2c: hari::train::a2c::A2cConfig::new()
             .with_critic_pretrain_iterations(2)
             .with_iterations(4)
-            .with_batch_size(4)
+            .with_batch_size(batch)
             .with_learning_rate(1e-3)
             .with_eval_every(2)
             .with_eval_tasks(10)
@@ -758,20 +746,38 @@ fn interrupted_a2c_resumes_to_the_same_metrics() {
         device: BackendKind::Ndarray.device(),
         quiet: true,
         tui: false,
-        stop_after,
+        stop_after: None,
         interrupter: None,
         collective: std::sync::Arc::new(hari::train::collective::Single),
+    }
+}
+
+/// π̂ pre-trained from scratch under `root` (the A2C tests' own, so they share no stage).
+fn pretrained_in(p: &Pipeline, root: &std::path::Path) -> ExecutionModel {
+    let dir = RunDir::open(root, "pretrain", "t", serde_json::json!(1)).unwrap();
+    pretrain(&pretrain_spec(p, None), &dir).unwrap()
+}
+
+/// The frozen π̂ `model` (16 wide) as A2C rolls out with it, on the plain ndarray device.
+fn frozen(model: &ExecutionModel) -> Exec {
+    Exec::new(
+        hari::agents::learned::LearnedExec::new(model.clone(), BackendKind::Ndarray.device(), 4),
+        false,
+    )
+}
+
+#[test]
+fn interrupted_a2c_resumes_to_the_same_metrics() {
+    let _g = lock();
+    let p = pipeline();
+    let root = tempfile::tempdir().unwrap();
+    let exec_model = pretrained_in(&p, root.path());
+    let v = Variant::of(&p.preset);
+    let spec = |stop_after| TrainSpec {
+        stop_after,
+        ..a2c_test_spec(&p, &v, 4)
     };
-    let exec = || {
-        Exec::new(
-            hari::agents::learned::LearnedExec::new(
-                exec_model.clone(),
-                BackendKind::Ndarray.device(),
-                4,
-            ),
-            false,
-        )
-    };
+    let exec = || frozen(&exec_model);
     let a = RunDir::open(&root.path().join("a"), "train", "t", serde_json::json!(2)).unwrap();
     let b = RunDir::open(&root.path().join("b"), "train", "t", serde_json::json!(2)).unwrap();
     let full = train(&spec(None), &exec, &a).unwrap();
@@ -813,57 +819,15 @@ fn a2c_ranks_equal_the_one_process_shards_bit_for_bit() {
     let _g = lock();
     let p = pipeline();
     let root = tempfile::tempdir().unwrap();
-    let exec_model = pretrain(
-        &pretrain_spec(&p, None),
-        &RunDir::open(root.path(), "pretrain", "t", serde_json::json!(1)).unwrap(),
-    )
-    .unwrap();
+    let exec_model = pretrained_in(&p, root.path());
     let v = Variant::of(&p.preset);
-    let mut intent = p.preset.intent_model.clone();
-    intent.belief_size = 16;
-    intent.top_k = 4;
-    let spec = |shards: usize, collective: std::sync::Arc<dyn Collective>| TrainSpec {
-        world: &p.world.world,
-        assistant: hari::han::assistant::HanAssistant::new(3).unwrap(),
-        env: v.env(&p.preset),
-        train: p.tasks(Split::Train).unwrap(),
-        val: vec![(
-            Split::ValUnseenEnv,
-            p.tasks(Split::ValUnseenEnv)
-                .unwrap()
-                .into_iter()
-                .take(10)
-                .collect(),
-        )],
-        model: intent.clone(),
-        a2c: hari::train::a2c::A2cConfig::new()
-            .with_critic_pretrain_iterations(2)
-            .with_iterations(4)
-            .with_batch_size(5)
-            .with_learning_rate(1e-3)
-            .with_eval_every(2)
-            .with_eval_tasks(10)
-            .with_checkpoint_every(2)
-            .with_shards(shards),
-        skyline: false,
-        seed: 9,
-        device: BackendKind::Ndarray.device(),
-        quiet: true,
-        tui: false,
-        stop_after: None,
-        interrupter: None,
-        collective,
+    let spec = |shards: usize, collective: std::sync::Arc<dyn Collective>| {
+        let mut s = a2c_test_spec(&p, &v, 5);
+        s.a2c.shards = shards;
+        s.collective = collective;
+        s
     };
-    let exec = || {
-        Exec::new(
-            hari::agents::learned::LearnedExec::new(
-                exec_model.clone(),
-                BackendKind::Ndarray.device(),
-                4,
-            ),
-            false,
-        )
-    };
+    let exec = || frozen(&exec_model);
     let dir = |name: &str| {
         RunDir::open(&root.path().join(name), "train", "t", serde_json::json!(2)).unwrap()
     };
@@ -884,25 +848,12 @@ fn a2c_ranks_equal_the_one_process_shards_bit_for_bit() {
         .into_iter()
         .map(|c| spec(2, std::sync::Arc::new(c)))
         .collect();
-    let exec_model = &exec_model;
     let actors: Vec<_> = std::thread::scope(|s| {
         let handles: Vec<_> = specs
             .iter()
             .map(|rank| {
-                let d = &ranks_dir;
-                s.spawn(move || {
-                    let exec = || {
-                        Exec::new(
-                            hari::agents::learned::LearnedExec::new(
-                                exec_model.clone(),
-                                BackendKind::Ndarray.device(),
-                                4,
-                            ),
-                            false,
-                        )
-                    };
-                    train(rank, &exec, d).unwrap()
-                })
+                let (d, exec_model) = (&ranks_dir, &exec_model);
+                s.spawn(move || train(rank, &|| frozen(exec_model), d).unwrap())
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()

@@ -233,25 +233,13 @@ impl Pipeline {
         self.stage_dir("train", cfg)
     }
 
-    /// ψθ trained in `v` (or loaded).
-    pub fn trained(
-        &self,
-        exec_model: &ExecutionModel,
-        v: &Variant,
-    ) -> anyhow::Result<IntentionActor> {
-        let dir = self.train_dir(v)?;
-        let env = v.env(&self.preset);
-        if !self.quiet {
-            eprintln!(
-                "ψθ, {} (trained here unless finished): {}",
-                variant_name(v),
-                dir.path.display()
-            );
-        }
-        let spec = TrainSpec {
+    /// What ψθ's training in `v` reads: this pipeline's world, splits, preset and ranks
+    /// (benchmarks change a field or two).
+    pub fn train_spec(&self, v: &Variant) -> anyhow::Result<TrainSpec<'_>> {
+        Ok(TrainSpec {
             world: &self.world.world,
             assistant: HanAssistant::new(self.preset.l_max)?,
-            env,
+            env: v.env(&self.preset),
             train: self.tasks(Split::Train)?,
             val: Split::VAL
                 .iter()
@@ -267,7 +255,24 @@ impl Pipeline {
             tui: self.tui,
             interrupter: None,
             collective: self.collective.clone(),
-        };
+        })
+    }
+
+    /// ψθ trained in `v` (or loaded).
+    pub fn trained(
+        &self,
+        exec_model: &ExecutionModel,
+        v: &Variant,
+    ) -> anyhow::Result<IntentionActor> {
+        let dir = self.train_dir(v)?;
+        if !self.quiet {
+            eprintln!(
+                "ψθ, {} (trained here unless finished): {}",
+                variant_name(v),
+                dir.path.display()
+            );
+        }
+        let spec = self.train_spec(v)?;
         train(
             &spec,
             &|| Exec::new(self.learned_exec(exec_model), v.skyline),

@@ -23,7 +23,7 @@ use burn::optim::{GradientsAccumulator, GradientsParams};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
 use indicatif::ProgressBar;
-use rand::{Rng as _, SeedableRng as _};
+use rand::Rng as _;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -42,7 +42,7 @@ use crate::model::{
     IntentionActor, IntentionCritic, IntentionModelConfig, legal_mask, masked_entropy,
     masked_log_prob,
 };
-use crate::streams::{Stream, device_seed};
+use crate::streams::{Stream, device_seed, shard_streams};
 
 /// A2C hyper-parameters (Table 4 at `paper`).
 #[derive(Config, Debug, PartialEq)]
@@ -186,6 +186,29 @@ impl RolloutSums {
 pub struct ActorCritic {
     pub actor: IntentionActor,
     pub critic: IntentionCritic,
+}
+
+impl ActorCritic {
+    /// ψθ and V_φ as a run with `seed` starts them on `device`. The device's one RNG draws the
+    /// parameters, eagerly, as a first iteration would draw them lazily (so the stages trained
+    /// before keep their numbers): after iteration 0's device seed, ψθ's all at once in module
+    /// order (the rollout's `valid()` copy), then V_φ's as its first two steps read them (the
+    /// update). Under a lock, so that ranks that are threads of one process (the tests) take
+    /// turns; without the eager draws the ranks would draw wherever they first read a parameter
+    /// (rank > 0 in its start check), not the same values.
+    pub fn fresh(model: &IntentionModelConfig, seed: u64, device: &Device) -> Self {
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _turn = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        crate::model::backend::seed(device, seed);
+        let fresh = ActorCritic {
+            actor: model.init_actor(device),
+            critic: model.init_critic(device),
+        };
+        device.seed(device_seed(seed, 0));
+        crate::model::backend::draw_all(&fresh.actor);
+        fresh.critic.draw_in_step_order();
+        fresh
+    }
 }
 
 /// Per-step arrays of a rollout, padded to the batch: what the A2C losses need.
@@ -723,14 +746,13 @@ impl A2c {
                 &mut rng,
             )]
         } else {
-            let per = tasks.len().div_ceil(self.cfg.shards);
-            let shards: Vec<(&[Task<World>], Rng)> = tasks
-                .chunks(per)
-                .map(|chunk| (chunk, Rng::seed_from_u64(rng.random())))
-                .enumerate()
-                .filter(|(k, _)| c.size() == 1 || *k == c.rank())
-                .map(|(_, s)| s)
-                .collect();
+            let shards: Vec<(&[Task<World>], Rng)> =
+                shard_streams(&tasks, self.cfg.shards, &mut rng)
+                    .into_iter()
+                    .enumerate()
+                    .filter(|(k, _)| c.size() == 1 || *k == c.rank())
+                    .map(|(_, s)| s)
+                    .collect();
             execs
                 .par_iter_mut()
                 .zip(shards)
@@ -841,25 +863,7 @@ pub fn train(
         spec.a2c.shards
     );
     let ad = spec.device.clone().autodiff();
-    // The device's one RNG draws the parameters, eagerly, as a first iteration would draw them
-    // lazily (so the stages trained before keep their numbers): after iteration 0's device seed,
-    // ψθ's all at once in module order (the rollout's `valid()` copy), then V_φ's as its first
-    // two steps read them (the update). Under a lock, so that ranks that are threads of one
-    // process (the tests) take turns; without the eager draws the ranks would draw wherever
-    // they first read a parameter (rank > 0 in its start check), not the same values.
-    let fresh = {
-        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
-        let _turn = INIT.lock().unwrap_or_else(|e| e.into_inner());
-        crate::model::backend::seed(&ad, spec.seed);
-        let fresh = ActorCritic {
-            actor: spec.model.init_actor(&ad),
-            critic: spec.model.init_critic(&ad),
-        };
-        ad.seed(device_seed(spec.seed, 0));
-        crate::model::backend::draw_all(&fresh.actor);
-        fresh.critic.draw_in_step_order();
-        fresh
-    };
+    let fresh = ActorCritic::fresh(&spec.model, spec.seed, &ad);
     if dir.progress()?.done {
         return Ok(load_module(fresh.actor, &dir.file("actor.bpk"))?.valid());
     }

@@ -27,8 +27,8 @@ use burn::optim::{GradientsAccumulator, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
 use indicatif::ProgressBar;
+use rand::Rng as _;
 use rand::seq::SliceRandom;
-use rand::{Rng as _, SeedableRng};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -43,7 +43,7 @@ use crate::han::description::FeatureSet;
 use crate::han::tasks::HanTask;
 use crate::han::world::World;
 use crate::model::{ExecutionModel, ExecutionModelConfig};
-use crate::streams::{Stream, device_seed};
+use crate::streams::{Stream, device_seed, shard_streams};
 use episode::{Episode, Labelled, step_inputs};
 pub use episode::{Event, GoalVariant, drop_features, goal_features, goal_variant, oracle_index};
 use step::{carry_over, pi_hat_step, weighted_mean};
@@ -383,21 +383,6 @@ pub fn dagger_grads(
     }
     let stats = merge_stats(rolled.iter().map(|r| r.2), total);
     (sum.grads(), loss.expect("at least one shard"), stats)
-}
-
-/// A batch's shards: `shards` contiguous shares of `tasks`, each with its own stream drawn from
-/// `rng` in shard order. One process rolls them out side by side ([`dagger_grads`]); rank r of a
-/// data-parallel run rolls out shard r alone ([`rank_grads`]), so both draw them here.
-fn shard_streams<'a, 't>(
-    tasks: &'a [(u16, &'t HanTask)],
-    shards: usize,
-    rng: &mut Rng,
-) -> Vec<(&'a [(u16, &'t HanTask)], Rng)> {
-    let per = tasks.len().div_ceil(shards);
-    tasks
-        .chunks(per)
-        .map(|c| (c, Rng::seed_from_u64(rng.random())))
-        .collect()
 }
 
 /// This rank's part of [`dagger_grads`] when each of the [`DaggerConfig::shards`] shards is a
