@@ -120,6 +120,24 @@ impl Preset {
         Ok(preset)
     }
 
+    /// The preset with π̂ pre-trained from seed `s` (`dagger.seed`): the preset's own seed is
+    /// its own π̂ (`dagger.seed = 0`, the committed stage), any other seed another π̂ sample on
+    /// the same world, datasets and evaluation episodes.
+    pub fn with_pi_seed(mut self, s: u64) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            s >= 1,
+            "--pi-seed {s}: π̂ seeds start at 1 (the preset's seed is {}, its own π̂)",
+            self.seed
+        );
+        self.dagger.seed = if s == self.seed { 0 } else { s };
+        Ok(self)
+    }
+
+    /// The seed π̂ is pre-trained from (`dagger.seed`, else the preset's).
+    pub fn pi_seed(&self) -> u64 {
+        self.dagger.seed_in(self.seed)
+    }
+
     /// Checks every value that has a valid range.
     pub fn validate(&self) -> anyhow::Result<()> {
         self.env.validate().map_err(|e| e.within("env"))?;
@@ -305,5 +323,22 @@ mod tests {
         assert!(a.stamp().get("shards").is_none());
         assert!(a.stamp().get("iterations").is_some());
         assert_eq!(a.with_shards(2).stamp()["shards"], 2);
+    }
+
+    #[test]
+    fn the_preset_seed_is_its_own_pi_and_other_pi_seeds_write_beside_it() {
+        let small = || Preset::load("small").unwrap();
+        let own = small().with_pi_seed(1).unwrap();
+        assert_eq!((own.dagger.seed, own.pi_seed()), (0, 1));
+        assert_eq!(own.dagger.stamp(), small().dagger.stamp());
+        let two = small().with_pi_seed(2).unwrap();
+        assert_eq!((two.dagger.seed, two.pi_seed()), (2, 2));
+        assert!(small().with_pi_seed(0).is_err());
+        let src = crate::han::source::WorldSource::Procedural;
+        let root = std::path::Path::new("results");
+        use crate::experiment::{results_dir, stages_dir};
+        assert_eq!(results_dir(root, &own, &src), root.join("small"));
+        assert_eq!(results_dir(root, &two, &src), root.join("small/pi_seed2"));
+        assert_eq!(stages_dir(root, &two, &src), root.join("small/stages"));
     }
 }

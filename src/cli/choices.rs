@@ -28,7 +28,11 @@ pub enum ExperimentName {
     /// Table 1's comparisons (learned RL − random, uncooperative − cooperative) over ψθ seeds
     /// 1–3, each seed with its own tuned random baseline.
     Seeds,
-    /// The five above.
+    /// `seeds` on π̂ seeds 1–3 (π̂ pre-trained from each; 1 is the preset's): Table 1's
+    /// comparisons and dense state − no assistance over π̂ × ψθ seeds. Not part of `all`.
+    #[value(name = "pi_seeds", alias = "pi-seeds")]
+    PiSeeds,
+    /// main, stack, cost, horizon and seeds (not pi_seeds).
     All,
 }
 

@@ -27,7 +27,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         AgentArg::All => AgentName::RULES.to_vec(),
         AgentArg::One(name) => vec![name],
     };
-    let mut preset = Preset::load(&a.world.preset)?;
+    let mut preset = a.world.preset()?;
     let variant = a.variant.apply(&mut preset)?;
     for &name in agents.iter().filter(|n| n.decoding().is_none()) {
         make_agent(name, &preset)?;

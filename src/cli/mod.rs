@@ -188,8 +188,7 @@ fn pipeline(
 ) -> anyhow::Result<crate::experiment::Pipeline> {
     let backend = run.backend.kind()?;
     let source = world.source()?;
-    let default_stages =
-        crate::experiment::results_dir(Path::new("results"), &preset, &source).join("stages");
+    let default_stages = crate::experiment::stages_dir(Path::new("results"), &preset, &source);
     let mut p =
         crate::experiment::Pipeline::new(preset, &source, run.runs.clone(), backend, run.quiet)?;
     p.stages = match (&run.stages, run.retrain) {
@@ -221,6 +220,12 @@ pub struct WorldArgs {
     /// Matterport3D folder (for --world mp3d / mp3d-public).
     #[arg(long)]
     pub mp3d_dir: Option<PathBuf>,
+    /// Seed of π̂'s pre-training alone (its initialisation and DAgger's streams; default: the
+    /// preset's seed, the committed π̂). World, datasets, ψθ's seed and the evaluation episodes
+    /// keep the preset's, so π̂ samples compare on the same tasks; an experiment on another π̂
+    /// writes to `results/<preset>/pi_seed<S>/`.
+    #[arg(long)]
+    pub pi_seed: Option<u64>,
 }
 
 impl WorldArgs {
@@ -228,8 +233,17 @@ impl WorldArgs {
         WorldSource::parse(&choices::name(&self.world), self.mp3d_dir.clone())
     }
 
-    fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
+    /// The preset `--preset` names, with `--pi-seed` applied.
+    fn preset(&self) -> anyhow::Result<Preset> {
         let preset = Preset::load(&self.preset)?;
+        match self.pi_seed {
+            Some(s) => preset.with_pi_seed(s),
+            None => Ok(preset),
+        }
+    }
+
+    fn load(&self) -> anyhow::Result<(Preset, LoadedWorld)> {
+        let preset = self.preset()?;
         let source = self.source()?;
         let world = load_world(&preset, &source)?;
         Ok((preset, world))
@@ -377,7 +391,7 @@ impl Command {
         let of = |world: &WorldArgs, run: &RunArgs| -> anyhow::Result<usize> {
             Ok(match run.threads {
                 Some(t) => t,
-                None => Preset::load(&world.preset)?.threads,
+                None => world.preset()?.threads,
             })
         };
         match self {

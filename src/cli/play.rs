@@ -13,7 +13,7 @@ use crate::play::episode::AgentPair;
 use crate::play::{MakeAgent, Play, PlaySetup, serve};
 
 pub fn play(a: PlayArgs) -> anyhow::Result<()> {
-    let preset = Preset::load(&a.world.preset)?;
+    let preset = a.world.preset()?;
     let decoding = a.agent.decoding();
     if decoding.is_none() {
         make_agent(a.agent, &preset)?;

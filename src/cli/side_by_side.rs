@@ -164,6 +164,7 @@ pub(super) fn child_args(
         .into(),
     ]);
     args.extend(stages_args(p));
+    args.extend(pi_seed_args(p));
     if v.skyline {
         args.push("--skyline".into());
     }
@@ -198,6 +199,15 @@ pub(super) fn world_run_args(a: &ExperimentArgs) -> Vec<OsString> {
         args.extend(["--mp3d-dir".into(), d.clone().into()]);
     }
     args
+}
+
+/// The π̂ the pipeline pre-trains, when it is not the preset's own (`experiment pi_seeds` opens
+/// one pipeline per π̂ seed, whatever `--pi-seed` said).
+pub(super) fn pi_seed_args(p: &Pipeline) -> Vec<OsString> {
+    match p.preset.dagger.seed {
+        0 => Vec::new(),
+        s => vec!["--pi-seed".into(), s.to_string().into()],
+    }
 }
 
 /// Where a child finds finished stages: the pipeline's stages folder, or none (`--retrain`).

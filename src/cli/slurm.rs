@@ -106,6 +106,7 @@ fn pretrain_args(a: &ExperimentArgs, p: &Pipeline) -> Vec<OsString> {
     args.extend(super::side_by_side::world_run_args(a));
     args.extend(["--threads".into(), "1".into()]);
     args.extend(super::side_by_side::stages_args(p));
+    args.extend(super::side_by_side::pi_seed_args(p));
     args
 }
 
@@ -121,6 +122,9 @@ fn tables_args(a: &ExperimentArgs) -> Vec<OsString> {
         "1".into(),
     ]);
     args.extend(["--threads".into(), THREADS.into()]);
+    if let Some(s) = a.world.pi_seed {
+        args.extend(["--pi-seed".into(), s.to_string().into()]);
+    }
     if let Some(d) = &a.run.stages {
         args.extend(["--stages".into(), d.clone().into()]);
     }

@@ -14,7 +14,7 @@ use crate::han::tasks::Split;
 pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
     let collective = crate::train::collective::of_process()?;
     let rank = collective.rank();
-    let preset = Preset::load(&a.world.preset)?;
+    let preset = a.world.preset()?;
     let mut p = pipeline(&a.world, &a.run, preset)?;
     p.quiet |= rank > 0;
     p.collective = collective.clone();
@@ -38,7 +38,7 @@ pub fn pretrain(a: PretrainArgs) -> anyhow::Result<()> {
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let collective = crate::train::collective::of_process()?;
     let rank = collective.rank();
-    let mut preset = Preset::load(&a.world.preset)?;
+    let mut preset = a.world.preset()?;
     let v = a.variant.apply(&mut preset)?;
     let mut p = pipeline(&a.world, &a.run, preset)?;
     p.quiet |= rank > 0;
@@ -94,7 +94,10 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     use ExperimentName::*;
     let cores = cpu_cores();
     let jobs = experiment_jobs(&a);
-    let preset = Preset::load(&a.world.preset)?;
+    let preset = a.world.preset()?;
+    if a.names.contains(&PiSeeds) {
+        return pi_seeds(&a, preset, jobs, cores);
+    }
     let mut studies: Vec<Study> = Vec::new();
     for name in &a.names {
         let these: &[Study] = match name {
@@ -110,6 +113,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             Cost => &[Study::Cost],
             Horizon => &[Study::Horizon],
             Seeds => &[Study::Seeds],
+            PiSeeds => unreachable!("handled above"),
         };
         for &st in these {
             if !studies.contains(&st) {
@@ -144,5 +148,46 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     }
     // The trained stages behind the tables, so that they can be re-evaluated (and checked)
     // without retraining.
-    p.export_stages(&out.join("stages"))
+    p.export_stages(&crate::experiment::stages_dir(
+        &a.out,
+        &p.preset,
+        &p.world.source,
+    ))
+}
+
+/// `experiment pi_seeds`: π̂ pre-trained from each of [`crate::experiment::PI_SEEDS`] (the
+/// preset's own first), the `seeds` study's ψθ stages trained on each (side by side with
+/// `--jobs`), then every agent evaluated on each π̂. Runs outside `all`: each π̂ is a full
+/// pre-training (≈ 30 min at `small` on 2 cores).
+fn pi_seeds(a: &ExperimentArgs, preset: Preset, jobs: usize, cores: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.names.len() == 1,
+        "pi_seeds runs alone (it opens one π̂ per seed): run the other experiments separately"
+    );
+    anyhow::ensure!(
+        a.world.pi_seed.is_none(),
+        "--pi-seed: pi_seeds pre-trains π̂ seeds {:?} itself; `experiment seeds --pi-seed S` runs one",
+        crate::experiment::PI_SEEDS
+    );
+    anyhow::ensure!(
+        a.slurm.is_none(),
+        "--slurm: write one script per π̂ seed (`experiment seeds --pi-seed S --slurm FILE`), then \
+         run `experiment pi_seeds`, which finds every stage finished"
+    );
+    let mut pipes = Vec::new();
+    for s in crate::experiment::PI_SEEDS {
+        let p = pipeline(&a.world, &a.run, preset.clone().with_pi_seed(s)?)?;
+        if jobs > 1 && !p.reuse_only {
+            side_by_side::train(a, &p, &[Study::Seeds], jobs, (cores / jobs).max(1))?;
+        }
+        pipes.push(p);
+    }
+    let out = crate::experiment::results_dir(&a.out, &preset, &pipes[0].world.source);
+    crate::experiment::pi_seeds_experiment(&pipes, &out)?;
+    println!("experiment pi_seeds: results in {}", out.display());
+    let stages = crate::experiment::stages_dir(&a.out, &preset, &pipes[0].world.source);
+    for p in &pipes {
+        p.export_stages(&stages)?;
+    }
+    Ok(())
 }

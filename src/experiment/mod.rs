@@ -6,6 +6,7 @@
 //! * `stack` — Table 2 (stack sizes L = 1, 2, 3, validation).
 //! * `cost`  — Figure 3 (one cost for Cur, Goal, Sub and Do, varied; validation).
 //! * `seeds` — Table 1's learned RL − random and uncooperative − cooperative over ψθ seeds.
+//! * `pi_seeds` — `seeds` and dense state − no assistance over π̂ seeds × ψθ seeds.
 //!
 //! Every stage lives in a run directory named by its configuration ([`crate::train::run`]), so a
 //! stage that already finished is loaded instead of retrained, and an interrupted one resumes.
@@ -32,7 +33,7 @@ use crate::han::source::WorldSource;
 pub use evaluator::{Agent, Evaluator};
 pub use pipeline::Pipeline;
 pub use report::{paper_shape, paper_table};
-pub use seeds::{PSI_SEEDS, mean_se, seeds_experiment};
+pub use seeds::{PI_SEEDS, PSI_SEEDS, mean_se, pi_seeds_experiment, seeds_experiment};
 pub use sweeps::{COSTS, HORIZONS, cost_experiment, horizon_experiment, stack_experiment};
 pub use table1::main_experiment;
 pub use tuning::{BudgetFit, mean_budgets, tune_budgets};
@@ -202,8 +203,24 @@ pub fn variant_name(v: &Variant) -> String {
     s
 }
 
-/// Where an experiment writes: `results/<preset>[-<world>]/`.
+/// Where an experiment writes: `results/<preset>[-<world>]/`, on another π̂ seed than the
+/// preset's in its `pi_seed<S>/` subfolder.
 pub fn results_dir(root: &Path, preset: &Preset, source: &WorldSource) -> PathBuf {
+    let home = preset_home(root, preset, source);
+    match preset.dagger.seed {
+        0 => home,
+        s => home.join(format!("pi_seed{s}")),
+    }
+}
+
+/// Where the finished stages behind an experiment's tables go (and are reused from):
+/// `results/<preset>[-<world>]/stages/`, one folder for every π̂ seed (a stage's folder name is
+/// the hash of its configuration, π̂'s included).
+pub fn stages_dir(root: &Path, preset: &Preset, source: &WorldSource) -> PathBuf {
+    preset_home(root, preset, source).join("stages")
+}
+
+fn preset_home(root: &Path, preset: &Preset, source: &WorldSource) -> PathBuf {
     match source {
         WorldSource::Procedural => root.join(&preset.name),
         s => root.join(format!("{}-{}", preset.name, s.name())),

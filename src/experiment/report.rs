@@ -209,6 +209,22 @@ pub(super) struct FindingRow {
     pub se: f64,
 }
 
+/// A line of `pi_seeds_findings.csv`: one finding on one split and one π̂ seed (its value per ψθ
+/// seed, or its one value), or over `all` π̂ seeds (every value, in π̂ seed order; the mean of
+/// the π̂ seeds' means and the standard error over them).
+#[derive(Serialize)]
+pub(super) struct PiFindingRow {
+    pub finding: &'static str,
+    pub split: &'static str,
+    pub pi_seed: String,
+    #[serde(serialize_with = "fixed::signed_dp1_list")]
+    pub values: Vec<f64>,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub mean: f64,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub se: f64,
+}
+
 /// A line of Figure 2b's CSV: the share of live episodes asking each request at step t.
 #[derive(Serialize)]
 pub(super) struct ShareRow {

@@ -10,18 +10,23 @@ use anyhow::Context;
 
 use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
-use crate::agents::rules::RandomBudgets;
+use crate::agents::rules::{RandomBudgets, RuleAgent, RuleKind};
 use crate::eval::{EvalRow, write_csv};
 use crate::han::tasks::Split;
+use crate::model::ExecutionModel;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
-use super::report::{FindingRow, csv_text};
+use super::report::{FindingRow, PiFindingRow, csv_text};
 use super::tuning::{mean_budgets, tune_budgets};
 use super::{Variant, stamp, write_text};
 
 /// The ψθ seeds compared (the first is the preset's: Table 1's ψθ).
 pub const PSI_SEEDS: [u64; 3] = [1, 2, 3];
+
+/// The π̂ seeds `experiment pi_seeds` compares (`dagger.seed`; the first is the preset's seed,
+/// every other table's π̂).
+pub const PI_SEEDS: [u64; 3] = [1, 2, 3];
 
 /// The cooperative and the uncooperative ψθ variant of one seed.
 pub fn seed_variants(preset: &crate::config::Preset, seed: u64) -> [Variant; 2] {
@@ -57,27 +62,7 @@ pub fn seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     let mut rows = Vec::new();
     let mut notes = stamp(p, "seeds");
     for seed in PSI_SEEDS {
-        let [coop, unco] = seed_variants(&p.preset, seed);
-        let ours = p.trained(&exec, &coop)?;
-        let unco_actor = p.trained(&exec, &unco)?;
-        let mut val = Vec::new();
-        for s in Split::VAL {
-            val.extend(ev.run(&coop, s, Agent::Learned(&ours, Decoding::Sample), false)?);
-        }
-        let fit = tune_budgets(&mut ev, &coop, mean_budgets(&val))?;
-        notes.push_str(&format!(
-            "# ψθ seed {seed} random_matched: {}\n",
-            fit.describe()
-        ));
-        for s in Split::TEST {
-            let name = |a: &str| format!("{a}@seed{seed}");
-            let learned = Agent::Learned(&ours, Decoding::Sample);
-            rows.push(ev.row(&name(AgentName::LEARNED_RL.name()), &coop, s, learned)?);
-            let random = Agent::Policy(Box::new(RandomBudgets::new(fit.budgets)?));
-            rows.push(ev.row(&name(AgentName::RandomMatched.name()), &coop, s, random)?);
-            let u = Agent::Learned(&unco_actor, Decoding::Sample);
-            rows.push(ev.row(&name("learned_rl_uncooperative"), &unco, s, u)?);
-        }
+        rows.extend(seed_rows(&mut ev, &exec, seed, None, &mut notes)?);
     }
     write_csv(&out.join("seeds_test_long.csv"), &rows)?;
     let findings = findings(&rows);
@@ -103,6 +88,189 @@ pub fn seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
         }
     }
     Ok(rows)
+}
+
+/// ψθ seed `seed`'s test rows on the evaluator's π̂: learned RL, the random baseline tuned on
+/// validation to *its* counts, and the uncooperative ψθ, named `<agent>@seed<S>` (on π̂ seed
+/// `pi`: `<agent>@pi<P>.seed<S>`); the tuning goes to `notes`.
+fn seed_rows(
+    ev: &mut Evaluator,
+    exec: &ExecutionModel,
+    seed: u64,
+    pi: Option<u64>,
+    notes: &mut String,
+) -> anyhow::Result<Vec<EvalRow>> {
+    let p = ev.p;
+    let [coop, unco] = seed_variants(&p.preset, seed);
+    let ours = p.trained(exec, &coop)?;
+    let unco_actor = p.trained(exec, &unco)?;
+    let mut val = Vec::new();
+    for s in Split::VAL {
+        val.extend(ev.run(&coop, s, Agent::Learned(&ours, Decoding::Sample), false)?);
+    }
+    let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
+    let (tag, label) = match pi {
+        Some(pi) => (format!("pi{pi}."), format!("π̂ seed {pi}, ")),
+        None => (String::new(), String::new()),
+    };
+    notes.push_str(&format!(
+        "# {label}ψθ seed {seed} random_matched: {}\n",
+        fit.describe()
+    ));
+    let name = |a: &str| format!("{a}@{tag}seed{seed}");
+    let mut rows = Vec::new();
+    for s in Split::TEST {
+        let learned = Agent::Learned(&ours, Decoding::Sample);
+        rows.push(ev.row(&name(AgentName::LEARNED_RL.name()), &coop, s, learned)?);
+        let random = Agent::Policy(Box::new(RandomBudgets::new(fit.budgets)?));
+        rows.push(ev.row(&name(AgentName::RandomMatched.name()), &coop, s, random)?);
+        let u = Agent::Learned(&unco_actor, Decoding::Sample);
+        rows.push(ev.row(&name("learned_rl_uncooperative"), &unco, s, u)?);
+    }
+    Ok(rows)
+}
+
+/// [`seeds_experiment`] on every π̂ seed of [`PI_SEEDS`], one pipeline each (`pipes`, in that
+/// order; each preset's `dagger.seed` names its π̂): the rule agents without ψθ (named
+/// `<agent>@pi<P>`) and every ψθ seed's rows (`<agent>@pi<P>.seed<S>`) on the test splits
+/// (`pi_seeds_test_long.csv`), Table 1's comparisons and dense state − no assistance per π̂ seed
+/// and over all of them (`pi_seeds_findings.csv`), and the tunings (`pi_seeds_config.txt`).
+pub fn pi_seeds_experiment(pipes: &[Pipeline], out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let pis: Vec<u64> = pipes.iter().map(|p| p.preset.pi_seed()).collect();
+    anyhow::ensure!(
+        pis == PI_SEEDS,
+        "pi_seeds: one pipeline per π̂ seed {PI_SEEDS:?}, got {pis:?}"
+    );
+    let mut rows = Vec::new();
+    let mut notes = stamp(&pipes[0], "pi_seeds");
+    for (p, &pi) in pipes.iter().zip(&pis) {
+        let exec = p.pretrained()?;
+        let mut ev = Evaluator::new(p, &exec);
+        let base = Variant::of(&p.preset);
+        for s in Split::TEST {
+            for kind in RuleKind::ALL {
+                let agent = Agent::Policy(Box::new(RuleAgent { kind }));
+                rows.push(ev.row(&format!("{}@pi{pi}", kind.name()), &base, s, agent)?);
+            }
+        }
+        for seed in PSI_SEEDS {
+            rows.extend(seed_rows(&mut ev, &exec, seed, Some(pi), &mut notes)?);
+        }
+    }
+    write_csv(&out.join("pi_seeds_test_long.csv"), &rows)?;
+    let findings = pi_findings(&rows);
+    write_text(&out.join("pi_seeds_findings.csv"), &csv_text(&findings)?)?;
+    write_text(&out.join("pi_seeds_config.txt"), &notes)?;
+    if !pipes[0].quiet {
+        println!(
+            "over π̂ seeds {PI_SEEDS:?} × ψθ seeds {PSI_SEEDS:?} (test, percentage points; \
+             `all`: mean of the π̂ seeds' means, s.e. over them):"
+        );
+        for f in &findings {
+            println!(
+                "{:<32} {:<17} π̂ {:<4} {:<34} mean {:+.1} (s.e. {:.1})",
+                f.finding,
+                f.split,
+                f.pi_seed,
+                f.values
+                    .iter()
+                    .map(|v| format!("{v:+.1}"))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                f.mean,
+                f.se
+            );
+        }
+    }
+    Ok(rows)
+}
+
+/// Per test split: learned RL − random and uncooperative − cooperative per π̂ seed (over its ψθ
+/// seeds), dense state − no assistance and dense goal + state per π̂ seed, and each over all π̂
+/// seeds (`all`: the mean of the π̂ seeds' means, its standard error over those means, since
+/// the ψθ seeds of one π̂ are not independent of each other).
+fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
+    let success = |agent: &str, s: Split| {
+        rows.iter()
+            .find(|r| r.agent == agent && r.split == s.name())
+            .map_or(f64::NAN, |r| r.success)
+    };
+    // (finding, its value on π̂ seed `pi` and ψθ seed `psi`; `None`: one value per π̂ seed)
+    type Of<'a> = Box<dyn Fn(u64, Option<u64>, Split) -> f64 + 'a>;
+    let pair = |a: &'static str, b: &'static str| -> Of {
+        Box::new(move |pi, psi, s| {
+            let psi = psi.expect("a ψθ finding");
+            success(&format!("{a}@pi{pi}.seed{psi}"), s)
+                - success(&format!("{b}@pi{pi}.seed{psi}"), s)
+        })
+    };
+    let rule = |a: &'static str, b: Option<&'static str>| -> Of {
+        Box::new(move |pi, _, s| {
+            success(&format!("{a}@pi{pi}"), s)
+                - b.map_or(0.0, |b| success(&format!("{b}@pi{pi}"), s))
+        })
+    };
+    let findings: [(&'static str, bool, Of); 4] = [
+        (
+            "learned_rl - random_matched",
+            true,
+            pair("learned_rl", "random_matched"),
+        ),
+        (
+            "uncooperative - cooperative",
+            true,
+            pair("learned_rl_uncooperative", "learned_rl"),
+        ),
+        (
+            "dense_state - no_assistance",
+            false,
+            rule("dense_state", Some("no_assistance")),
+        ),
+        (
+            "dense_goal_and_state",
+            false,
+            rule("dense_goal_and_state", None),
+        ),
+    ];
+    let mut out = Vec::new();
+    for (finding, per_psi, value) in &findings {
+        for s in Split::TEST {
+            let mut all = Vec::new();
+            let mut means = Vec::new();
+            for pi in PI_SEEDS {
+                let values: Vec<f64> = if *per_psi {
+                    PSI_SEEDS
+                        .iter()
+                        .map(|&psi| value(pi, Some(psi), s))
+                        .collect()
+                } else {
+                    vec![value(pi, None, s)]
+                };
+                let (mean, se) = mean_se(&values);
+                means.push(mean);
+                all.extend(&values);
+                out.push(PiFindingRow {
+                    finding,
+                    split: s.name(),
+                    pi_seed: pi.to_string(),
+                    values,
+                    mean,
+                    se,
+                });
+            }
+            let (mean, se) = mean_se(&means);
+            out.push(PiFindingRow {
+                finding,
+                split: s.name(),
+                pi_seed: "all".into(),
+                values: all,
+                mean,
+                se,
+            });
+        }
+    }
+    out
 }
 
 /// F2 and F3 per test split.
