@@ -217,8 +217,8 @@ pub(super) struct PiFindingRow {
     pub finding: &'static str,
     pub split: &'static str,
     pub pi_seed: String,
-    #[serde(serialize_with = "fixed::signed_dp1_list")]
-    pub values: Vec<f64>,
+    /// The values, one decimal each, space-separated (differences signed).
+    pub values: String,
     #[serde(serialize_with = "fixed::dp1")]
     pub mean: f64,
     #[serde(serialize_with = "fixed::dp1")]

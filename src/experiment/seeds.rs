@@ -170,16 +170,7 @@ pub fn pi_seeds_experiment(pipes: &[Pipeline], out: &Path) -> anyhow::Result<Vec
         for f in &findings {
             println!(
                 "{:<32} {:<17} π̂ {:<4} {:<34} mean {:+.1} (s.e. {:.1})",
-                f.finding,
-                f.split,
-                f.pi_seed,
-                f.values
-                    .iter()
-                    .map(|v| format!("{v:+.1}"))
-                    .collect::<Vec<_>>()
-                    .join(" "),
-                f.mean,
-                f.se
+                f.finding, f.split, f.pi_seed, f.values, f.mean, f.se
             );
         }
     }
@@ -235,6 +226,14 @@ fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
     ];
     let mut out = Vec::new();
     for (finding, per_psi, value) in &findings {
+        // Differences carry their sign, success rates do not.
+        let list = |xs: &[f64]| {
+            let cell = |x: &f64| match finding.contains(" - ") {
+                true => format!("{x:+.1}"),
+                false => format!("{x:.1}"),
+            };
+            xs.iter().map(cell).collect::<Vec<_>>().join(" ")
+        };
         for s in Split::TEST {
             let mut all = Vec::new();
             let mut means = Vec::new();
@@ -254,7 +253,7 @@ fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
                     finding,
                     split: s.name(),
                     pi_seed: pi.to_string(),
-                    values,
+                    values: list(&values),
                     mean,
                     se,
                 });
@@ -264,7 +263,7 @@ fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
                 finding,
                 split: s.name(),
                 pi_seed: "all".into(),
-                values: all,
+                values: list(&all),
                 mean,
                 se,
             });
