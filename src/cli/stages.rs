@@ -158,7 +158,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
 /// `experiment pi_seeds`: π̂ pre-trained from each of [`crate::experiment::PI_SEEDS`] (the
 /// preset's own first), the `seeds` study's ψθ stages trained on each (side by side with
 /// `--jobs`), then every agent evaluated on each π̂. Runs outside `all`: each π̂ is a full
-/// pre-training (≈ 30 min at `small` on 2 cores).
+/// pre-training (29 min at `small` on 2 cores, results/small/README.md).
 fn pi_seeds(a: &ExperimentArgs, preset: Preset, jobs: usize, cores: usize) -> anyhow::Result<()> {
     anyhow::ensure!(
         a.names.len() == 1,

@@ -171,7 +171,7 @@ impl Pipeline {
             val: self.resolved(Split::PretrainVal)?,
             model: self.exec_config(),
             dagger: self.preset.dagger.clone(),
-            seed: self.preset.dagger.seed_in(self.preset.seed),
+            seed: self.preset.pi_seed(),
             device: self.backend.device(),
             top_k: self.preset.intent_model.top_k,
             quiet: self.quiet,

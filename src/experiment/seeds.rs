@@ -109,15 +109,12 @@ fn seed_rows(
         val.extend(ev.run(&coop, s, Agent::Learned(&ours, Decoding::Sample), false)?);
     }
     let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
-    let (tag, label) = match pi {
-        Some(pi) => (format!("pi{pi}."), format!("π̂ seed {pi}, ")),
-        None => (String::new(), String::new()),
-    };
+    let label = pi.map_or(String::new(), |pi| format!("π̂ seed {pi}, "));
     notes.push_str(&format!(
         "# {label}ψθ seed {seed} random_matched: {}\n",
         fit.describe()
     ));
-    let name = |a: &str| format!("{a}@{tag}seed{seed}");
+    let name = |a: &str| seed_agent(a, pi, seed);
     let mut rows = Vec::new();
     for s in Split::TEST {
         let learned = Agent::Learned(&ours, Decoding::Sample);
@@ -177,96 +174,102 @@ pub fn pi_seeds_experiment(pipes: &[Pipeline], out: &Path) -> anyhow::Result<Vec
     Ok(rows)
 }
 
-/// Per test split: learned RL − random and uncooperative − cooperative per π̂ seed (over its ψθ
-/// seeds), dense state − no assistance and dense goal + state per π̂ seed, and each over all π̂
+/// A row's agent name for ψθ seed `seed`: `<agent>@seed<S>`, on π̂ seed `pi` `<agent>@pi<P>.seed<S>`.
+fn seed_agent(agent: &str, pi: Option<u64>, seed: u64) -> String {
+    match pi {
+        Some(pi) => format!("{agent}@pi{pi}.seed{seed}"),
+        None => format!("{agent}@seed{seed}"),
+    }
+}
+
+/// The success of `agent` on split `s` (NaN when the rows lack it).
+fn success(rows: &[EvalRow], agent: &str, s: Split) -> f64 {
+    rows.iter()
+        .find(|r| r.agent == agent && r.split == s.name())
+        .map_or(f64::NAN, |r| r.success)
+}
+
+/// Table 1's two comparisons of ψθ (F2, F3): the finding and its two agents, a − b.
+const PSI_FINDINGS: [(&str, &str, &str); 2] = [
+    (
+        "learned_rl - random_matched",
+        "learned_rl",
+        "random_matched",
+    ),
+    (
+        "uncooperative - cooperative",
+        "learned_rl_uncooperative",
+        "learned_rl",
+    ),
+];
+
+/// a − b per ψθ seed of [`PSI_SEEDS`] on split `s` (on π̂ seed `pi`, when given).
+fn psi_differences(rows: &[EvalRow], a: &str, b: &str, pi: Option<u64>, s: Split) -> Vec<f64> {
+    PSI_SEEDS
+        .iter()
+        .map(|&seed| {
+            success(rows, &seed_agent(a, pi, seed), s) - success(rows, &seed_agent(b, pi, seed), s)
+        })
+        .collect()
+}
+
+/// Per test split: Table 1's comparisons of ψθ per π̂ seed (one value per ψθ seed), dense state
+/// − no assistance and dense goal + state per π̂ seed (one value each), and each over all π̂
 /// seeds (`all`: the mean of the π̂ seeds' means, its standard error over those means, since
 /// the ψθ seeds of one π̂ are not independent of each other).
 fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
-    let success = |agent: &str, s: Split| {
-        rows.iter()
-            .find(|r| r.agent == agent && r.split == s.name())
-            .map_or(f64::NAN, |r| r.success)
+    /// What a finding compares: two ψθ agents per ψθ seed, or a rule agent's success on its π̂,
+    /// less another's when given.
+    enum Of {
+        Psi(&'static str, &'static str),
+        Rule(&'static str, Option<&'static str>),
+    }
+    let rule = |a: &str, pi: u64, s: Split| success(rows, &format!("{a}@pi{pi}"), s);
+    let mut findings: Vec<(&str, Of)> = PSI_FINDINGS
+        .iter()
+        .map(|&(f, a, b)| (f, Of::Psi(a, b)))
+        .collect();
+    findings.push((
+        "dense_state - no_assistance",
+        Of::Rule("dense_state", Some("no_assistance")),
+    ));
+    findings.push((
+        "dense_goal_and_state",
+        Of::Rule("dense_goal_and_state", None),
+    ));
+    let values_of = |of: &Of, pi: u64, s: Split| match *of {
+        Of::Psi(a, b) => psi_differences(rows, a, b, Some(pi), s),
+        Of::Rule(a, b) => vec![rule(a, pi, s) - b.map_or(0.0, |b| rule(b, pi, s))],
     };
-    // (finding, its value on π̂ seed `pi` and ψθ seed `psi`; `None`: one value per π̂ seed)
-    type Of<'a> = Box<dyn Fn(u64, Option<u64>, Split) -> f64 + 'a>;
-    let pair = |a: &'static str, b: &'static str| -> Of {
-        Box::new(move |pi, psi, s| {
-            let psi = psi.expect("a ψθ finding");
-            success(&format!("{a}@pi{pi}.seed{psi}"), s)
-                - success(&format!("{b}@pi{pi}.seed{psi}"), s)
-        })
-    };
-    let rule = |a: &'static str, b: Option<&'static str>| -> Of {
-        Box::new(move |pi, _, s| {
-            success(&format!("{a}@pi{pi}"), s)
-                - b.map_or(0.0, |b| success(&format!("{b}@pi{pi}"), s))
-        })
-    };
-    let findings: [(&'static str, bool, Of); 4] = [
-        (
-            "learned_rl - random_matched",
-            true,
-            pair("learned_rl", "random_matched"),
-        ),
-        (
-            "uncooperative - cooperative",
-            true,
-            pair("learned_rl_uncooperative", "learned_rl"),
-        ),
-        (
-            "dense_state - no_assistance",
-            false,
-            rule("dense_state", Some("no_assistance")),
-        ),
-        (
-            "dense_goal_and_state",
-            false,
-            rule("dense_goal_and_state", None),
-        ),
-    ];
     let mut out = Vec::new();
-    for (finding, per_psi, value) in &findings {
+    for (finding, of) in &findings {
         // Differences carry their sign, success rates do not.
+        let difference = !matches!(of, Of::Rule(_, None));
         let list = |xs: &[f64]| {
-            let cell = |x: &f64| match finding.contains(" - ") {
+            let cell = |x: &f64| match difference {
                 true => format!("{x:+.1}"),
                 false => format!("{x:.1}"),
             };
             xs.iter().map(cell).collect::<Vec<_>>().join(" ")
         };
         for s in Split::TEST {
-            let mut all = Vec::new();
-            let mut means = Vec::new();
-            for pi in PI_SEEDS {
-                let values: Vec<f64> = if *per_psi {
-                    PSI_SEEDS
-                        .iter()
-                        .map(|&psi| value(pi, Some(psi), s))
-                        .collect()
-                } else {
-                    vec![value(pi, None, s)]
-                };
-                let (mean, se) = mean_se(&values);
-                means.push(mean);
-                all.extend(&values);
-                out.push(PiFindingRow {
-                    finding,
-                    split: s.name(),
-                    pi_seed: pi.to_string(),
-                    values: list(&values),
-                    mean,
-                    se,
-                });
-            }
-            let (mean, se) = mean_se(&means);
-            out.push(PiFindingRow {
+            let row = |pi_seed: String, values: &[f64], (mean, se): (f64, f64)| PiFindingRow {
                 finding,
                 split: s.name(),
-                pi_seed: "all".into(),
-                values: list(&all),
+                pi_seed,
+                values: list(values),
                 mean,
                 se,
-            });
+            };
+            let (mut all, mut means) = (Vec::new(), Vec::new());
+            for pi in PI_SEEDS {
+                let values = values_of(of, pi, s);
+                let m = mean_se(&values);
+                out.push(row(pi.to_string(), &values, m));
+                means.push(m.0);
+                all.extend(values);
+            }
+            out.push(row("all".into(), &all, mean_se(&means)));
         }
     }
     out
@@ -274,30 +277,10 @@ fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
 
 /// F2 and F3 per test split.
 fn findings(rows: &[EvalRow]) -> Vec<FindingRow> {
-    let success = |agent: &str, seed: u64, s: Split| {
-        let name = format!("{agent}@seed{seed}");
-        rows.iter()
-            .find(|r| r.agent == name && r.split == s.name())
-            .map_or(f64::NAN, |r| r.success)
-    };
     let mut out = Vec::new();
-    for (finding, a, b) in [
-        (
-            "learned_rl - random_matched",
-            "learned_rl",
-            "random_matched",
-        ),
-        (
-            "uncooperative - cooperative",
-            "learned_rl_uncooperative",
-            "learned_rl",
-        ),
-    ] {
+    for (finding, a, b) in PSI_FINDINGS {
         for s in Split::TEST {
-            let per_seed: Vec<f64> = PSI_SEEDS
-                .iter()
-                .map(|&seed| success(a, seed, s) - success(b, seed, s))
-                .collect();
+            let per_seed = psi_differences(rows, a, b, None, s);
             let (mean, se) = mean_se(&per_seed);
             out.push(FindingRow {
                 finding,
