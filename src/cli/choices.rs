@@ -32,7 +32,11 @@ pub enum ExperimentName {
     /// comparisons and dense state − no assistance over π̂ × ψθ seeds. Not part of `all`.
     #[value(name = "pi_seeds", alias = "pi-seeds")]
     PiSeeds,
-    /// main, stack, cost, horizon and seeds (not pi_seeds).
+    /// Figure 3 (`cost`) with ψθ seeds 1–3: mean success and counts ± one standard error over
+    /// seeds. Not part of `all`.
+    #[value(name = "cost_seeds", alias = "cost-seeds")]
+    CostSeeds,
+    /// main, stack, cost, horizon and seeds (not pi_seeds, not cost_seeds).
     All,
 }
 

@@ -113,6 +113,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             Cost => &[Study::Cost],
             Horizon => &[Study::Horizon],
             Seeds => &[Study::Seeds],
+            CostSeeds => &[Study::CostSeeds],
             PiSeeds => unreachable!("handled above"),
         };
         for &st in these {
@@ -143,6 +144,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             Study::Cost => crate::experiment::cost_experiment(&p, &out)?,
             Study::Horizon => crate::experiment::horizon_experiment(&p, &out)?,
             Study::Seeds => crate::experiment::seeds_experiment(&p, &out)?,
+            Study::CostSeeds => crate::experiment::cost_seeds_experiment(&p, &out)?,
         };
         println!("experiment {}: results in {}", st.name(), out.display());
     }

@@ -7,6 +7,7 @@
 //! * `cost`  — Figure 3 (one cost for Cur, Goal, Sub and Do, varied; validation).
 //! * `seeds` — Table 1's learned RL − random and uncooperative − cooperative over ψθ seeds.
 //! * `pi_seeds` — `seeds` and dense state − no assistance over π̂ seeds × ψθ seeds.
+//! * `cost_seeds` — Figure 3 over ψθ seeds 1–3 (mean ± one standard error).
 //!
 //! Every stage lives in a run directory named by its configuration ([`crate::train::run`]), so a
 //! stage that already finished is loaded instead of retrained, and an interrupted one resumes.
@@ -34,7 +35,9 @@ pub use evaluator::{Agent, Evaluator};
 pub use pipeline::Pipeline;
 pub use report::{paper_shape, paper_table};
 pub use seeds::{PI_SEEDS, PSI_SEEDS, mean_se, pi_seeds_experiment, seeds_experiment};
-pub use sweeps::{COSTS, HORIZONS, cost_experiment, horizon_experiment, stack_experiment};
+pub use sweeps::{
+    COSTS, HORIZONS, cost_experiment, cost_seeds_experiment, horizon_experiment, stack_experiment,
+};
 pub use table1::main_experiment;
 pub use tuning::{BudgetFit, mean_budgets, tune_budgets};
 
@@ -93,6 +96,8 @@ pub enum Study {
     Horizon,
     /// Table 1's comparisons over ψθ seeds.
     Seeds,
+    /// Figure 3 over ψθ seeds (not part of `all`).
+    CostSeeds,
 }
 
 impl Study {
@@ -104,6 +109,7 @@ impl Study {
             Study::Cost => "cost",
             Study::Horizon => "horizon",
             Study::Seeds => "seeds",
+            Study::CostSeeds => "cost_seeds",
         }
     }
 
@@ -127,8 +133,8 @@ impl Study {
                 .iter()
                 .flat_map(|&s| seeds::seed_variants(preset, s))
                 .collect(),
-            // Table 2 is also judged over ψθ seeds: every L with each of PSI_SEEDS.
-            Study::Stack => PSI_SEEDS
+            // Table 2 and Figure 3 over ψθ seeds: every L (cost) with each of PSI_SEEDS.
+            Study::Stack | Study::CostSeeds => PSI_SEEDS
                 .iter()
                 .flat_map(|&seed| {
                     self.sweep(preset).into_iter().map(move |(_, v)| Variant {
@@ -147,6 +153,7 @@ impl Study {
         let base = Variant::of(preset);
         match self {
             Study::Main | Study::Seeds => Vec::new(),
+            Study::CostSeeds => Study::Cost.sweep(preset),
             Study::Stack => (1..=3)
                 .map(|l| {
                     let v = Variant {

@@ -195,6 +195,31 @@ pub(super) struct SeedSummaryRow {
     pub se: f64,
 }
 
+/// A line of Figure 3b over ψθ seeds: one x and split, each request's mean count per episode
+/// over seeds and the standard error of that mean.
+#[derive(Serialize)]
+pub(super) struct SeedCountRow {
+    #[serde(serialize_with = "fixed::plain")]
+    pub x: f64,
+    pub split: String,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub cur: f64,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub cur_se: f64,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub goal: f64,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub goal_se: f64,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub sub: f64,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub sub_se: f64,
+    #[serde(rename = "do", serialize_with = "fixed::dp2")]
+    pub r#do: f64,
+    #[serde(serialize_with = "fixed::dp2")]
+    pub do_se: f64,
+}
+
 /// A line of `seeds_findings.csv`: one difference on one split, per seed, then its mean and the
 /// standard error of that mean (sample standard deviation / √n).
 #[derive(Serialize)]

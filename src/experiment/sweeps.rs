@@ -10,7 +10,7 @@ use crate::han::tasks::Split;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
-use super::report::{PaperLine, SeedSummaryRow, SweepRow, csv_text, csv_text_named};
+use super::report::{PaperLine, SeedCountRow, SeedSummaryRow, SweepRow, csv_text, csv_text_named};
 use super::seeds::{PSI_SEEDS, mean_se};
 use super::{Study, Variant, stamp, write_text};
 
@@ -170,6 +170,136 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
         },
         Study::Cost.sweep(&p.preset),
     )
+}
+
+/// Figure 3 over ψθ seeds: ψθ trained at every cost of [`COSTS`] with each of [`PSI_SEEDS`] and
+/// evaluated on validation. Writes success per cost and split for each seed with the mean over
+/// seeds and its standard error (`figure3_cost_seeds.csv`), the mean counts with their standard
+/// errors (`figure3_cost_seeds_actions.csv`), every evaluation row
+/// (`figure3_cost_seeds_long.csv`, agents `learned_rl_cost<x>.seed<S>`) and both charts of
+/// Figure 3 drawn from the means (±1 s.e. over seeds). Not part of `all`: its twelve stages
+/// beyond `cost`'s would break `all --retrain`'s hour on 2 cores.
+pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    std::fs::create_dir_all(out)?;
+    let exec = p.pretrained()?;
+    let mut ev = Evaluator::new(p, &exec);
+    let points = Study::Cost.sweep(&p.preset);
+    let xs: Vec<f64> = points.iter().map(|(x, _)| *x).collect();
+    let mut rows = Vec::new();
+    let mut lines = Vec::new();
+    let mut count_lines = Vec::new();
+    // Per split: the mean success over seeds at each cost, and its standard error.
+    let mut success = vec![Vec::new(); Split::VAL.len()];
+    let mut success_se = vec![Vec::new(); Split::VAL.len()];
+    // Per request (Cur, Goal, Sub, Do): the mean over seeds of the mean over splits.
+    let mut actions = vec![Vec::new(); 4];
+    let mut actions_se = vec![Vec::new(); 4];
+    for (x, v) in points {
+        // per_seed[k][i]: split k, seed i; counts[j][i]: request j over the splits, seed i.
+        let mut per_seed = vec![Vec::new(); Split::VAL.len()];
+        let mut counts = vec![Vec::new(); 4];
+        let mut split_counts = vec![vec![Vec::new(); 4]; Split::VAL.len()];
+        for seed in PSI_SEEDS {
+            let v = Variant {
+                psi_seed: Some(seed),
+                ..v.clone()
+            };
+            let actor = p.trained(&exec, &v)?;
+            let mut mine = Vec::new();
+            for (k, s) in Split::VAL.into_iter().enumerate() {
+                let r = ev.row(
+                    &format!("learned_rl_cost{x}.seed{seed}"),
+                    &v,
+                    s,
+                    Agent::Learned(&actor, Decoding::Sample),
+                )?;
+                per_seed[k].push(r.success);
+                for (j, c) in split_counts[k].iter_mut().enumerate() {
+                    c.push(request_count(&r, j));
+                }
+                mine.push(r);
+            }
+            let n = mine.len() as f64;
+            for (j, c) in counts.iter_mut().enumerate() {
+                c.push(mine.iter().map(|r| request_count(r, j)).sum::<f64>() / n);
+            }
+            rows.extend(mine);
+        }
+        for (k, s) in Split::VAL.into_iter().enumerate() {
+            let (m, e) = mean_se(&per_seed[k]);
+            success[k].push(m);
+            success_se[k].push(e);
+            lines.push(SeedSummaryRow {
+                x,
+                split: s.name().to_string(),
+                per_seed: per_seed[k].clone(),
+                mean: m,
+                se: e,
+            });
+            let [cur, goal, sub, r#do] = [0, 1, 2, 3].map(|j| mean_se(&split_counts[k][j]));
+            count_lines.push(SeedCountRow {
+                x,
+                split: s.name().to_string(),
+                cur: cur.0,
+                cur_se: cur.1,
+                goal: goal.0,
+                goal_se: goal.1,
+                sub: sub.0,
+                sub_se: sub.1,
+                r#do: r#do.0,
+                do_se: r#do.1,
+            });
+        }
+        for j in 0..4 {
+            let (m, e) = mean_se(&counts[j]);
+            actions[j].push(m);
+            actions_se[j].push(e);
+        }
+    }
+    let seeds = format!(
+        "ψθ seeds {}–{}",
+        PSI_SEEDS[0],
+        PSI_SEEDS[PSI_SEEDS.len() - 1]
+    );
+    let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
+    crate::plot::lines(
+        &out.join("figure3a_cost_vs_success_seeds.png"),
+        &format!("Effect of cost on success, {seeds} (val, mean ±1 s.e.)"),
+        "cost of each Cur/Goal/Sub/Do",
+        "success rate (%)",
+        &xs,
+        &split_names,
+        &success,
+        Some(&success_se),
+    )?;
+    crate::plot::lines(
+        &out.join("figure3b_cost_vs_actions_seeds.png"),
+        &format!("Effect of cost on actions, {seeds} (val, mean ±1 s.e.)"),
+        "cost of each Cur/Goal/Sub/Do",
+        "mean count per episode",
+        &xs,
+        &["Cur", "Goal", "Sub", "Do"].map(String::from),
+        &actions,
+        Some(&actions_se),
+    )?;
+    let text = csv_text(&lines)?.replacen("x,", "cost,", 1);
+    write_text(&out.join("figure3_cost_seeds.csv"), &text)?;
+    let text = csv_text(&count_lines)?.replacen("x,", "cost,", 1);
+    write_text(&out.join("figure3_cost_seeds_actions.csv"), &text)?;
+    write_csv(&out.join("figure3_cost_seeds_long.csv"), &rows)?;
+    write_text(
+        &out.join("figure3_cost_seeds_config.txt"),
+        &stamp(p, "cost_seeds"),
+    )?;
+    if !p.quiet {
+        print!("{}", csv_text(&lines)?);
+    }
+    Ok(rows)
+}
+
+/// Cur, Goal, Sub or Do (j = 0..4) of a row: the order of Figure 3b's series.
+fn request_count(r: &EvalRow, j: usize) -> f64 {
+    [r.cur, r.goal, r.sub, r.r#do][j]
 }
 
 /// The time-limit sweep of §6: H ∈ {10, 20, 30} at the preset's costs (validation).

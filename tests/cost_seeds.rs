@@ -1,0 +1,98 @@
+//! `experiment cost_seeds`: Figure 3's cost sweep with ψθ seeds 1–3. Its seed-1 column is
+//! `experiment cost`'s own ψθ (the same stages), the mean and standard error are over seeds,
+//! and the seeds' stages are the ones `--jobs` and `experiment stack` name.
+
+use std::path::Path;
+use std::process::Command;
+
+fn experiment(root: &Path, names: &[&str], jobs: &str) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_hari"))
+        .arg("experiment")
+        .args(names)
+        .args(["--preset", "tiny", "--retrain", "--jobs", jobs])
+        .arg("--runs")
+        .arg(root.join("runs"))
+        .arg("--out")
+        .arg(root.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{names:?}: {err}");
+    err
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// One CSV's rows as field lists (header left out).
+fn rows(p: &Path) -> Vec<Vec<String>> {
+    read(p)
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect()
+}
+
+#[test]
+fn cost_seeds_trains_every_cost_with_psi_seeds_1_to_3_and_summarises_over_seeds() {
+    let t = tempfile::tempdir().unwrap();
+    let log = experiment(t.path(), &["cost_seeds"], "2");
+    // Six costs × three ψθ seeds, none trained before.
+    assert!(
+        log.contains("training 18 ψθ stages, 2 side by side"),
+        "{log}"
+    );
+    let out = t.path().join("out/tiny");
+    for f in [
+        "figure3a_cost_vs_success_seeds.png",
+        "figure3b_cost_vs_actions_seeds.png",
+        "figure3_cost_seeds_config.txt",
+    ] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 0, "{f}");
+    }
+    assert!(
+        read(&out.join("figure3_cost_seeds_config.txt")).starts_with("# experiment cost_seeds")
+    );
+    let summary = rows(&out.join("figure3_cost_seeds.csv"));
+    let splits = ["val_unseen_str", "val_unseen_obj", "val_unseen_env"];
+    let costs = ["0", "0.01", "0.05", "0.1", "0.2", "0.5"];
+    assert_eq!(summary.len(), costs.len() * splits.len());
+    let long = rows(&out.join("figure3_cost_seeds_long.csv"));
+    assert_eq!(long.len(), costs.len() * splits.len() * 3);
+    for (i, r) in summary.iter().enumerate() {
+        let (cost, split) = (costs[i / 3], splits[i % 3]);
+        assert_eq!((r[0].as_str(), r[1].as_str()), (cost, split), "{r:?}");
+        // Each seed's success is its own evaluation row in the long CSV …
+        let per_seed: Vec<f64> = r[2].split(' ').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(per_seed.len(), 3, "{r:?}");
+        for (k, s) in per_seed.iter().enumerate() {
+            let agent = format!("learned_rl_cost{cost}.seed{}", k + 1);
+            let row = long
+                .iter()
+                .find(|l| l[0] == agent && l[1] == split)
+                .unwrap_or_else(|| panic!("{agent} on {split} is not in the long CSV"));
+            let success: f64 = row[3].parse().unwrap();
+            assert!((success - s).abs() <= 0.05 + 1e-9, "{agent} {split}");
+        }
+        // … and the mean and its standard error are over the three seeds.
+        let mean = per_seed.iter().sum::<f64>() / 3.0;
+        let sd = (per_seed.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        let (m, se): (f64, f64) = (r[3].parse().unwrap(), r[4].parse().unwrap());
+        assert!((m - mean).abs() <= 0.1, "{r:?}");
+        assert!((se - sd / 3f64.sqrt()).abs() <= 0.1, "{r:?}");
+    }
+    assert_eq!(
+        rows(&out.join("figure3_cost_seeds_actions.csv")).len(),
+        costs.len() * splits.len()
+    );
+    // Seed 1 is `experiment cost`'s ψθ: that experiment now trains nothing and its success at
+    // every cost and split is the seed-1 column.
+    let log = experiment(t.path(), &["cost"], "2");
+    assert!(!log.contains("training"), "{log}");
+    let cost = rows(&out.join("figure3_cost.csv"));
+    for (r, c) in summary.iter().zip(&cost) {
+        assert_eq!((&r[0], &r[1]), (&c[0], &c[1]));
+        assert_eq!(r[2].split(' ').next().unwrap(), c[2], "{r:?} against {c:?}");
+    }
+}
