@@ -7,6 +7,7 @@ use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
 use crate::eval::{EvalRow, table, write_csv};
 use crate::han::tasks::Split;
+use crate::model::IntentionActor;
 
 use super::evaluator::{Agent, Evaluator};
 use super::pipeline::Pipeline;
@@ -27,15 +28,7 @@ pub fn stack_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>
     for (x, v) in Study::Stack.sweep(&p.preset) {
         let l = x as usize;
         let actor = p.trained(&exec, &v)?;
-        let mut mine = Vec::new();
-        for s in Split::VAL {
-            mine.push(ev.row(
-                &format!("learned_rl_L{l}"),
-                &v,
-                s,
-                Agent::Learned(&actor, Decoding::Sample),
-            )?);
-        }
+        let mine = val_rows(&mut ev, &v, &actor, &format!("learned_rl_L{l}"))?;
         table2.push(PaperLine::of(l, &mine.iter().collect::<Vec<_>>()));
         for (k, r) in mine.iter().enumerate() {
             success[k].push(r.success);
@@ -109,37 +102,20 @@ fn stack_over_seeds(
                 ..v.clone()
             };
             let actor = p.trained(exec, &v)?;
-            for (k, s) in Split::VAL.into_iter().enumerate() {
-                let r = ev.row(
-                    AgentName::LEARNED_RL.name(),
-                    &v,
-                    s,
-                    Agent::Learned(&actor, Decoding::Sample),
-                )?;
+            let mine = val_rows(ev, &v, &actor, AgentName::LEARNED_RL.name())?;
+            for (k, r) in mine.iter().enumerate() {
                 per_split[k].push(r.success);
             }
         }
-        for (k, s) in Split::VAL.into_iter().enumerate() {
-            let (m, e) = mean_se(&per_split[k]);
-            mean[k].push(m);
-            se[k].push(e);
-            lines.push(SeedSummaryRow {
-                x,
-                split: s.name().to_string(),
-                per_seed: per_split[k].clone(),
-                mean: m,
-                se: e,
-            });
-        }
+        summarise_seeds(x, per_split, &mut lines, &mut mean, &mut se);
     }
     let text = csv_text(&lines)?.replacen("x,", "stack_size,", 1);
     write_text(&out.join("table2_val_stack_size_seeds.csv"), &text)?;
     stack_bars(
         &out.join("table2_val_stack_size_seeds.png"),
         &format!(
-            "Table 2, ψθ seeds {}–{}: mean success by L (val, ±1 s.e.)",
-            PSI_SEEDS[0],
-            PSI_SEEDS[PSI_SEEDS.len() - 1]
+            "Table 2, {}: mean success by L (val, ±1 s.e.)",
+            psi_seeds_label()
         ),
         &mean,
         &se,
@@ -152,24 +128,22 @@ pub const COSTS: [f64; 6] = [0.0, 0.01, 0.05, 0.1, 0.2, 0.5];
 /// The time limits of §6 ("similar patterns are observed with various time limits").
 pub const HORIZONS: [usize; 3] = [10, 20, 30];
 
+/// Figure 3's sweep.
+const COST: Sweep = Sweep {
+    name: "cost",
+    agent: "learned_rl_cost",
+    x_label: "cost of each Cur/Goal/Sub/Do",
+    files: [
+        "figure3a_cost_vs_success.png",
+        "figure3b_cost_vs_actions.png",
+        "figure3_cost.csv",
+        "figure3_config.txt",
+    ],
+};
+
 /// Figure 3: one cost for Cur, Goal, Sub and Do, varied (validation).
 pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
-    sweep(
-        p,
-        out,
-        &Sweep {
-            name: "cost",
-            agent: "learned_rl_cost",
-            x_label: "cost of each Cur/Goal/Sub/Do",
-            files: [
-                "figure3a_cost_vs_success.png",
-                "figure3b_cost_vs_actions.png",
-                "figure3_cost.csv",
-                "figure3_config.txt",
-            ],
-        },
-        Study::Cost.sweep(&p.preset),
-    )
+    sweep(p, out, &COST, Study::Cost.sweep(&p.preset))
 }
 
 /// Figure 3 over ψθ seeds: ψθ trained at every cost of [`COSTS`] with each of [`PSI_SEEDS`] and
@@ -180,6 +154,15 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
 /// Figure 3 drawn from the means (±1 s.e. over seeds). Not part of `all`: its twelve stages
 /// beyond `cost`'s would break `all --retrain`'s hour on 2 cores.
 pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    let sw = Sweep {
+        files: [
+            "figure3a_cost_vs_success_seeds.png",
+            "figure3b_cost_vs_actions_seeds.png",
+            "figure3_cost_seeds.csv",
+            "figure3_cost_seeds_config.txt",
+        ],
+        ..COST
+    };
     std::fs::create_dir_all(out)?;
     let exec = p.pretrained()?;
     let mut ev = Evaluator::new(p, &exec);
@@ -195,48 +178,28 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
     let mut actions = vec![Vec::new(); 4];
     let mut actions_se = vec![Vec::new(); 4];
     for (x, v) in points {
-        // per_seed[k][i]: split k, seed i; counts[j][i]: request j over the splits, seed i.
-        let mut per_seed = vec![Vec::new(); Split::VAL.len()];
-        let mut counts = vec![Vec::new(); 4];
-        let mut split_counts = vec![vec![Vec::new(); 4]; Split::VAL.len()];
+        // by_seed[i][k]: ψθ seed i's row on validation split k.
+        let mut by_seed = Vec::new();
         for seed in PSI_SEEDS {
             let v = Variant {
                 psi_seed: Some(seed),
                 ..v.clone()
             };
             let actor = p.trained(&exec, &v)?;
-            let mut mine = Vec::new();
-            for (k, s) in Split::VAL.into_iter().enumerate() {
-                let r = ev.row(
-                    &format!("learned_rl_cost{x}.seed{seed}"),
-                    &v,
-                    s,
-                    Agent::Learned(&actor, Decoding::Sample),
-                )?;
-                per_seed[k].push(r.success);
-                for (j, c) in split_counts[k].iter_mut().enumerate() {
-                    c.push(request_count(&r, j));
-                }
-                mine.push(r);
-            }
-            let n = mine.len() as f64;
-            for (j, c) in counts.iter_mut().enumerate() {
-                c.push(mine.iter().map(|r| request_count(r, j)).sum::<f64>() / n);
-            }
-            rows.extend(mine);
+            let name = format!("{}{x}.seed{seed}", sw.agent);
+            by_seed.push(val_rows(&mut ev, &v, &actor, &name)?);
         }
+        // One value per seed, of split k's row.
+        let of = |k: usize, f: &dyn Fn(&EvalRow) -> f64| -> Vec<f64> {
+            by_seed.iter().map(|mine| f(&mine[k])).collect()
+        };
+        let per_split = (0..Split::VAL.len())
+            .map(|k| of(k, &|r| r.success))
+            .collect();
+        summarise_seeds(x, per_split, &mut lines, &mut success, &mut success_se);
         for (k, s) in Split::VAL.into_iter().enumerate() {
-            let (m, e) = mean_se(&per_seed[k]);
-            success[k].push(m);
-            success_se[k].push(e);
-            lines.push(SeedSummaryRow {
-                x,
-                split: s.name().to_string(),
-                per_seed: per_seed[k].clone(),
-                mean: m,
-                se: e,
-            });
-            let [cur, goal, sub, r#do] = [0, 1, 2, 3].map(|j| mean_se(&split_counts[k][j]));
+            let [cur, goal, sub, r#do] =
+                [0, 1, 2, 3].map(|j| mean_se(&of(k, &|r| request_count(r, j))));
             count_lines.push(SeedCountRow {
                 x,
                 split: s.name().to_string(),
@@ -250,47 +213,30 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
                 do_se: r#do.1,
             });
         }
-        for j in 0..4 {
-            let (m, e) = mean_se(&counts[j]);
-            actions[j].push(m);
-            actions_se[j].push(e);
+        // Figure 3b: each seed's count averaged over the splits, then over seeds.
+        for (j, (a, e)) in actions.iter_mut().zip(&mut actions_se).enumerate() {
+            let per_seed: Vec<f64> = by_seed.iter().map(|mine| split_mean(mine, j)).collect();
+            let (m, se) = mean_se(&per_seed);
+            a.push(m);
+            e.push(se);
         }
+        rows.extend(by_seed.into_iter().flatten());
     }
-    let seeds = format!(
-        "ψθ seeds {}–{}",
-        PSI_SEEDS[0],
-        PSI_SEEDS[PSI_SEEDS.len() - 1]
-    );
-    let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
-    crate::plot::lines(
-        &out.join("figure3a_cost_vs_success_seeds.png"),
-        &format!("Effect of cost on success, {seeds} (val, mean ±1 s.e.)"),
-        "cost of each Cur/Goal/Sub/Do",
-        "success rate (%)",
+    let what = format!("{}, val, mean", psi_seeds_label());
+    draw_sweep(
+        out,
+        &sw,
         &xs,
-        &split_names,
-        &success,
-        Some(&success_se),
-    )?;
-    crate::plot::lines(
-        &out.join("figure3b_cost_vs_actions_seeds.png"),
-        &format!("Effect of cost on actions, {seeds} (val, mean ±1 s.e.)"),
-        "cost of each Cur/Goal/Sub/Do",
-        "mean count per episode",
-        &xs,
-        &["Cur", "Goal", "Sub", "Do"].map(String::from),
-        &actions,
-        Some(&actions_se),
+        &what,
+        (&success, &success_se),
+        (&actions, Some(&actions_se)),
     )?;
     let text = csv_text(&lines)?.replacen("x,", "cost,", 1);
-    write_text(&out.join("figure3_cost_seeds.csv"), &text)?;
+    write_text(&out.join(sw.files[2]), &text)?;
     let text = csv_text(&count_lines)?.replacen("x,", "cost,", 1);
     write_text(&out.join("figure3_cost_seeds_actions.csv"), &text)?;
     write_csv(&out.join("figure3_cost_seeds_long.csv"), &rows)?;
-    write_text(
-        &out.join("figure3_cost_seeds_config.txt"),
-        &stamp(p, "cost_seeds"),
-    )?;
+    write_text(&out.join(sw.files[3]), &stamp(p, "cost_seeds"))?;
     if !p.quiet {
         print!("{}", csv_text(&lines)?);
     }
@@ -300,6 +246,58 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
 /// Cur, Goal, Sub or Do (j = 0..4) of a row: the order of Figure 3b's series.
 fn request_count(r: &EvalRow, j: usize) -> f64 {
     [r.cur, r.goal, r.sub, r.r#do][j]
+}
+
+/// Request j's mean count over one ψθ's rows (its validation splits): a point of Figure 3b.
+fn split_mean(rows: &[EvalRow], j: usize) -> f64 {
+    rows.iter().map(|r| request_count(r, j)).sum::<f64>() / rows.len() as f64
+}
+
+/// ψθ (`actor`, trained in `v`) sampled on every validation split, in [`Split::VAL`]'s order,
+/// its rows named `name`.
+fn val_rows(
+    ev: &mut Evaluator,
+    v: &Variant,
+    actor: &IntentionActor,
+    name: &str,
+) -> anyhow::Result<Vec<EvalRow>> {
+    Split::VAL
+        .into_iter()
+        .map(|s| ev.row(name, v, s, Agent::Learned(actor, Decoding::Sample)))
+        .collect()
+}
+
+/// One x of a sweep over ψθ seeds: `per_split[k]` holds validation split k's success, one per
+/// seed. Adds a CSV line per split and pushes the mean and its standard error onto `mean[k]` and
+/// `se[k]` (the chart's series).
+fn summarise_seeds(
+    x: f64,
+    per_split: Vec<Vec<f64>>,
+    lines: &mut Vec<SeedSummaryRow>,
+    mean: &mut [Vec<f64>],
+    se: &mut [Vec<f64>],
+) {
+    for (k, (s, per_seed)) in Split::VAL.into_iter().zip(per_split).enumerate() {
+        let (m, e) = mean_se(&per_seed);
+        mean[k].push(m);
+        se[k].push(e);
+        lines.push(SeedSummaryRow {
+            x,
+            split: s.name().to_string(),
+            per_seed,
+            mean: m,
+            se: e,
+        });
+    }
+}
+
+/// "ψθ seeds 1–3", as the charts over seeds name them.
+fn psi_seeds_label() -> String {
+    format!(
+        "ψθ seeds {}–{}",
+        PSI_SEEDS[0],
+        PSI_SEEDS[PSI_SEEDS.len() - 1]
+    )
 }
 
 /// The time-limit sweep of §6: H ∈ {10, 20, 30} at the preset's costs (validation).
@@ -351,14 +349,8 @@ fn sweep(
     let xs: Vec<f64> = points.iter().map(|(x, _)| *x).collect();
     for (x, v) in points {
         let actor = p.trained(&exec, &v)?;
-        let mut mine = Vec::new();
-        for (k, s) in Split::VAL.into_iter().enumerate() {
-            let row = ev.row(
-                &format!("{}{x}", sw.agent),
-                &v,
-                s,
-                Agent::Learned(&actor, Decoding::Sample),
-            )?;
+        let mine = val_rows(&mut ev, &v, &actor, &format!("{}{x}", sw.agent))?;
+        for (k, row) in mine.iter().enumerate() {
             success[k].push(row.success);
             success_se[k].push(row.success_se());
             lines.push(SweepRow {
@@ -370,20 +362,20 @@ fn sweep(
                 sub: row.sub,
                 r#do: row.r#do,
             });
-            mine.push(row);
         }
-        let n = mine.len() as f64;
-        for (a, f) in actions.iter_mut().zip([
-            |r: &EvalRow| r.cur,
-            |r: &EvalRow| r.goal,
-            |r: &EvalRow| r.sub,
-            |r: &EvalRow| r.r#do,
-        ]) {
-            a.push(mine.iter().map(f).sum::<f64>() / n);
+        for (j, a) in actions.iter_mut().enumerate() {
+            a.push(split_mean(&mine, j));
         }
         rows.extend(mine);
     }
-    draw_sweep(out, sw, &xs, (&success, &success_se), &actions)?;
+    draw_sweep(
+        out,
+        sw,
+        &xs,
+        "validation",
+        (&success, &success_se),
+        (&actions, None),
+    )?;
     let csv = csv_text_named(sw.name, &lines)?;
     write_text(&out.join(sw.files[2]), &csv)?;
     write_text(&out.join(sw.files[3]), &stamp(p, sw.name))?;
@@ -393,18 +385,20 @@ fn sweep(
     Ok(rows)
 }
 
-/// A sweep's two charts: success per split (with one standard error) and mean counts, against x.
+/// A sweep's two charts: success per split and mean counts against x, each with ±1 standard
+/// error where given; `what` names the data in both titles ("validation").
 fn draw_sweep(
     out: &Path,
     sw: &Sweep,
     xs: &[f64],
+    what: &str,
     (success, success_se): (&[Vec<f64>], &[Vec<f64>]),
-    actions: &[Vec<f64>],
+    (actions, actions_se): (&[Vec<f64>], Option<&[Vec<f64>]>),
 ) -> anyhow::Result<()> {
     let split_names: Vec<String> = Split::VAL.iter().map(|s| s.name().to_string()).collect();
     crate::plot::lines(
         &out.join(sw.files[0]),
-        &format!("Effect of {} on success (validation, ±1 s.e.)", sw.name),
+        &format!("Effect of {} on success ({what}, ±1 s.e.)", sw.name),
         sw.x_label,
         "success rate (%)",
         xs,
@@ -412,14 +406,19 @@ fn draw_sweep(
         success,
         Some(success_se),
     )?;
+    let bars = if actions_se.is_some() {
+        ", ±1 s.e."
+    } else {
+        ""
+    };
     crate::plot::lines(
         &out.join(sw.files[1]),
-        &format!("Effect of {} on actions (validation)", sw.name),
+        &format!("Effect of {} on actions ({what}{bars})", sw.name),
         sw.x_label,
         "mean count per episode",
         xs,
         &["Cur", "Goal", "Sub", "Do"].map(String::from),
         actions,
-        None,
+        actions_se,
     )
 }
