@@ -1119,6 +1119,53 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     assert!(e.contains("--reuse-only") && e.contains("pretrain"), "{e}");
 }
 
+/// The evaluation gives the same tables on one evaluator, run after run (a one-thread pool),
+/// as on two side by side, each with its own π̂ encodings (`Evaluator::par_map`): Table 1 with
+/// its tunings of the random baseline and the uncertainty thresholds, and Figure 2.
+#[test]
+fn evaluation_side_by_side_gives_the_tables_of_one_evaluator() {
+    let root = tempfile::tempdir().unwrap();
+    let run = |name: &str, threads: &str, extra: &[&str]| {
+        let out = root.path().join(name);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hari"))
+            .args([
+                "experiment",
+                "main",
+                "--preset",
+                "tiny",
+                "--quiet",
+                "--jobs",
+                "1",
+            ])
+            .args(["--threads", threads])
+            .args(extra)
+            .arg("--runs")
+            .arg(root.path().join("runs"))
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{name}: {err}");
+        out.join("tiny")
+    };
+    let one = run("one", "1", &["--retrain"]);
+    let two = run("two", "2", &["--reuse-only"]);
+    let read = |p: std::path::PathBuf| {
+        std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    };
+    for f in [
+        "table1_test_long.csv",
+        "table1_config.txt",
+        "figure2a_actions_per_split.csv",
+        "figure2b_actions_over_time.csv",
+    ] {
+        assert_eq!(read(one.join(f)), read(two.join(f)), "{f}");
+    }
+    let config = String::from_utf8(read(one.join("table1_config.txt"))).unwrap();
+    assert!(config.contains("# random_matched: target"), "{config}");
+}
+
 /// `hari experiment --jobs 2` trains an experiment's ψθ stages in child processes side by side
 /// and gives the same stages and tables as `--jobs 1` (one after another, in one process).
 #[test]

@@ -1,5 +1,8 @@
 //! Agents evaluated on the frozen π̂, one executor per kind for a whole experiment.
 
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedIntention};
 use crate::eval::{EvalRow, run_agent};
@@ -19,12 +22,44 @@ pub enum Agent<'a> {
     Learned(&'a IntentionActor, Decoding),
 }
 
+/// One table row to evaluate: `name`, the agent its maker builds (once per run, on the thread
+/// that runs it), in variant `v` on split `s`.
+pub struct RowJob<'a> {
+    pub name: String,
+    pub v: &'a Variant,
+    pub s: Split,
+    pub agent: MakeAgent<'a>,
+}
+
+/// Builds an agent for one run.
+pub type MakeAgent<'a> = Box<dyn Fn() -> anyhow::Result<Agent<'a>> + Sync + 'a>;
+
+impl<'a> RowJob<'a> {
+    pub fn new(
+        name: impl Into<String>,
+        v: &'a Variant,
+        s: Split,
+        agent: impl Fn() -> anyhow::Result<Agent<'a>> + Sync + 'a,
+    ) -> Self {
+        RowJob {
+            name: name.into(),
+            v,
+            s,
+            agent: Box::new(agent),
+        }
+    }
+}
+
 /// Runs agents on the frozen π̂. It keeps one π̂ executor per kind (plain and skyline) for all
 /// its runs, so each description is encoded once per experiment, not once per (agent, split).
 pub struct Evaluator<'p> {
     pub p: &'p Pipeline,
     plain: Exec,
     skyline: Exec,
+    /// π̂, for the second evaluator of [`Evaluator::par_map`].
+    exec_model: ExecutionModel,
+    /// The second evaluator, kept (with its encodings) from one [`Evaluator::par_map`] to the next.
+    fork: Option<Box<Evaluator<'p>>>,
 }
 
 impl<'p> Evaluator<'p> {
@@ -33,7 +68,62 @@ impl<'p> Evaluator<'p> {
             p,
             plain: Exec::new(p.learned_exec(exec_model), false),
             skyline: Exec::new(p.learned_exec(exec_model), true),
+            exec_model: exec_model.clone(),
+            fork: None,
         }
+    }
+
+    /// `job(ev, i)` for every i in `0..n`, on this evaluator and a second one side by side (one
+    /// per worker of the CPU pool, each taking the next job when it is done), the results in
+    /// index order. Which evaluator runs a job does not change its result: every run draws from
+    /// its own split's stream, and an encoding of a description is the same bits whichever run
+    /// computed it (`tests/train.rs` checks Table 1 against one evaluator's). On a
+    /// one-thread pool the jobs run here, in order.
+    pub fn par_map<R: Send>(
+        &mut self,
+        n: usize,
+        job: impl Fn(&mut Evaluator<'p>, usize) -> anyhow::Result<R> + Sync,
+    ) -> anyhow::Result<Vec<R>> {
+        if n < 2 || rayon::current_num_threads() < 2 {
+            return (0..n).map(|i| job(self, i)).collect();
+        }
+        let mut fork = match self.fork.take() {
+            Some(f) => f,
+            None => Box::new(Evaluator::new(self.p, &self.exec_model)),
+        };
+        let next = AtomicUsize::new(0);
+        let done: Mutex<Vec<Option<anyhow::Result<R>>>> =
+            Mutex::new((0..n).map(|_| None).collect());
+        let work = |ev: &mut Evaluator<'p>| {
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= n {
+                    break;
+                }
+                let r = job(ev, i);
+                let failed = r.is_err();
+                done.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
+                if failed {
+                    // The other evaluator finishes the job it holds and stops.
+                    next.store(n, Ordering::Relaxed);
+                }
+            }
+        };
+        rayon::join(|| work(self), || work(&mut fork));
+        self.fork = Some(fork);
+        let done = done.into_inner().unwrap_or_else(|e| e.into_inner());
+        // The first failure in job order; the jobs it stopped never ran.
+        let mut out = Vec::with_capacity(n);
+        let mut skipped = false;
+        for r in done {
+            match r {
+                Some(Ok(r)) => out.push(r),
+                Some(Err(e)) => return Err(e),
+                None => skipped = true,
+            }
+        }
+        anyhow::ensure!(!skipped, "an evaluation job did not run");
+        Ok(out)
     }
 
     /// Runs `agent` on split `s` in variant `v`.
@@ -74,6 +164,26 @@ impl<'p> Evaluator<'p> {
             p.preset.eval_batch,
             record,
         ))
+    }
+
+    /// [`Evaluator::run`] of the agent `agent` makes on each split of `splits`, side by side
+    /// ([`Evaluator::par_map`]); the results in `splits`' order.
+    pub fn run_splits<'a>(
+        &mut self,
+        v: &Variant,
+        splits: &[Split],
+        agent: impl Fn() -> anyhow::Result<Agent<'a>> + Sync,
+        record: bool,
+    ) -> anyhow::Result<Vec<Vec<EpisodeResult<World>>>> {
+        self.par_map(splits.len(), |ev, i| ev.run(v, splits[i], agent()?, record))
+    }
+
+    /// The table rows of `jobs`, side by side ([`Evaluator::par_map`]), in `jobs`' order.
+    pub fn rows(&mut self, jobs: &[RowJob]) -> anyhow::Result<Vec<EvalRow>> {
+        self.par_map(jobs.len(), |ev, i| {
+            let j = &jobs[i];
+            ev.row(&j.name, j.v, j.s, (j.agent)()?)
+        })
     }
 
     /// [`Evaluator::run`] aggregated into one table row named `name`.

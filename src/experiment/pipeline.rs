@@ -41,7 +41,7 @@ pub struct Pipeline {
     /// process: `Single`).
     pub collective: std::sync::Arc<dyn crate::train::collective::Collective>,
     /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
-    used: std::cell::RefCell<Vec<RunDir>>,
+    used: std::sync::Mutex<Vec<RunDir>>,
 }
 
 impl Pipeline {
@@ -93,7 +93,7 @@ impl Pipeline {
                 dir.file("config.json").display()
             );
         }
-        let mut used = self.used.borrow_mut();
+        let mut used = self.used.lock().unwrap_or_else(|e| e.into_inner());
         if !used.iter().any(|d| d.path == dir.path) {
             used.push(dir.clone());
         }
@@ -102,7 +102,7 @@ impl Pipeline {
 
     /// Copies every finished stage this pipeline used to `out` (what `stages` reads back).
     pub fn export_stages(&self, out: &Path) -> anyhow::Result<()> {
-        for d in self.used.borrow().iter() {
+        for d in self.used.lock().unwrap_or_else(|e| e.into_inner()).iter() {
             if d.progress()?.done {
                 d.export_to(out)?;
             }

@@ -15,7 +15,7 @@ use crate::eval::{EvalRow, write_csv};
 use crate::han::tasks::Split;
 use crate::model::ExecutionModel;
 
-use super::evaluator::{Agent, Evaluator};
+use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
 use super::report::{FindingRow, PiFindingRow, csv_text};
 use super::tuning::{mean_budgets, tune_budgets};
@@ -104,10 +104,12 @@ fn seed_rows(
     let [coop, unco] = seed_variants(&p.preset, seed);
     let ours = p.trained(exec, &coop)?;
     let unco_actor = p.trained(exec, &unco)?;
-    let mut val = Vec::new();
-    for s in Split::VAL {
-        val.extend(ev.run(&coop, s, Agent::Learned(&ours, Decoding::Sample), false)?);
-    }
+    let learned = || Ok(Agent::Learned(&ours, Decoding::Sample));
+    let val: Vec<_> = ev
+        .run_splits(&coop, &Split::VAL, learned, false)?
+        .into_iter()
+        .flatten()
+        .collect();
     let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
     let label = pi.map_or(String::new(), |pi| format!("π̂ seed {pi}, "));
     notes.push_str(&format!(
@@ -115,16 +117,29 @@ fn seed_rows(
         fit.describe()
     ));
     let name = |a: &str| seed_agent(a, pi, seed);
-    let mut rows = Vec::new();
+    let budgets = fit.budgets;
+    let mut jobs = Vec::new();
     for s in Split::TEST {
-        let learned = Agent::Learned(&ours, Decoding::Sample);
-        rows.push(ev.row(&name(AgentName::LEARNED_RL.name()), &coop, s, learned)?);
-        let random = Agent::Policy(Box::new(RandomBudgets::new(fit.budgets)?));
-        rows.push(ev.row(&name(AgentName::RandomMatched.name()), &coop, s, random)?);
-        let u = Agent::Learned(&unco_actor, Decoding::Sample);
-        rows.push(ev.row(&name("learned_rl_uncooperative"), &unco, s, u)?);
+        jobs.push(RowJob::new(
+            name(AgentName::LEARNED_RL.name()),
+            &coop,
+            s,
+            learned,
+        ));
+        jobs.push(RowJob::new(
+            name(AgentName::RandomMatched.name()),
+            &coop,
+            s,
+            move || Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?))),
+        ));
+        jobs.push(RowJob::new(
+            name("learned_rl_uncooperative"),
+            &unco,
+            s,
+            || Ok(Agent::Learned(&unco_actor, Decoding::Sample)),
+        ));
     }
-    Ok(rows)
+    ev.rows(&jobs)
 }
 
 /// [`seeds_experiment`] on every π̂ seed of [`PI_SEEDS`], one pipeline each (`pipes`, in that
@@ -145,12 +160,18 @@ pub fn pi_seeds_experiment(pipes: &[Pipeline], out: &Path) -> anyhow::Result<Vec
         let exec = p.pretrained()?;
         let mut ev = Evaluator::new(p, &exec);
         let base = Variant::of(&p.preset);
+        let mut jobs = Vec::new();
         for s in Split::TEST {
             for kind in RuleKind::ALL {
-                let agent = Agent::Policy(Box::new(RuleAgent { kind }));
-                rows.push(ev.row(&format!("{}@pi{pi}", kind.name()), &base, s, agent)?);
+                jobs.push(RowJob::new(
+                    format!("{}@pi{pi}", kind.name()),
+                    &base,
+                    s,
+                    move || Ok(Agent::Policy(Box::new(RuleAgent { kind }))),
+                ));
             }
         }
+        rows.extend(ev.rows(&jobs)?);
         for seed in PSI_SEEDS {
             rows.extend(seed_rows(&mut ev, &exec, seed, Some(pi), &mut notes)?);
         }

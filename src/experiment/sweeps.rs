@@ -9,7 +9,7 @@ use crate::eval::{EvalRow, table, write_csv};
 use crate::han::tasks::Split;
 use crate::model::IntentionActor;
 
-use super::evaluator::{Agent, Evaluator};
+use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
 use super::report::{PaperLine, SeedCountRow, SeedSummaryRow, SweepRow, csv_text, csv_text_named};
 use super::seeds::{PSI_SEEDS, mean_se};
@@ -261,10 +261,11 @@ fn val_rows(
     actor: &IntentionActor,
     name: &str,
 ) -> anyhow::Result<Vec<EvalRow>> {
-    Split::VAL
+    let jobs: Vec<RowJob> = Split::VAL
         .into_iter()
-        .map(|s| ev.row(name, v, s, Agent::Learned(actor, Decoding::Sample)))
-        .collect()
+        .map(|s| RowJob::new(name, v, s, || Ok(Agent::Learned(actor, Decoding::Sample))))
+        .collect();
+    ev.rows(&jobs)
 }
 
 /// One x of a sweep over ψθ seeds: `per_split[k]` holds validation split k's success, one per

@@ -14,7 +14,7 @@ use crate::han::tasks::Split;
 use crate::han::world::World;
 use crate::model::IntentionActor;
 
-use super::evaluator::{Agent, Evaluator};
+use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
 use super::report::{ShareRow, csv_text, paper_shape, paper_table};
 use super::tuning::{BudgetFit, mean_budgets, tune_budgets, tune_thresholds};
@@ -83,8 +83,9 @@ fn validate(ev: &mut Evaluator, t: &Trained) -> anyhow::Result<Validation> {
     let mut all: Vec<EpisodeResult<World>> = Vec::new();
     let mut rows = Vec::new();
     let mut results = Vec::new();
-    for s in Split::VAL {
-        let r = ev.run(&t.base, s, Agent::Learned(&t.ours, Decoding::Sample), true)?;
+    let learned = || Ok(Agent::Learned(&t.ours, Decoding::Sample));
+    let runs = ev.run_splits(&t.base, &Split::VAL, learned, true)?;
+    for (s, r) in Split::VAL.into_iter().zip(runs) {
         rows.push(EvalRow::from_results(AgentName::LEARNED_RL.name(), s, &r));
         all.extend(r.iter().cloned());
         results.push((s, r));
@@ -100,29 +101,40 @@ fn validate(ev: &mut Evaluator, t: &Trained) -> anyhow::Result<Validation> {
 /// Every agent of Table 1 on every test split.
 fn table1_rows(ev: &mut Evaluator, t: &Trained, val: &Validation) -> anyhow::Result<Vec<EvalRow>> {
     let base = &t.base;
-    let mut rows: Vec<EvalRow> = Vec::new();
+    let mut jobs: Vec<RowJob> = Vec::new();
     for s in Split::TEST {
         for kind in RuleKind::ALL {
-            let agent = Agent::Policy(Box::new(RuleAgent { kind }));
-            rows.push(ev.row(kind.name(), base, s, agent)?);
+            jobs.push(RowJob::new(kind.name(), base, s, move || {
+                Ok(Agent::Policy(Box::new(RuleAgent { kind })))
+            }));
         }
-        let random = RandomBudgets::new(val.random.budgets)?;
-        let name = AgentName::RandomMatched.name();
-        rows.push(ev.row(name, base, s, Agent::Policy(Box::new(random)))?);
+        let budgets = val.random.budgets;
+        jobs.push(RowJob::new(
+            AgentName::RandomMatched.name(),
+            base,
+            s,
+            move || Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?))),
+        ));
         for &(agent, _) in &val.thresholds {
             let name = ThresholdAgent::name(agent.signal, agent.request);
-            rows.push(ev.row(&name, base, s, Agent::Policy(Box::new(agent)))?);
+            jobs.push(RowJob::new(name, base, s, move || {
+                Ok(Agent::Policy(Box::new(agent)))
+            }));
         }
         for decoding in [Decoding::Sample, Decoding::Greedy] {
             let name = AgentName::Learned(decoding).name();
-            rows.push(ev.row(name, base, s, Agent::Learned(&t.ours, decoding))?);
+            jobs.push(RowJob::new(name, base, s, move || {
+                Ok(Agent::Learned(&t.ours, decoding))
+            }));
         }
-        let unco = Agent::Learned(&t.unco_actor, Decoding::Sample);
-        rows.push(ev.row("learned_rl_uncooperative", &t.unco, s, unco)?);
-        let sky = Agent::Learned(&t.sky_actor, Decoding::Sample);
-        rows.push(ev.row("skyline_perfect_subgoals", &t.sky, s, sky)?);
+        jobs.push(RowJob::new("learned_rl_uncooperative", &t.unco, s, || {
+            Ok(Agent::Learned(&t.unco_actor, Decoding::Sample))
+        }));
+        jobs.push(RowJob::new("skyline_perfect_subgoals", &t.sky, s, || {
+            Ok(Agent::Learned(&t.sky_actor, Decoding::Sample))
+        }));
     }
-    Ok(rows)
+    ev.rows(&jobs)
 }
 
 /// Table 1 long and in the paper's shape, and what the baselines were tuned to.

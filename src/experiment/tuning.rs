@@ -165,11 +165,12 @@ fn fit(
     let mut stalled = 0;
     for _ in 0..BUDGET_ROUNDS {
         *rounds += 1;
-        let mut all = Vec::new();
-        for s in Split::VAL {
-            let random = RandomBudgets::new(from_array(x))?;
-            all.extend(ev.run(base, s, Agent::Policy(Box::new(random)), false)?);
-        }
+        let random = || Ok(Agent::Policy(Box::new(RandomBudgets::new(from_array(x))?)));
+        let all: Vec<_> = ev
+            .run_splits(base, &Split::VAL, random, false)?
+            .into_iter()
+            .flatten()
+            .collect();
         let r = as_array(&mean_budgets(&all));
         let worst = worst_miss(&r, &aim);
         if !ev.p.quiet {
@@ -225,26 +226,40 @@ pub(super) fn tune_thresholds(
     ev: &mut Evaluator,
     base: &Variant,
 ) -> anyhow::Result<Vec<(ThresholdAgent, f64)>> {
-    let mut thresholds = Vec::new();
+    // Every (signal, request) grid point on every validation split, side by side.
+    let mut points = Vec::new();
     for signal in [Signal::TopProb, Signal::Entropy] {
         for request in [Intention::Cur, Intention::Sub] {
-            let mut best: Option<(ThresholdAgent, f64)> = None;
             for threshold in ThresholdAgent::grid(signal) {
-                let agent = ThresholdAgent {
+                points.push(ThresholdAgent {
                     signal,
                     threshold,
                     request,
-                };
-                let mut all = Vec::new();
-                for s in Split::VAL {
-                    all.extend(ev.run(base, s, Agent::Policy(Box::new(agent)), false)?);
-                }
-                let c = mean_cost(&all);
-                if best.is_none_or(|(_, b)| c < b) {
-                    best = Some((agent, c));
+                });
+            }
+        }
+    }
+    let n = Split::VAL.len();
+    let runs = ev.par_map(points.len() * n, |ev, i| {
+        let agent = points[i / n];
+        ev.run(
+            base,
+            Split::VAL[i % n],
+            Agent::Policy(Box::new(agent)),
+            false,
+        )
+    })?;
+    let mut thresholds: Vec<(ThresholdAgent, f64)> = Vec::new();
+    for (agent, per_split) in points.iter().zip(runs.chunks(n)) {
+        let all: Vec<_> = per_split.iter().flatten().cloned().collect();
+        let c = mean_cost(&all);
+        match thresholds.last_mut() {
+            Some(best) if best.0.signal == agent.signal && best.0.request == agent.request => {
+                if c < best.1 {
+                    *best = (*agent, c);
                 }
             }
-            thresholds.push(best.expect("the grid is not empty"));
+            _ => thresholds.push((*agent, c)),
         }
     }
     Ok(thresholds)
