@@ -100,8 +100,8 @@ fn pi_seeds_experiment_judges_findings_over_pi_and_psi_seeds() {
         .collect();
     assert_eq!(
         rows.len(),
-        4 * 3 * 4,
-        "4 findings × 3 test splits × (3 π̂ seeds + all)"
+        5 * 3 * 4,
+        "5 findings × 3 test splits × (3 π̂ seeds + all)"
     );
     for chunk in rows.chunks(4) {
         let pis: Vec<&str> = chunk.iter().map(|r| r[2].as_str()).collect();
@@ -127,6 +127,8 @@ fn pi_seeds_experiment_judges_findings_over_pi_and_psi_seeds() {
         "dense_state@pi2,",
         "learned_rl@pi1.seed1,",
         "random_matched@pi2.seed3,",
+        "learned_rl_greedy@pi1.seed2,",
+        "random_matched_greedy@pi3.seed1,",
         "learned_rl_uncooperative@pi3.seed2,",
     ] {
         assert_eq!(long.matches(agent).count(), 3, "{agent} on each test split");

@@ -104,34 +104,42 @@ fn seed_rows(
     let [coop, unco] = seed_variants(&p.preset, seed);
     let ours = p.trained(exec, &coop)?;
     let unco_actor = p.trained(exec, &unco)?;
-    let learned = || Ok(Agent::Learned(&ours, Decoding::Sample));
-    let val: Vec<_> = ev
-        .run_splits(&coop, &Split::VAL, learned, false)?
-        .into_iter()
-        .flatten()
-        .collect();
-    let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
     let label = pi.map_or(String::new(), |pi| format!("π̂ seed {pi}, "));
-    notes.push_str(&format!(
-        "# {label}ψθ seed {seed} random_matched: {}\n",
-        fit.describe()
-    ));
+    // Per decoding of ψθ, the random baseline tuned on validation to that decoding's counts.
+    let mut fits = Vec::new();
+    for decoding in [Decoding::Sample, Decoding::Greedy] {
+        let learned = || Ok(Agent::Learned(&ours, decoding));
+        let val: Vec<_> = ev
+            .run_splits(&coop, &Split::VAL, learned, false)?
+            .into_iter()
+            .flatten()
+            .collect();
+        let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
+        notes.push_str(&format!(
+            "# {label}ψθ seed {seed} {}: {}\n",
+            random_for(decoding),
+            fit.describe()
+        ));
+        fits.push((decoding, fit.budgets));
+    }
     let name = |a: &str| seed_agent(a, pi, seed);
-    let budgets = fit.budgets;
+    let ours = &ours;
     let mut jobs = Vec::new();
     for s in Split::TEST {
-        jobs.push(RowJob::new(
-            name(AgentName::LEARNED_RL.name()),
-            &coop,
-            s,
-            learned,
-        ));
-        jobs.push(RowJob::new(
-            name(AgentName::RandomMatched.name()),
-            &coop,
-            s,
-            move || Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?))),
-        ));
+        for &(decoding, budgets) in &fits {
+            jobs.push(RowJob::new(
+                name(AgentName::Learned(decoding).name()),
+                &coop,
+                s,
+                move || Ok(Agent::Learned(ours, decoding)),
+            ));
+            jobs.push(RowJob::new(
+                name(random_for(decoding)),
+                &coop,
+                s,
+                move || Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?))),
+            ));
+        }
         jobs.push(RowJob::new(
             name("learned_rl_uncooperative"),
             &unco,
@@ -210,12 +218,26 @@ fn success(rows: &[EvalRow], agent: &str, s: Split) -> f64 {
         .map_or(f64::NAN, |r| r.success)
 }
 
-/// Table 1's two comparisons of ψθ (F2, F3): the finding and its two agents, a − b.
-const PSI_FINDINGS: [(&str, &str, &str); 2] = [
+/// The random baseline tuned to ψθ's counts under `decoding` (Table 1's is sampling's).
+fn random_for(decoding: Decoding) -> &'static str {
+    match decoding {
+        Decoding::Sample => AgentName::RandomMatched.name(),
+        Decoding::Greedy => "random_matched_greedy",
+    }
+}
+
+/// Table 1's comparisons of ψθ (F2, F3), and F2 under greedy decoding (the paper does not say
+/// how ψθ acts at test time): the finding and its two agents, a − b.
+const PSI_FINDINGS: [(&str, &str, &str); 3] = [
     (
         "learned_rl - random_matched",
         "learned_rl",
         "random_matched",
+    ),
+    (
+        "learned_rl_greedy - random_matched_greedy",
+        "learned_rl_greedy",
+        "random_matched_greedy",
     ),
     (
         "uncooperative - cooperative",
