@@ -1119,50 +1119,55 @@ fn finished_stages_travel_and_reuse_only_refuses_to_train() {
     assert!(e.contains("--reuse-only") && e.contains("pretrain"), "{e}");
 }
 
+/// `hari experiment ARGS --runs RUNS --out OUT`, which must succeed; returns its stderr.
+fn experiment(args: &[&str], runs: &std::path::Path, out: &std::path::Path) -> String {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hari"))
+        .arg("experiment")
+        .args(args)
+        .arg("--runs")
+        .arg(runs)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{args:?}: {err}");
+    err
+}
+
+fn read(p: &std::path::Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
 /// The evaluation gives the same tables on one evaluator, run after run (a one-thread pool),
 /// as on two side by side, each with its own π̂ encodings (`Evaluator::par_map`): Table 1 with
 /// its tunings of the random baseline and the uncertainty thresholds, and Figure 2.
 #[test]
 fn evaluation_side_by_side_gives_the_tables_of_one_evaluator() {
     let root = tempfile::tempdir().unwrap();
-    let run = |name: &str, threads: &str, extra: &[&str]| {
-        let out = root.path().join(name);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hari"))
-            .args([
-                "experiment",
-                "main",
-                "--preset",
-                "tiny",
-                "--quiet",
-                "--jobs",
-                "1",
-            ])
-            .args(["--threads", threads])
-            .args(extra)
-            .arg("--runs")
-            .arg(root.path().join("runs"))
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(o.status.success(), "{name}: {err}");
-        out.join("tiny")
-    };
-    let one = run("one", "1", &["--retrain"]);
-    let two = run("two", "2", &["--reuse-only"]);
-    let read = |p: std::path::PathBuf| {
-        std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-    };
+    let runs = root.path().join("runs");
+    let main = ["main", "--preset", "tiny", "--quiet", "--jobs", "1"];
+    let (one, two) = (root.path().join("one"), root.path().join("two"));
+    experiment(
+        &[&main[..], &["--threads", "1", "--retrain"]].concat(),
+        &runs,
+        &one,
+    );
+    experiment(
+        &[&main[..], &["--threads", "2", "--reuse-only"]].concat(),
+        &runs,
+        &two,
+    );
     for f in [
         "table1_test_long.csv",
         "table1_config.txt",
         "figure2a_actions_per_split.csv",
         "figure2b_actions_over_time.csv",
     ] {
-        assert_eq!(read(one.join(f)), read(two.join(f)), "{f}");
+        let at = |dir: &std::path::Path| read(&dir.join("tiny").join(f));
+        assert_eq!(at(&one), at(&two), "{f}");
     }
-    let config = String::from_utf8(read(one.join("table1_config.txt"))).unwrap();
+    let config = String::from_utf8(read(&one.join("tiny/table1_config.txt"))).unwrap();
     assert!(config.contains("# random_matched: target"), "{config}");
 }
 
@@ -1176,24 +1181,8 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
             root.path().join(format!("runs{jobs}")),
             root.path().join(format!("out{jobs}")),
         );
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hari"))
-            .args([
-                "experiment",
-                "stack",
-                "--preset",
-                "tiny",
-                "--retrain",
-                "--jobs",
-                jobs,
-            ])
-            .arg("--runs")
-            .arg(&runs)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(o.status.success(), "--jobs {jobs}: {err}");
+        let args = ["stack", "--preset", "tiny", "--retrain", "--jobs", jobs];
+        let err = experiment(&args, &runs, &out);
         (out.join("tiny"), err)
     };
     let (one, _) = run("1");
@@ -1203,15 +1192,12 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
         log.contains("training 9 ψθ stages, 2 side by side"),
         "{log}"
     );
-    let read = |p: std::path::PathBuf| {
-        std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-    };
     for f in [
         "table2_val_stack_size.csv",
         "table2_val_stack_size_long.csv",
         "table2_val_stack_size_seeds.csv",
     ] {
-        assert_eq!(read(one.join(f)), read(two.join(f)), "{f}");
+        assert_eq!(read(&one.join(f)), read(&two.join(f)), "{f}");
     }
     let stages: Vec<_> = std::fs::read_dir(one.join("stages"))
         .unwrap()
@@ -1221,8 +1207,8 @@ fn experiment_jobs_train_the_same_stages_side_by_side() {
     for s in stages {
         let m = std::path::Path::new(&s).join("metrics.csv");
         assert_eq!(
-            read(one.join("stages").join(&m)),
-            read(two.join("stages").join(&m)),
+            read(&one.join("stages").join(&m)),
+            read(&two.join("stages").join(&m)),
             "{}",
             m.display()
         );

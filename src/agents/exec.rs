@@ -20,6 +20,14 @@ impl Exec {
         }
     }
 
+    /// The frozen π̂ it runs.
+    pub fn model(&self) -> &crate::model::ExecutionModel {
+        match self {
+            Exec::Learned(e) => &e.model,
+            Exec::Skyline(s) => &s.inner.model,
+        }
+    }
+
     pub fn features(&self) -> SharedFeatures {
         match self {
             Exec::Learned(e) => e.features.clone(),

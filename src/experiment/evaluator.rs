@@ -56,8 +56,6 @@ pub struct Evaluator<'p> {
     pub p: &'p Pipeline,
     plain: Exec,
     skyline: Exec,
-    /// π̂, for the second evaluator of [`Evaluator::par_map`].
-    exec_model: ExecutionModel,
     /// The second evaluator, kept (with its encodings) from one [`Evaluator::par_map`] to the next.
     fork: Option<Box<Evaluator<'p>>>,
 }
@@ -68,7 +66,6 @@ impl<'p> Evaluator<'p> {
             p,
             plain: Exec::new(p.learned_exec(exec_model), false),
             skyline: Exec::new(p.learned_exec(exec_model), true),
-            exec_model: exec_model.clone(),
             fork: None,
         }
     }
@@ -89,7 +86,7 @@ impl<'p> Evaluator<'p> {
         }
         let mut fork = match self.fork.take() {
             Some(f) => f,
-            None => Box::new(Evaluator::new(self.p, &self.exec_model)),
+            None => Box::new(Evaluator::new(self.p, self.plain.model())),
         };
         let next = AtomicUsize::new(0);
         let done: Mutex<Vec<Option<anyhow::Result<R>>>> =

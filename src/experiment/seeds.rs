@@ -109,11 +109,7 @@ fn seed_rows(
     let mut fits = Vec::new();
     for decoding in [Decoding::Sample, Decoding::Greedy] {
         let learned = || Ok(Agent::Learned(&ours, decoding));
-        let val: Vec<_> = ev
-            .run_splits(&coop, &Split::VAL, learned, false)?
-            .into_iter()
-            .flatten()
-            .collect();
+        let val = ev.run_splits(&coop, &Split::VAL, learned, false)?.concat();
         let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
         notes.push_str(&format!(
             "# {label}ψθ seed {seed} {}: {}\n",

@@ -166,11 +166,7 @@ fn fit(
     for _ in 0..BUDGET_ROUNDS {
         *rounds += 1;
         let random = || Ok(Agent::Policy(Box::new(RandomBudgets::new(from_array(x))?)));
-        let all: Vec<_> = ev
-            .run_splits(base, &Split::VAL, random, false)?
-            .into_iter()
-            .flatten()
-            .collect();
+        let all = ev.run_splits(base, &Split::VAL, random, false)?.concat();
         let r = as_array(&mean_budgets(&all));
         let worst = worst_miss(&r, &aim);
         if !ev.p.quiet {
@@ -249,18 +245,22 @@ pub(super) fn tune_thresholds(
             false,
         )
     })?;
-    let mut thresholds: Vec<(ThresholdAgent, f64)> = Vec::new();
-    for (agent, per_split) in points.iter().zip(runs.chunks(n)) {
-        let all: Vec<_> = per_split.iter().flatten().cloned().collect();
-        let c = mean_cost(&all);
-        match thresholds.last_mut() {
-            Some(best) if best.0.signal == agent.signal && best.0.request == agent.request => {
-                if c < best.1 {
-                    *best = (*agent, c);
-                }
-            }
-            _ => thresholds.push((*agent, c)),
-        }
-    }
+    let scored: Vec<(ThresholdAgent, f64)> = points
+        .into_iter()
+        .zip(
+            runs.chunks(n)
+                .map(|per_split| mean_cost(&per_split.concat())),
+        )
+        .collect();
+    // Per (signal, request), the lowest mean cost; the first grid value on a tie.
+    let thresholds = scored
+        .chunk_by(|a, b| (a.0.signal, a.0.request) == (b.0.signal, b.0.request))
+        .map(|group| {
+            *group
+                .iter()
+                .reduce(|best, c| if c.1 < best.1 { c } else { best })
+                .expect("the grid is not empty")
+        })
+        .collect();
     Ok(thresholds)
 }
