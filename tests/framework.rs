@@ -443,6 +443,55 @@ fn config_validation_names_the_field() {
     assert!(IntentionEnvConfig::new().validate().is_ok());
 }
 
+/// §4.2: a new d^s (a move, Cur's answer) is appended to π̂'s history; a new d^g replaces the
+/// goal description. Under `belief_advances = new_state` every step that follows no new d^s
+/// replaces the last one; under the default none does.
+#[test]
+fn belief_advances_only_on_a_new_state_description_under_new_state() {
+    let c = Corridor { len: 12 };
+    let mut r = rng();
+    // (intention carried out, π̂'s a^do, whether the next input replaces the last step).
+    let script = [
+        (Intention::Goal, Some(1), true),
+        (Intention::Cur, Some(1), false),
+        (Intention::Sub, Some(1), true),
+        (Intention::Do, Some(1), false),
+        // a^do = a_done on the subgoal: popped without a move.
+        (Intention::Do, None, true),
+        (Intention::Sub, Some(1), true),
+        (Intention::Done, Some(1), true),
+        (Intention::Do, Some(1), false),
+    ];
+    for advances in [BeliefAdvance::EveryStep, BeliefAdvance::NewState] {
+        let conf = cfg().with_belief_advances(advances);
+        let mut ep = episode(&c, &conf);
+        assert!(
+            !ep.exec_input(0, advances).replaces_last,
+            "t = 1 has no last step"
+        );
+        for (k, &(intention, a_do, replaces)) in script.iter().enumerate() {
+            ep.step(&c, &Guide, &conf, intention, a_do, &mut r);
+            assert!(!ep.is_over());
+            let input = ep.exec_input(0, advances);
+            assert_eq!(
+                input.replaces_last,
+                replaces && advances == BeliefAdvance::NewState,
+                "{advances:?}, after step {k} ({intention:?}, a^do {a_do:?})"
+            );
+            // Reading the input clears the flag: a second read of the same step never replaces
+            // less than the first.
+            assert_eq!(
+                ep.exec_input(0, advances).replaces_last,
+                advances == BeliefAdvance::NewState
+            );
+        }
+    }
+    assert_eq!(
+        IntentionEnvConfig::new().belief_advances,
+        BeliefAdvance::EveryStep
+    );
+}
+
 /// The other readings of the intention environment (docs/deviations.md), each against its
 /// default.
 #[test]
@@ -586,4 +635,8 @@ fn env_stamp_leaves_default_readings_out() {
         .stamp();
     assert_eq!(s["subgoal_steps"], "every");
     assert_ne!(d, s);
+    let b = IntentionEnvConfig::new()
+        .with_belief_advances(BeliefAdvance::NewState)
+        .stamp();
+    assert_eq!(b["belief_advances"], "new_state");
 }

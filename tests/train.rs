@@ -952,6 +952,61 @@ fn untrained_exec(p: &Pipeline) -> hari::agents::learned::LearnedExec {
     hari::agents::learned::LearnedExec::new(model, device, 4)
 }
 
+/// A step that replaces the last one (`belief_advances = new_state` after Goal, Sub or a pop)
+/// starts from the belief the last step started from: π̂'s b^s after (d^s, d^g₁) then a
+/// replacing (d^s, d^g₂) equals one step of (d^s, d^g₂) from the initial belief, bit for bit,
+/// while the default reading stacks a second step.
+#[test]
+fn a_replacing_step_recomputes_the_belief_from_the_last_steps_start() {
+    use hari::agents::learned::features_of;
+    use hari::framework::{ExecInput, ExecView, ExecutionEnv, ExecutionPolicy};
+    use hari::han::description::DescKind;
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let hidden = 16;
+    let task = p.tasks(Split::Train).unwrap()[0].clone();
+    let mut rng = Rng::seed_from_u64(1);
+    let desc = w.perceive(task.start, &mut rng);
+    let dense_goal = hari::han::description::HanDesc {
+        kind: DescKind::GoalDense,
+        ..task.goal_desc
+    };
+    let input = |goal_desc, replaces_last| ExecInput {
+        episode: 0,
+        state_desc: desc,
+        goal_desc,
+        state: task.start,
+        goal: task.goal,
+        goal_changed: true,
+        depth: 1,
+        replaces_last,
+    };
+    let belief = |exec: &hari::agents::learned::LearnedExec| {
+        let f = features_of(&exec.features);
+        f.rows[..hidden].to_vec()
+    };
+    let mut out = [ExecView::default()];
+    let mut one = untrained_exec(&p);
+    one.reset(1);
+    one.step(w, &[input(dense_goal, false)], &mut rng, &mut out);
+    let fresh = belief(&one);
+    let mut two = untrained_exec(&p);
+    two.reset(1);
+    two.step(w, &[input(task.goal_desc, false)], &mut rng, &mut out);
+    let first = belief(&two);
+    two.step(w, &[input(dense_goal, true)], &mut rng, &mut out);
+    assert_eq!(belief(&two), fresh, "the replacing step starts from b^s_0");
+    two.step(w, &[input(dense_goal, true)], &mut rng, &mut out);
+    assert_eq!(belief(&two), fresh, "and so does a second one in a row");
+    let mut stacked = untrained_exec(&p);
+    stacked.reset(1);
+    stacked.step(w, &[input(task.goal_desc, false)], &mut rng, &mut out);
+    assert_eq!(belief(&stacked), first);
+    stacked.step(w, &[input(dense_goal, false)], &mut rng, &mut out);
+    assert_ne!(belief(&stacked), fresh, "the default stacks a second step");
+}
+
 /// The skyline's executor is perfect on subgoals, and ψθ must see it so: while a subgoal is on
 /// top, the view moves along the shortest path and offers no move at the subgoal (only a_done),
 /// and the p_t part of ψθ's input is that certain executor's one-hot (p(a_done) = 1 exactly at
@@ -979,6 +1034,7 @@ fn skyline_executor_is_certain_and_psi_sees_it() {
         goal,
         goal_changed: true,
         depth,
+        replaces_last: false,
     };
     // Episode 0 follows a subgoal elsewhere, 1 stands on its subgoal, 2 follows the main goal.
     let inputs = [
@@ -1040,6 +1096,7 @@ fn stack_context_follows_the_goal_stack() {
         goal: task.goal,
         goal_changed: true,
         depth,
+        replaces_last: false,
     };
     // The request's sparse d^g on the main goal; a dense d^g (Goal answered); a next action
     // on a subgoal (Sub answered next to it).

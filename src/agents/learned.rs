@@ -161,6 +161,8 @@ pub struct LearnedExec {
     memory: Option<MemoryBank>,
     /// b^s of the last step for all its inputs (`[rows, hidden]`), and each episode's row in it.
     last_belief: Option<Tensor<2>>,
+    /// The beliefs the last step started from (same rows), for an input that replaces it.
+    last_input: Option<Tensor<2>>,
     belief_row: Vec<Option<usize>>,
     /// Outputs of the last step, for ψθ.
     pub features: SharedFeatures,
@@ -184,6 +186,7 @@ impl LearnedExec {
             cache: HashMap::new(),
             memory,
             last_belief: None,
+            last_input: None,
             belief_row: Vec::new(),
             features: Arc::new(Mutex::new(ExecFeatures {
                 width,
@@ -243,6 +246,9 @@ impl LearnedExec {
     /// b^s_{t-1} of each input: one row gather when every episode stepped before (the usual
     /// case: the live set only shrinks), b^s_0 for a fresh batch, row by row otherwise.
     fn previous_belief(&self, inputs: &[ExecInput<World>]) -> Tensor<2> {
+        if inputs.iter().any(|i| i.replaces_last) {
+            return self.replaced_belief(inputs);
+        }
         let rows: Vec<Option<usize>> = inputs.iter().map(|i| self.belief_row[i.episode]).collect();
         match (
             &self.last_belief,
@@ -269,9 +275,36 @@ impl LearnedExec {
     }
 }
 
+impl LearnedExec {
+    /// b^s_{t−1} when some inputs replace their episode's last step: theirs is the belief that
+    /// step started from, the others' the one it ended with (or the initial one at t = 1).
+    fn replaced_belief(&self, inputs: &[ExecInput<World>]) -> Tensor<2> {
+        let init = self.model.initial_belief(1);
+        let rows: Vec<Tensor<2>> = inputs
+            .iter()
+            .map(|i| {
+                let from = if i.replaces_last {
+                    &self.last_input
+                } else {
+                    &self.last_belief
+                };
+                match (self.belief_row[i.episode], from) {
+                    (Some(r), Some(t)) => t.clone().slice(s![r..r + 1, ..]),
+                    (None, _) if i.replaces_last => {
+                        panic!("episode {} replaces a step it never took", i.episode)
+                    }
+                    _ => init.clone(),
+                }
+            })
+            .collect();
+        Tensor::cat(rows, 0)
+    }
+}
+
 impl ExecutionPolicy<World> for LearnedExec {
     fn reset(&mut self, n: usize) {
         self.last_belief = None;
+        self.last_input = None;
         self.belief_row.clear();
         self.belief_row.resize(n, None);
         let mut f = features_of(&self.features);
@@ -291,6 +324,7 @@ impl ExecutionPolicy<World> for LearnedExec {
             return;
         }
         let prev = self.previous_belief(inputs);
+        self.last_input = Some(prev.clone());
         let cands: Vec<&[FeatureSet]> = inputs.iter().map(|i| world.candidates(i.state)).collect();
         let cands = DescTensors::from_descs(&cands, self.model.vocab_size, &self.device);
         // Descriptions of viewpoints and goals never change: their encodings (with a one-layer

@@ -172,6 +172,20 @@ pub enum PrevIntention {
     Asked,
 }
 
+/// When π̂'s belief b^s advances (§4.2: a new d^s "the agent appends to its history to compute a
+/// new belief state"; a new d^g "the agent simply replaces the current goal description").
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BeliefAdvance {
+    /// π̂'s recurrence runs at every intention step (the decoder "in every step"), so b^s also
+    /// advances on Goal, Sub and the pops.
+    EveryStep,
+    /// b^s advances only on a new d^s (a move or Cur's answer). After any other intention the
+    /// next step replaces the last one: π̂ recomputes it from the belief the last step started
+    /// from, with the new d^g.
+    NewState,
+}
+
 /// Settings of the intention environment (§4, appendix Table 4).
 #[derive(Config, Debug, PartialEq)]
 pub struct IntentionEnvConfig {
@@ -205,16 +219,20 @@ pub struct IntentionEnvConfig {
     /// ā_{t−1}: the `answered` intention or the `asked` one.
     #[config(default = "PrevIntention::Answered")]
     pub prev_intention: PrevIntention,
+    /// When π̂'s belief advances: `every_step` or `new_state`.
+    #[config(default = "BeliefAdvance::EveryStep")]
+    pub belief_advances: BeliefAdvance,
 }
 
 impl IntentionEnvConfig {
     /// The keys of the readings options (`docs/deviations.md`).
-    pub const READINGS: [&str; 5] = [
+    pub const READINGS: [&str; 6] = [
         "horizon_end",
         "empty_subgoal",
         "subgoal_steps",
         "uncooperative_draw",
         "prev_intention",
+        "belief_advances",
     ];
 
     /// The configuration as run hashes see it: the readings options left at their defaults are
@@ -317,6 +335,8 @@ pub struct IntentionEpisode<E: ExecutionEnv> {
     /// How many times each intention was asked.
     pub counts: [u32; Intention::COUNT],
     goal_changed: bool,
+    /// A d^s π̂ has not read yet: set at t = 1, by a move and by Cur's answer.
+    new_state: bool,
 }
 
 impl<E: ExecutionEnv> IntentionEpisode<E> {
@@ -332,6 +352,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             prev: None,
             counts: [0; Intention::COUNT],
             goal_changed: true,
+            new_state: true,
         }
     }
 
@@ -346,6 +367,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         self.prev = None;
         self.counts = [0; Intention::COUNT];
         self.goal_changed = true;
+        self.new_state = true;
     }
 
     pub fn is_over(&self) -> bool {
@@ -387,9 +409,10 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         }
     }
 
-    /// The input π̂ reads for this episode; clears the goal-changed flag.
+    /// The input π̂ reads for this episode under `advances`; clears the goal-changed and
+    /// new-state flags.
     #[inline]
-    pub fn exec_input(&mut self, episode: usize) -> ExecInput<E> {
+    pub fn exec_input(&mut self, episode: usize, advances: BeliefAdvance) -> ExecInput<E> {
         let top = self.stack.top().expect("a running episode has a goal");
         let input = ExecInput {
             episode,
@@ -399,8 +422,10 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
             goal: top.goal,
             goal_changed: self.goal_changed,
             depth: self.stack.len(),
+            replaces_last: advances == BeliefAdvance::NewState && !self.new_state,
         };
         self.goal_changed = false;
+        self.new_state = false;
         input
     }
 
@@ -483,6 +508,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
         match intention {
             Intention::Cur => {
                 self.state_desc = assistant.describe_state(env, self.state, self.state_desc, rng);
+                self.new_state = true;
                 auto_pop = self.spend_budget(cfg, SubgoalSteps::Every);
             }
             Intention::Goal => {
@@ -511,6 +537,7 @@ impl<E: ExecutionEnv> IntentionEpisode<E> {
                 Some(a) => {
                     self.state = env.transition(self.state, a, rng);
                     self.state_desc = env.perceive(self.state, rng);
+                    self.new_state = true;
                     auto_pop = self.spend_budget(cfg, SubgoalSteps::Do);
                 }
                 // a^do = a_done: executing it costs c(s_t, a_done), the task error (on g₁ only).

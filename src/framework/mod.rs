@@ -45,8 +45,8 @@ impl InvalidValue {
 }
 pub use goal_stack::{GoalEntry, GoalStack};
 pub use intention_env::{
-    EmptySubgoal, EpisodeEnd, HorizonEnd, Intention, IntentionEnvConfig, IntentionEpisode, Mask,
-    PrevIntention, StepOutcome, SubgoalSteps, UncooperativeDraw,
+    BeliefAdvance, EmptySubgoal, EpisodeEnd, HorizonEnd, Intention, IntentionEnvConfig,
+    IntentionEpisode, Mask, PrevIntention, StepOutcome, SubgoalSteps, UncooperativeDraw,
 };
 pub use pomdp::{Assistant, ExecInput, ExecView, ExecutionEnv, ExecutionPolicy, Rng, Task};
 pub use rollout::{EpisodeResult, IntentionObs, IntentionPolicy, Rollout, StepRecord};

@@ -133,6 +133,10 @@ pub struct ExecInput<E: ExecutionEnv> {
     /// |G_t|: 1 while the main goal is on top, more while a subgoal is (privileged; used by the
     /// skyline whose π̂ fulfils subgoals perfectly).
     pub depth: usize,
+    /// This step replaces the episode's last one instead of following it (`belief_advances =
+    /// new_state` and no new d^s since): b^s is recomputed from the belief the last step started
+    /// from. Always false under the default reading.
+    pub replaces_last: bool,
 }
 
 /// The execution policy π̂: B × D → Δ(A) of §2, run over a batch of episodes. Each call updates

@@ -202,7 +202,8 @@ impl<E: ExecutionEnv> Rollout<E> {
         while !self.live.is_empty() {
             self.inputs.clear();
             for &i in &self.live {
-                self.inputs.push(self.episodes[i].exec_input(i));
+                self.inputs
+                    .push(self.episodes[i].exec_input(i, cfg.belief_advances));
             }
             let m = self.live.len();
             self.views.resize(m, ExecView::default());

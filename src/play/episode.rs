@@ -214,7 +214,7 @@ impl PlayEpisode {
             let Some(agent) = self.agent.as_mut() else {
                 return;
             };
-            let input = self.ep.exec_input(0);
+            let input = self.ep.exec_input(0, self.cfg.belief_advances);
             let mut views = [ExecView::default()];
             agent.exec.step(world, &[input], &mut self.rng, &mut views);
             let obs = IntentionObs::new(0, &self.ep, &views[0]);

@@ -99,5 +99,6 @@ fn alone_input(
         },
         goal_changed: first,
         depth: 1,
+        replaces_last: false,
     }
 }
