@@ -478,8 +478,8 @@ fn belief_advances_only_on_a_new_state_description_under_new_state() {
                 replaces && advances == BeliefAdvance::NewState,
                 "{advances:?}, after step {k} ({intention:?}, a^do {a_do:?})"
             );
-            // Reading the input clears the flag: a second read of the same step never replaces
-            // less than the first.
+            // Reading the input consumes the new d^s: read again with nothing carried out in
+            // between, the input replaces under `new_state`.
             assert_eq!(
                 ep.exec_input(0, advances).replaces_last,
                 advances == BeliefAdvance::NewState

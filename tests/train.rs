@@ -952,6 +952,24 @@ fn untrained_exec(p: &Pipeline) -> hari::agents::learned::LearnedExec {
     hari::agents::learned::LearnedExec::new(model, device, 4)
 }
 
+/// π̂'s input at a task's first step (episode 0, main goal on top, its request's d^g), seeing
+/// the start as `desc`; tests change the fields they vary.
+fn first_input(
+    task: &hari::framework::Task<hari::han::world::World>,
+    desc: HanDesc,
+) -> hari::framework::ExecInput<hari::han::world::World> {
+    hari::framework::ExecInput {
+        episode: 0,
+        state_desc: desc,
+        goal_desc: task.goal_desc,
+        state: task.start,
+        goal: task.goal,
+        goal_changed: true,
+        depth: 1,
+        replaces_last: false,
+    }
+}
+
 /// A step that replaces the last one (`belief_advances = new_state` after Goal, Sub or a pop)
 /// starts from the belief the last step started from: π̂'s b^s after (d^s, d^g₁) then a
 /// replacing (d^s, d^g₂) equals one step of (d^s, d^g₂) from the initial belief, bit for bit,
@@ -960,7 +978,6 @@ fn untrained_exec(p: &Pipeline) -> hari::agents::learned::LearnedExec {
 fn a_replacing_step_recomputes_the_belief_from_the_last_steps_start() {
     use hari::agents::learned::features_of;
     use hari::framework::{ExecInput, ExecView, ExecutionEnv, ExecutionPolicy};
-    use hari::han::description::DescKind;
     let _g = lock();
     let p = pipeline();
     let w = &p.world.world;
@@ -968,19 +985,14 @@ fn a_replacing_step_recomputes_the_belief_from_the_last_steps_start() {
     let task = p.tasks(Split::Train).unwrap()[0].clone();
     let mut rng = Rng::seed_from_u64(1);
     let desc = w.perceive(task.start, &mut rng);
-    let dense_goal = hari::han::description::HanDesc {
+    let dense_goal = HanDesc {
         kind: DescKind::GoalDense,
         ..task.goal_desc
     };
     let input = |goal_desc, replaces_last| ExecInput {
-        episode: 0,
-        state_desc: desc,
         goal_desc,
-        state: task.start,
-        goal: task.goal,
-        goal_changed: true,
-        depth: 1,
         replaces_last,
+        ..first_input(&task, desc)
     };
     let belief = |exec: &hari::agents::learned::LearnedExec| {
         let f = features_of(&exec.features);
@@ -1028,13 +1040,9 @@ fn skyline_executor_is_certain_and_psi_sees_it() {
     let desc = w.perceive(task.start, &mut rng);
     let input = |episode, goal, depth| ExecInput {
         episode,
-        state_desc: desc,
-        goal_desc: task.goal_desc,
-        state: task.start,
         goal,
-        goal_changed: true,
         depth,
-        replaces_last: false,
+        ..first_input(&task, desc)
     };
     // Episode 0 follows a subgoal elsewhere, 1 stands on its subgoal, 2 follows the main goal.
     let inputs = [
@@ -1090,13 +1098,9 @@ fn stack_context_follows_the_goal_stack() {
     };
     let input = |episode, goal_desc, depth| ExecInput {
         episode,
-        state_desc: desc,
         goal_desc,
-        state: task.start,
-        goal: task.goal,
-        goal_changed: true,
         depth,
-        replaces_last: false,
+        ..first_input(&task, desc)
     };
     // The request's sparse d^g on the main goal; a dense d^g (Goal answered); a next action
     // on a subgoal (Sub answered next to it).

@@ -161,7 +161,8 @@ pub struct LearnedExec {
     memory: Option<MemoryBank>,
     /// b^s of the last step for all its inputs (`[rows, hidden]`), and each episode's row in it.
     last_belief: Option<Tensor<2>>,
-    /// The beliefs the last step started from (same rows), for an input that replaces it.
+    /// The beliefs the last step started from (same rows), for an input that replaces it (a
+    /// shared handle on the step's input tensor, not a copy).
     last_input: Option<Tensor<2>>,
     belief_row: Vec<Option<usize>>,
     /// Outputs of the last step, for ψθ.
@@ -243,19 +244,19 @@ impl LearnedExec {
         ))
     }
 
-    /// b^s_{t-1} of each input: one row gather when every episode stepped before (the usual
-    /// case: the live set only shrinks), b^s_0 for a fresh batch, row by row otherwise.
+    /// b^s_{t-1} of each input: one row gather when every episode stepped before and none
+    /// replaces its last step (the usual case: the live set only shrinks), b^s_0 for a fresh
+    /// batch, row by row otherwise: an input that replaces its episode's last step
+    /// ([`ExecInput::replaces_last`]) takes the belief that step started from.
     fn previous_belief(&self, inputs: &[ExecInput<World>]) -> Tensor<2> {
-        if inputs.iter().any(|i| i.replaces_last) {
-            return self.replaced_belief(inputs);
-        }
         let rows: Vec<Option<usize>> = inputs.iter().map(|i| self.belief_row[i.episode]).collect();
+        let replacing = inputs.iter().any(|i| i.replaces_last);
         match (
             &self.last_belief,
-            rows.iter().all(Option::is_some),
+            rows.iter().all(Option::is_some) && !replacing,
             rows.iter().all(Option::is_none),
         ) {
-            (_, _, true) => self.model.initial_belief(inputs.len()),
+            (_, _, true) if !replacing => self.model.initial_belief(inputs.len()),
             (Some(last), true, _) => {
                 let idx: Vec<i64> = rows.iter().map(|r| r.unwrap() as i64).collect();
                 last.clone().select(
@@ -263,41 +264,29 @@ impl LearnedExec {
                     Tensor::<1, Int>::from_data(TensorData::new(idx, [inputs.len()]), &self.device),
                 )
             }
-            (last, _, _) => {
+            _ => {
                 let init = self.model.initial_belief(1);
-                let one = |r: Option<usize>| match (r, last) {
-                    (Some(r), Some(l)) => l.clone().slice(s![r..r + 1, ..]),
-                    _ => init.clone(),
+                let one = |(i, r): (&ExecInput<World>, Option<usize>)| {
+                    let from = if i.replaces_last {
+                        &self.last_input
+                    } else {
+                        &self.last_belief
+                    };
+                    match (r, from) {
+                        (Some(r), Some(l)) => l.clone().slice(s![r..r + 1, ..]),
+                        _ => {
+                            assert!(
+                                !i.replaces_last,
+                                "episode {} replaces a step it never took",
+                                i.episode
+                            );
+                            init.clone()
+                        }
+                    }
                 };
-                Tensor::cat(rows.iter().map(|&r| one(r)).collect(), 0)
+                Tensor::cat(inputs.iter().zip(rows).map(one).collect(), 0)
             }
         }
-    }
-}
-
-impl LearnedExec {
-    /// b^s_{t−1} when some inputs replace their episode's last step: theirs is the belief that
-    /// step started from, the others' the one it ended with (or the initial one at t = 1).
-    fn replaced_belief(&self, inputs: &[ExecInput<World>]) -> Tensor<2> {
-        let init = self.model.initial_belief(1);
-        let rows: Vec<Tensor<2>> = inputs
-            .iter()
-            .map(|i| {
-                let from = if i.replaces_last {
-                    &self.last_input
-                } else {
-                    &self.last_belief
-                };
-                match (self.belief_row[i.episode], from) {
-                    (Some(r), Some(t)) => t.clone().slice(s![r..r + 1, ..]),
-                    (None, _) if i.replaces_last => {
-                        panic!("episode {} replaces a step it never took", i.episode)
-                    }
-                    _ => init.clone(),
-                }
-            })
-            .collect();
-        Tensor::cat(rows, 0)
     }
 }
 
