@@ -15,5 +15,6 @@ pub mod han;
 pub mod model;
 pub mod play;
 pub mod plot;
+pub mod probe;
 pub mod streams;
 pub mod train;

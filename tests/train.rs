@@ -1299,3 +1299,67 @@ fn a_psi_seed_names_its_own_stage_and_the_preset_seed_names_the_default_one() {
         hari::experiment::variant_name(&other).ends_with(&format!("ψθ seed {}", p.preset.seed + 1))
     );
 }
+
+/// `hari eval --probe-belief`'s recorder: one sample per π̂ step of every episode (tasks indexed
+/// across the evaluation's chunks), each with the state π̂ read and the b^s it shares with ψθ,
+/// and the episodes unchanged by recording.
+#[test]
+fn the_belief_recorder_records_every_step_without_changing_the_episodes() {
+    use hari::agents::rules::{RuleAgent, RuleKind};
+    use hari::eval::run_agent;
+    use hari::probe::{BeliefRecorder, ProbeInput, ProbeTarget, probes};
+    let _g = lock();
+    let p = pipeline();
+    let world = &p.world.world;
+    let assistant = HanAssistant::new(p.preset.l_max).unwrap();
+    let tasks = p
+        .dataset(Split::ValUnseenStr)
+        .framework_tasks(world)
+        .unwrap();
+    let run = |exec: &mut dyn hari::framework::ExecutionPolicy<hari::han::world::World>| {
+        let mut rng = Rng::seed_from_u64(5);
+        run_agent(
+            world,
+            &assistant,
+            &p.preset.env,
+            &tasks,
+            exec,
+            &mut RuleAgent {
+                kind: RuleKind::NoAssistance,
+            },
+            &mut rng,
+            7, // several chunks
+            true,
+        )
+    };
+    let plain = run(&mut untrained_exec(&p));
+    let mut exec = untrained_exec(&p);
+    let features = exec.features.clone();
+    let mut recorder = BeliefRecorder::new(&mut exec, features);
+    let recorded = run(&mut recorder);
+    // (EpisodeResult<World> is PartialEq only where World is.)
+    assert_eq!(
+        format!("{recorded:?}"),
+        format!("{plain:?}"),
+        "recording changed the episodes"
+    );
+    let steps: usize = plain.iter().map(|r| r.steps.len()).sum();
+    assert_eq!(recorder.samples.len(), steps);
+    for (i, r) in plain.iter().enumerate() {
+        let mine: Vec<_> = recorder.samples.iter().filter(|s| s.task == i).collect();
+        assert_eq!(mine.len(), r.steps.len(), "task {i}");
+        for (s, st) in mine.iter().zip(&r.steps) {
+            assert_eq!((s.house, s.node), (st.state.house, st.state.node));
+            assert_eq!(s.belief.len(), 16);
+            assert!(!s.names.is_empty());
+        }
+    }
+    let found = probes(world, &recorder.samples);
+    assert_eq!(found.len(), 4);
+    let names_room = found
+        .iter()
+        .find(|r| r.target == ProbeTarget::Room && r.input == ProbeInput::Description)
+        .unwrap();
+    assert!((0.0..=1.0).contains(&names_room.accuracy));
+    assert!(names_room.classes >= 2);
+}

@@ -20,6 +20,7 @@ use crate::han::assistant::HanAssistant;
 use crate::han::description::SparseState;
 use crate::han::tasks::{Dataset, Split};
 use crate::han::world::World;
+use crate::probe::{BeliefRecorder, ProbeInput, ProbeResult, ProbeTarget, probes};
 
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let splits = a.split.splits();
@@ -33,6 +34,11 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         make_agent(name, &preset)?;
     }
     let wants_psi = agents.iter().any(|n| n.decoding().is_some());
+    anyhow::ensure!(
+        !a.probe_belief || a.exec.is_learned(),
+        "--probe-belief reads the learned π̂'s belief b^s, so it needs --exec learned (got --exec {})",
+        a.exec
+    );
     if wants_psi && !a.exec.is_learned() {
         anyhow::bail!(
             "--agent {}: ψθ reads the trained π̂'s outputs, so it needs --exec learned (got --exec {})",
@@ -80,7 +86,41 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     if let Some(path) = &a.trace {
         write_atomic(path, |f| f.write_all(&runner.trace))?;
     }
+    if a.probe_belief {
+        println!();
+        print!("{}", probe_table(&runner.probes));
+    }
     Ok(())
+}
+
+/// The `--probe-belief` table: one line per (agent, split, target, input).
+fn probe_table(probes: &[(String, Split, Vec<ProbeResult>)]) -> String {
+    let mut s = String::from(
+        "linear probes of π̂'s b^s (held out: two folds by viewpoint), accuracy % beside \
+         always answering the most frequent class\n\
+         agent                                    split             target  from         samples classes accuracy majority\n",
+    );
+    for (agent, split, results) in probes {
+        for r in results {
+            s.push_str(&format!(
+                "{agent:<40} {:<17} {:<7} {:<12} {:>7} {:>7} {:>8.1} {:>8.1}\n",
+                split.name(),
+                match r.target {
+                    ProbeTarget::Room => "room",
+                    ProbeTarget::House => "house",
+                },
+                match r.input {
+                    ProbeInput::Belief => "belief b^s",
+                    ProbeInput::Description => "d^s names",
+                },
+                r.samples,
+                r.classes,
+                100.0 * r.accuracy,
+                100.0 * r.majority
+            ));
+        }
+    }
+    s
 }
 
 /// The splits to run: built with the world, or read from `--data` (checked against it).
@@ -115,6 +155,8 @@ struct Runner<'a> {
     assistant: HanAssistant,
     /// The `--trace` lines so far.
     trace: Vec<u8>,
+    /// `--probe-belief`'s results so far.
+    probes: Vec<(String, Split, Vec<ProbeResult>)>,
 }
 
 enum Executor {
@@ -141,6 +183,7 @@ impl<'a> Runner<'a> {
             exec,
             assistant: HanAssistant::new(preset.l_max)?,
             trace: Vec::new(),
+            probes: Vec::new(),
         })
     }
 
@@ -151,6 +194,11 @@ impl<'a> Runner<'a> {
         let record = a.trace.is_some() || a.render.is_some();
         // Every (agent, split) pair draws from its own stream, so adding agents changes nothing else.
         let mut rng = split_rng(preset.seed, d.header.split);
+        // `--probe-belief` reads b^s where π̂ shares it with ψθ.
+        let features = match &self.exec {
+            Executor::Learned(e) if a.probe_belief => Some(e.features()),
+            _ => None,
+        };
         // ψθ reads the learned π̂'s outputs; every other ψ runs on whichever executor there is.
         let (mut policy, exec): (Box<dyn IntentionPolicy>, &mut dyn ExecutionPolicy<World>) =
             match &mut self.exec {
@@ -183,17 +231,36 @@ impl<'a> Runner<'a> {
             _ => label,
         };
         let name = label.as_str();
-        let results = run_agent(
-            self.world,
-            &self.assistant,
-            &preset.env,
-            &tasks,
-            exec,
-            &mut *policy,
-            &mut rng,
-            preset.eval_batch,
-            record,
-        );
+        let results = match features {
+            Some(features) => {
+                let mut recorder = BeliefRecorder::new(exec, features);
+                let results = run_agent(
+                    self.world,
+                    &self.assistant,
+                    &preset.env,
+                    &tasks,
+                    &mut recorder,
+                    &mut *policy,
+                    &mut rng,
+                    preset.eval_batch,
+                    record,
+                );
+                let found = probes(self.world, &recorder.samples);
+                self.probes.push((name.to_string(), d.header.split, found));
+                results
+            }
+            None => run_agent(
+                self.world,
+                &self.assistant,
+                &preset.env,
+                &tasks,
+                exec,
+                &mut *policy,
+                &mut rng,
+                preset.eval_batch,
+                record,
+            ),
+        };
         if record {
             let eps = trace_episodes(name, d, &results, &preset.env, preset.l_max);
             write_trace(&mut self.trace, &eps)?;

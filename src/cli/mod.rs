@@ -364,6 +364,11 @@ pub struct EvalArgs {
     /// stages are the default's; rows are named `<agent>+sparse_state_<value>`.
     #[arg(long)]
     pub sparse_state: Option<crate::han::description::SparseState>,
+    /// Diagnosis, not the paper's setting: after each (agent, split) run on the learned π̂, fit
+    /// linear probes of π̂'s belief b^s (and of the d^s it read) for the room the agent stands
+    /// in and the house, on held-out episodes, and print their accuracy.
+    #[arg(long)]
+    pub probe_belief: bool,
     #[command(flatten)]
     pub run: RunArgs,
 }
