@@ -184,6 +184,10 @@ impl Preset {
                 m.hidden_dropout
             );
         }
+        let w = self.dagger.room_loss_weight;
+        if !(w.is_finite() && w >= 0.0) {
+            bail!("dagger.room_loss_weight = {w}: expected a finite number ≥ 0");
+        }
         if self.a2c.shards > self.a2c.batch_size {
             bail!(
                 "a2c.shards = {} with a2c.batch_size = {}: expected at most one shard per episode",

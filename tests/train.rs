@@ -1363,3 +1363,65 @@ fn the_belief_recorder_records_every_step_without_changing_the_episodes() {
     assert!((0.0..=1.0).contains(&names_room.accuracy));
     assert!(names_room.classes >= 2);
 }
+
+/// `dagger.room_loss_weight` (not the paper's): the step's loss gains w × a cross-entropy of the
+/// room the agent stands in, read from b^s; training on it teaches the belief its room.
+#[test]
+fn the_room_loss_adds_a_weighted_room_cross_entropy_that_training_lowers() {
+    let _g = lock();
+    let p = pipeline();
+    let w = &p.world.world;
+    let ad = BackendKind::Ndarray.device().autodiff();
+    ad.seed(4);
+    let mut model = small_exec(w.tokens.len()).init(&ad);
+    let assistant = HanAssistant::new(3).unwrap();
+    let batch: Vec<_> = resolved(&p, Split::Pretrain).into_iter().take(8).collect();
+    let with = |weight: f64| {
+        DaggerConfig::new()
+            .with_max_steps(15)
+            .with_room_loss_weight(weight)
+    };
+    let loss = |m: &ExecutionModel, weight: f64| {
+        let cfg = with(weight);
+        // β = 1 and one stream: the same states and descriptions for every weight.
+        let mut rng = Rng::seed_from_u64(11);
+        let (l, _) = dagger_loss(
+            m,
+            p.dagger_problem(&cfg, &assistant, &ad),
+            &batch,
+            1.0,
+            &mut rng,
+            None,
+        );
+        l.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()[0] as f64
+    };
+    let room_part = |m: &ExecutionModel| loss(m, 1.0) - loss(m, 0.0);
+    let (half, full) = (loss(&model, 0.5) - loss(&model, 0.0), room_part(&model));
+    assert!(
+        full > 0.5,
+        "a cross-entropy over the room names at init: {full}"
+    );
+    assert!(
+        (full - 2.0 * half).abs() < 1e-4 * full,
+        "weighted: {half} at 0.5, {full} at 1"
+    );
+    let before = full;
+    let cfg = with(1.0);
+    let mut optim = AdamConfig::new().init();
+    for it in 0..60 {
+        let mut rng = Rng::seed_from_u64(11 + it % 2);
+        let (grads, _, _) = dagger_grads(
+            &model,
+            p.dagger_problem(&cfg, &assistant, &ad),
+            &batch,
+            1.0,
+            &mut rng,
+        );
+        model = optim.step(3e-3, model, grads);
+    }
+    let after = room_part(&model);
+    assert!(
+        after < 0.5 * before,
+        "room cross-entropy {before:.3} → {after:.3}"
+    );
+}

@@ -305,6 +305,14 @@ impl ExecutionModel {
         }
     }
 
+    /// Logits `[batch, names]` of `tokens` (name tokens) given b^s: the belief against those
+    /// names' rows of the feature embedding (no parameters of their own). For
+    /// [`crate::train::dagger::DaggerConfig::room_loss_weight`].
+    pub fn name_logits(&self, belief: Tensor<2>, tokens: Tensor<1, Int>) -> Tensor<2> {
+        let rows = self.embed.table.weight.val().select(0, tokens);
+        belief.matmul(rows.transpose())
+    }
+
     /// Learned b^s_0 expanded to `[batch, hidden]`.
     pub fn initial_belief(&self, batch: usize) -> Tensor<2> {
         self.init_belief

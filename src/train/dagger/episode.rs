@@ -250,6 +250,11 @@ impl Episode {
         }
     }
 
+    /// Where the agent stands.
+    pub(super) fn state(&self) -> HanState {
+        self.state
+    }
+
     /// This step's d^s into `out`: the dense description after a Cur, else with feature sets
     /// dropped.
     fn describe(

@@ -24,7 +24,7 @@ use std::sync::Arc;
 use burn::config::Config;
 use burn::module::Module;
 use burn::optim::{GradientsAccumulator, GradientsParams};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use burn::train::{Interrupter, Learner, TrainOutput, TrainStep};
 use indicatif::ProgressBar;
 use rand::Rng as _;
@@ -42,7 +42,7 @@ use crate::han::assistant::HanAssistant;
 use crate::han::description::FeatureSet;
 use crate::han::tasks::HanTask;
 use crate::han::world::World;
-use crate::model::{ExecutionModel, ExecutionModelConfig};
+use crate::model::{ExecutionModel, ExecutionModelConfig, action_cross_entropy_from};
 use crate::streams::{Stream, device_seed, shard_streams};
 use episode::{Episode, Labelled, step_inputs};
 pub use episode::{Event, GoalVariant, drop_features, goal_features, goal_variant, oracle_index};
@@ -109,6 +109,12 @@ pub struct DaggerConfig {
     /// π̂ samples are compared on the same tasks (issue: findings judged over π̂ seeds).
     #[config(default = 0)]
     pub seed: u64,
+    /// Weight of an auxiliary cross-entropy that asks b^s_t to name the room the agent stands
+    /// in (logits: b^s_t against the room names' rows of π̂'s name embedding, no new
+    /// parameters). Not in the paper: 0 is its loss. A probe of why π̂ makes little of a dense
+    /// d^s, whose room name its belief mostly drops (`hari eval --probe-belief`).
+    #[config(default = 0.0)]
+    pub room_loss_weight: f64,
 }
 
 impl DaggerConfig {
@@ -123,6 +129,9 @@ impl DaggerConfig {
             }
             if self.seed == 0 {
                 m.remove("seed");
+            }
+            if self.room_loss_weight == 0.0 {
+                m.remove("room_loss_weight");
             }
         }
         v
@@ -209,6 +218,11 @@ pub fn dagger_loss(
     let mut agreement = (0usize, 0usize);
     let mut sbufs: Vec<Vec<FeatureSet>> = vec![Vec::new(); b];
     let mut dense = Vec::new();
+    let rooms = (cfg.room_loss_weight > 0.0).then(|| RoomNames::of(world, device));
+    assert!(
+        rooms.is_none() || trace.is_none(),
+        "a recorded DAgger iteration replays the paper's loss only (room_loss_weight = 0)"
+    );
     for _t in 0..cfg.max_steps + cfg.max_events {
         if live.is_empty() {
             break;
@@ -231,6 +245,18 @@ pub fn dagger_loss(
             &targets,
             device,
         );
+        let loss = match &rooms {
+            Some(r) => {
+                let targets: Vec<usize> = live
+                    .iter()
+                    .map(|&i| r.class(world, eps[i].state()))
+                    .collect();
+                let logits = model.name_logits(new_belief.clone(), r.tokens.clone());
+                loss + action_cross_entropy_from(logits, &targets, None)
+                    .mul_scalar(cfg.room_loss_weight)
+            }
+            None => loss,
+        };
         losses.push(loss);
         weights.push(live.len() as f32);
         let labelled = labels(&targets, &learner, beta);
@@ -255,6 +281,36 @@ pub fn dagger_loss(
         live = keep.iter().map(|&k| live[k]).collect();
     }
     iteration_loss(losses, &weights, agreement)
+}
+
+/// The room names of the world, for [`DaggerConfig::room_loss_weight`]: their tokens (sorted)
+/// as an index tensor, each a class.
+struct RoomNames {
+    tokens: Tensor<1, Int>,
+    sorted: Vec<u32>,
+}
+
+impl RoomNames {
+    fn of(world: &World, device: &Device) -> Self {
+        let mut sorted: Vec<u32> = world.room_tokens.iter().flatten().copied().collect();
+        sorted.sort_unstable();
+        sorted.dedup();
+        let ids: Vec<i64> = sorted.iter().map(|&t| t as i64).collect();
+        let n = ids.len();
+        RoomNames {
+            tokens: Tensor::from_data(TensorData::new(ids, [n]), device),
+            sorted,
+        }
+    }
+
+    /// The class of the room the agent stands in at `s`.
+    fn class(&self, world: &World, s: crate::han::world::HanState) -> usize {
+        let room = world.house(s.house).room_of(s.node) as usize;
+        let token = world.room_tokens[s.house as usize][room];
+        self.sorted
+            .binary_search(&token)
+            .expect("a room name's token")
+    }
 }
 
 /// The step's labels: per live episode, π*'s action (the cross-entropy's target), the
@@ -626,13 +682,19 @@ impl Dagger {
     /// Greedy validation success of the current π̂, dense and sparse.
     fn success(&self, model: &ExecutionModel, row: &DaggerRow, bar: &ProgressBar) -> (f64, f64) {
         let cfg = &self.data.cfg;
-        let mut exec = LearnedExec::new(model.valid(), self.plain.clone(), self.top_k);
         let mut val: Vec<(u16, &HanTask)> = self.val.iter().map(|(h, t)| (*h, t)).collect();
         val.shuffle(&mut Stream::DaggerValidationTasks.rng(self.seed));
         val.truncate(cfg.eval_tasks);
         let world = &self.data.world;
-        let d = exec_success(&mut exec, world, &val, true, cfg.max_steps, 256);
-        let s = exec_success(&mut exec, world, &val, false, cfg.max_steps, 256);
+        let valid = model.valid();
+        // Dense and sparse side by side, one frozen π̂ each: every episode's numbers are those of
+        // one run after the other (each run has its own stream), and a core that the one-thread
+        // validation left idle is used.
+        let success = |dense: bool| {
+            let mut exec = LearnedExec::new(valid.clone(), self.plain.clone(), self.top_k);
+            exec_success(&mut exec, world, &val, dense, cfg.max_steps, 256)
+        };
+        let (d, s) = rayon::join(|| success(true), || success(false));
         bar.println(format!(
             "iteration {}: loss {:.3}, val success dense {:.1}%, sparse {:.1}%",
             row.iteration,
