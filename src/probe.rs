@@ -25,9 +25,10 @@ pub struct BeliefSample {
 
 /// An execution policy that records, after every step of `inner`, each episode's b^s (read
 /// from the features π̂ shares with ψθ) with the true state; what `inner` does is unchanged.
+/// Without `features` it records nothing (an evaluation that is not probed).
 pub struct BeliefRecorder<'a, P: ?Sized> {
     pub inner: &'a mut P,
-    pub features: SharedFeatures,
+    pub features: Option<SharedFeatures>,
     pub samples: Vec<BeliefSample>,
     /// Tasks of the chunks before the current one.
     offset: usize,
@@ -36,7 +37,7 @@ pub struct BeliefRecorder<'a, P: ?Sized> {
 }
 
 impl<'a, P: ExecutionPolicy<World> + ?Sized> BeliefRecorder<'a, P> {
-    pub fn new(inner: &'a mut P, features: SharedFeatures) -> Self {
+    pub fn new(inner: &'a mut P, features: Option<SharedFeatures>) -> Self {
         BeliefRecorder {
             inner,
             features,
@@ -64,7 +65,10 @@ impl<P: ExecutionPolicy<World> + ?Sized> ExecutionPolicy<World> for BeliefRecord
         out: &mut [ExecView<u16>],
     ) {
         self.inner.step(world, inputs, rng, out);
-        let mut feats = features_of(&self.features);
+        let Some(shared) = &self.features else {
+            return;
+        };
+        let mut feats = features_of(shared);
         for inp in inputs {
             self.scratch.clear();
             world.features(inp.state_desc, &mut self.scratch);
@@ -118,10 +122,7 @@ pub fn probes(world: &World, samples: &[BeliefSample]) -> Vec<ProbeResult> {
         let labels: Vec<u32> = samples
             .iter()
             .map(|s| match target {
-                ProbeTarget::Room => {
-                    let h = world.house(s.house);
-                    world.room_tokens[s.house as usize][h.room_of(s.node) as usize]
-                }
+                ProbeTarget::Room => world.room_token(s.house, s.node),
                 ProbeTarget::House => s.house as u32,
             })
             .collect();
@@ -142,7 +143,10 @@ fn probe(
     classes.sort_unstable();
     classes.dedup();
     let class = |l: u32| classes.binary_search(&l).expect("a label's class");
-    let mut names: Vec<u32> = samples.iter().flat_map(|s| s.names.clone()).collect();
+    let mut names: Vec<u32> = samples
+        .iter()
+        .flat_map(|s| s.names.iter().copied())
+        .collect();
     names.sort_unstable();
     names.dedup();
     let row = |s: &BeliefSample| -> Vec<f64> {
@@ -181,9 +185,11 @@ fn probe(
         for &i in &test {
             let x = row(&samples[i]);
             let y = class(labels[i]);
-            let score = |c: usize| -> f64 { x.iter().enumerate().map(|(j, v)| v * w[j][c]).sum() };
+            let scores: Vec<f64> = (0..classes.len())
+                .map(|c| x.iter().zip(&w).map(|(v, r)| v * r[c]).sum())
+                .collect();
             let best = (0..classes.len())
-                .max_by(|&a, &b| score(a).total_cmp(&score(b)))
+                .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))
                 .unwrap_or(0);
             right += (best == y) as usize;
             right_majority += (majority == y) as usize;

@@ -1335,7 +1335,7 @@ fn the_belief_recorder_records_every_step_without_changing_the_episodes() {
     let plain = run(&mut untrained_exec(&p));
     let mut exec = untrained_exec(&p);
     let features = exec.features.clone();
-    let mut recorder = BeliefRecorder::new(&mut exec, features);
+    let mut recorder = BeliefRecorder::new(&mut exec, Some(features));
     let recorded = run(&mut recorder);
     // (EpisodeResult<World> is PartialEq only where World is.)
     assert_eq!(

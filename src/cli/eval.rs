@@ -231,36 +231,22 @@ impl<'a> Runner<'a> {
             _ => label,
         };
         let name = label.as_str();
-        let results = match features {
-            Some(features) => {
-                let mut recorder = BeliefRecorder::new(exec, features);
-                let results = run_agent(
-                    self.world,
-                    &self.assistant,
-                    &preset.env,
-                    &tasks,
-                    &mut recorder,
-                    &mut *policy,
-                    &mut rng,
-                    preset.eval_batch,
-                    record,
-                );
-                let found = probes(self.world, &recorder.samples);
-                self.probes.push((name.to_string(), d.header.split, found));
-                results
-            }
-            None => run_agent(
-                self.world,
-                &self.assistant,
-                &preset.env,
-                &tasks,
-                exec,
-                &mut *policy,
-                &mut rng,
-                preset.eval_batch,
-                record,
-            ),
-        };
+        let mut recorder = BeliefRecorder::new(exec, features);
+        let results = run_agent(
+            self.world,
+            &self.assistant,
+            &preset.env,
+            &tasks,
+            &mut recorder,
+            &mut *policy,
+            &mut rng,
+            preset.eval_batch,
+            record,
+        );
+        if recorder.features.is_some() {
+            let found = probes(self.world, &recorder.samples);
+            self.probes.push((name.to_string(), d.header.split, found));
+        }
         if record {
             let eps = trace_episodes(name, d, &results, &preset.env, preset.l_max);
             write_trace(&mut self.trace, &eps)?;

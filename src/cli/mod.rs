@@ -366,7 +366,7 @@ pub struct EvalArgs {
     pub sparse_state: Option<crate::han::description::SparseState>,
     /// Diagnosis, not the paper's setting: after each (agent, split) run on the learned π̂, fit
     /// linear probes of π̂'s belief b^s (and of the d^s it read) for the room the agent stands
-    /// in and the house, on held-out episodes, and print their accuracy.
+    /// in and the house, on held-out viewpoints, and print their accuracy.
     #[arg(long)]
     pub probe_belief: bool,
     #[command(flatten)]

@@ -202,6 +202,11 @@ impl World {
         &self.houses[h as usize]
     }
 
+    /// The name token of the room viewpoint `node` of house `house` lies in.
+    pub fn room_token(&self, house: u16, node: u16) -> u32 {
+        self.room_tokens[house as usize][self.house(house).room_of(node) as usize]
+    }
+
     /// Index of the house with id `id`.
     pub fn house_index(&self, id: &str) -> Option<u16> {
         self.houses
@@ -270,7 +275,7 @@ impl World {
         out.push(EditCandidate {
             object: None,
             metres: 0.0,
-            feature: room_feature(self.room_tokens[house as usize][h.room_of(node) as usize]),
+            feature: room_feature(self.room_token(house, node)),
         });
         let mut near: Vec<(f32, usize)> = h
             .spec
@@ -320,10 +325,7 @@ impl World {
     /// The appendix's sparse d^g: the goal room's name and the target object `target` seen
     /// from the goal viewpoint `goal`.
     pub fn target_and_room(&self, house: u16, goal: u16, target: u32, out: &mut Vec<FeatureSet>) {
-        let h = self.house(house);
-        out.push(room_feature(
-            self.room_tokens[house as usize][h.room_of(goal) as usize],
-        ));
+        out.push(room_feature(self.room_token(house, goal)));
         out.extend(self.target_feature(HanDesc {
             house,
             node: goal,

@@ -305,10 +305,8 @@ impl RoomNames {
 
     /// The class of the room the agent stands in at `s`.
     fn class(&self, world: &World, s: crate::han::world::HanState) -> usize {
-        let room = world.house(s.house).room_of(s.node) as usize;
-        let token = world.room_tokens[s.house as usize][room];
         self.sorted
-            .binary_search(&token)
+            .binary_search(&world.room_token(s.house, s.node))
             .expect("a room name's token")
     }
 }
