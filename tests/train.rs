@@ -665,6 +665,85 @@ fn interrupted_pretraining_resumes_to_the_same_model_and_metrics() {
     assert!(same(&params(&again), &params(&full)));
 }
 
+/// The tiny pipeline in `runs` with a 16-wide π̂ trained for `iterations` updates of 4
+/// episodes, β decaying over `beta_iterations` (0: half the iterations), validating and
+/// checkpointing every 3.
+fn short_pi(runs: &std::path::Path, iterations: usize, beta_iterations: usize) -> Pipeline {
+    let mut p = pipeline();
+    p.runs = runs.to_path_buf();
+    p.preset.exec_model = small_exec(0);
+    p.preset.dagger = DaggerConfig::new()
+        .with_iterations(iterations)
+        .with_beta_iterations(beta_iterations)
+        .with_batch_size(4)
+        .with_eval_every(3)
+        .with_eval_tasks(10)
+        .with_checkpoint_every(3)
+        .with_learning_rate(1e-3);
+    p
+}
+
+#[test]
+fn a_longer_pi_continues_a_shorter_one_and_takes_the_updates_of_a_run_from_scratch() {
+    use hari::train::dagger::continues;
+    let _g = lock();
+    let root = tempfile::tempdir().unwrap();
+    let (scratch, chain) = (root.path().join("scratch"), root.path().join("chain"));
+    let full = short_pi(&scratch, 9, 4).pretrained().unwrap();
+    let full_rows = std::fs::read_to_string(
+        short_pi(&scratch, 9, 4)
+            .pretrain_dir()
+            .unwrap()
+            .file("metrics.csv"),
+    )
+    .unwrap();
+
+    // The shorter run, its first row marked so that a copy of it can be told from a retrain.
+    let short = short_pi(&chain, 6, 4);
+    short.pretrained().unwrap();
+    let short_dir = short.pretrain_dir().unwrap();
+    let rows = std::fs::read_to_string(short_dir.file("metrics.csv")).unwrap();
+    let marked = rows.replacen("\n1,", "\n1,9.99999,", 1);
+    assert_ne!(marked, rows);
+    std::fs::write(short_dir.file("metrics.csv"), &marked).unwrap();
+
+    let long = short_pi(&chain, 9, 4);
+    let long_dir = long.pretrain_dir().unwrap();
+    assert!(continues(&short_dir.config, &long_dir.config));
+    let resumed = long.pretrained().unwrap();
+    let long_rows = std::fs::read_to_string(long_dir.file("metrics.csv")).unwrap();
+    assert!(
+        long_rows.contains("\n1,9.99999,"),
+        "continued from the shorter run"
+    );
+    assert_eq!(
+        long_rows.replacen("\n1,9.99999,", "\n1,", 1),
+        full_rows,
+        "then the rows of a run from scratch"
+    );
+    assert!(
+        same(&params(&resumed), &params(&full)),
+        "and its parameters"
+    );
+
+    // Another β schedule is another run from its first update: trained from scratch.
+    let other = short_pi(&chain, 9, 0);
+    assert!(!continues(
+        &short_dir.config,
+        &other.pretrain_dir().unwrap().config
+    ));
+    other.pretrained().unwrap();
+    let other_rows =
+        std::fs::read_to_string(other.pretrain_dir().unwrap().file("metrics.csv")).unwrap();
+    assert!(!other_rows.contains("9.99999"));
+    // Nor does a longer run continue from any other difference, or a run continue itself.
+    let mut seed = long_dir.config.clone();
+    seed["seed"] = serde_json::json!(2);
+    assert!(!continues(&short_dir.config, &seed));
+    assert!(!continues(&long_dir.config, &short_dir.config));
+    assert!(!continues(&long_dir.config, &long_dir.config));
+}
+
 /// An interrupter already stopped when a launch starts: the stage checkpoints after its first
 /// iteration and stops.
 fn stopped() -> Option<burn::train::Interrupter> {

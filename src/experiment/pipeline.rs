@@ -16,7 +16,7 @@ use crate::han::tasks::{Dataset, HanTask, Split};
 use crate::han::world::World;
 use crate::model::{BackendKind, ExecutionModel, IntentionActor};
 use crate::train::a2c::{TrainSpec, train};
-use crate::train::dagger::{DaggerConfig, DaggerProblem, PretrainSpec, pretrain};
+use crate::train::dagger::{DaggerConfig, DaggerProblem, PretrainSpec, continues, pretrain};
 use crate::train::run::RunDir;
 
 use super::{Variant, variant_name};
@@ -183,6 +183,24 @@ impl Pipeline {
         if !self.quiet {
             eprintln!("π̂ (trained here unless finished): {}", dir.path.display());
         }
+        // A shorter π̂ of this configuration in `runs` is this one's first iterations: start
+        // from its last checkpoint (rank 0 copies it, the others wait to read it).
+        if self.collective.rank() == 0 {
+            let every = self.preset.dagger.eval_every;
+            let usable = |c: &serde_json::Value, it: usize| {
+                continues(c, &dir.config) && it.is_multiple_of(every)
+            };
+            if let Some((from, it)) = dir.continue_from(&self.runs, "pretrain", usable)?
+                && !self.quiet
+            {
+                eprintln!(
+                    "π̂ continues {} from its iteration {it} (the same configuration and β \
+                     schedule, fewer iterations)",
+                    from.display()
+                );
+            }
+        }
+        self.collective.barrier();
         pretrain(&spec, &dir)
     }
 

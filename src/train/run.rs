@@ -41,6 +41,29 @@ fn copy_files(from: &Path, to: &Path, names: &[&str]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The records of one burn-train checkpoint `k`: `<part>-<k>.bpk` under `checkpoint/`.
+const CHECKPOINT_PARTS: [&str; 3] = ["model", "optim", "scheduler"];
+
+/// Where burn-train's checkpointer writes in a run directory.
+pub fn checkpoint_dir(run: &Path) -> PathBuf {
+    run.join("checkpoint")
+}
+
+/// The highest checkpoint number under `run`'s `checkpoint/`, if any.
+fn last_checkpoint(run: &Path) -> Option<usize> {
+    std::fs::read_dir(checkpoint_dir(run))
+        .ok()?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            name.strip_prefix("model-")?
+                .strip_suffix(".bpk")?
+                .parse()
+                .ok()
+        })
+        .max()
+}
+
 /// Progress of a stage, written with every checkpoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
@@ -104,6 +127,81 @@ impl RunDir {
         let dst = stages.join(name);
         copy_files(&self.path, &dst, &STAGE_FILES)?;
         copy_files(&self.path, &dst, &["progress.json"])
+    }
+
+    /// Starts this unstarted stage from the last checkpoint of a run of the same `stage` under
+    /// `root` whose recorded configuration and checkpoint iteration `usable` accepts (the one
+    /// furthest on): its checkpoint, its `metrics.csv` (cut to that iteration on launch) and
+    /// then the progress are copied, so an interrupted copy leaves this stage unstarted. Returns
+    /// the run continued and its iteration; `None` when this stage has started or no run fits.
+    pub fn continue_from(
+        &self,
+        root: &Path,
+        stage: &str,
+        usable: impl Fn(&serde_json::Value, usize) -> bool,
+    ) -> anyhow::Result<Option<(PathBuf, usize)>> {
+        let own = self.progress()?;
+        if own.done || own.iteration > 0 {
+            return Ok(None);
+        }
+        let mut best: Option<(PathBuf, usize, usize)> = None;
+        let entries =
+            std::fs::read_dir(root).with_context(|| format!("cannot read {}", root.display()))?;
+        for e in entries.flatten() {
+            let path = e.path();
+            let named = |n: &str| n.starts_with(&format!("{stage}-"));
+            if path == self.path || !path.file_name().and_then(|n| n.to_str()).is_some_and(named) {
+                continue;
+            }
+            let read = |f: &str| std::fs::read_to_string(path.join(f)).ok();
+            let Some(config) = read("config.json").and_then(|t| serde_json::from_str(&t).ok())
+            else {
+                continue;
+            };
+            let Some(p) =
+                read("progress.json").and_then(|t| serde_json::from_str::<Progress>(&t).ok())
+            else {
+                continue;
+            };
+            // A finished stage's last checkpoint is its final iteration's.
+            let Some(k) = p
+                .checkpoint
+                .or_else(|| p.done.then(|| last_checkpoint(&path)).flatten())
+            else {
+                continue;
+            };
+            let ckpt = checkpoint_dir(&path);
+            let complete = CHECKPOINT_PARTS
+                .iter()
+                .all(|part| ckpt.join(format!("{part}-{k}.bpk")).exists());
+            if complete
+                && usable(&config, p.iteration)
+                && best.as_ref().is_none_or(|b| p.iteration > b.1)
+            {
+                best = Some((path, p.iteration, k));
+            }
+        }
+        let Some((src, iteration, k)) = best else {
+            return Ok(None);
+        };
+        let (from, to) = (checkpoint_dir(&src), checkpoint_dir(&self.path));
+        std::fs::create_dir_all(&to).with_context(|| format!("cannot create {}", to.display()))?;
+        let parts: Vec<String> = CHECKPOINT_PARTS
+            .iter()
+            .map(|p| format!("{p}-{k}.bpk"))
+            .collect();
+        copy_files(
+            &from,
+            &to,
+            &parts.iter().map(String::as_str).collect::<Vec<_>>(),
+        )?;
+        copy_files(&src, &self.path, &["metrics.csv"])?;
+        self.set_progress(&Progress {
+            iteration,
+            done: false,
+            checkpoint: Some(k),
+        })?;
+        Ok(Some((src, iteration)))
     }
 
     pub fn file(&self, name: &str) -> PathBuf {

@@ -11,7 +11,6 @@
 //! only once they are on disk, so `Checkpointing::save` waits for both before it writes
 //! `progress.json`: kill -9 at any point leaves either the previous checkpoint or this one.
 
-use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use burn::data::dataloader::Progress as LoaderProgress;
@@ -29,7 +28,7 @@ use serde::Serialize;
 
 use super::collective::{Collective, checksum, sum_gradients};
 use super::learner::{Column, CsvLogger, OnPolicy, StepOutput, cells, renderer};
-use super::run::{MetricsCsv, Progress, RunDir, progress_bar};
+use super::run::{MetricsCsv, Progress, RunDir, checkpoint_dir, progress_bar};
 
 /// A trainer on the stage: its model, its row of `metrics.csv`, its batches and its validation.
 pub trait Trainer: 'static {
@@ -407,11 +406,6 @@ impl Launch {
             None => training,
         }
     }
-}
-
-/// Where burn-train's checkpointer writes in a run directory.
-pub fn checkpoint_dir(run: &Path) -> PathBuf {
-    run.join("checkpoint")
 }
 
 /// The checkpoint bookkeeping of a stage inside its strategy.

@@ -85,6 +85,12 @@ pub struct DaggerConfig {
     /// Share of the iterations over which β (probability of executing π*'s action) decays from 1 to 0.
     #[config(default = 0.5)]
     pub beta_decay: f64,
+    /// Iterations over which β decays, a count that overrides `beta_decay` (0 = `beta_decay` of
+    /// `iterations`). With it a longer π̂ is the shorter one trained on: runs that differ only in
+    /// `iterations` and keep this count have the same first updates, and `hari pretrain`
+    /// continues from the shorter's last checkpoint ([`continues`]). Not in the paper.
+    #[config(default = 0)]
+    pub beta_iterations: usize,
     /// Evaluate on the pre-training validation split every this many iterations.
     #[config(default = 2000)]
     pub eval_every: usize,
@@ -133,8 +139,20 @@ impl DaggerConfig {
             if self.room_loss_weight == 0.0 {
                 m.remove("room_loss_weight");
             }
+            if self.beta_iterations == 0 {
+                m.remove("beta_iterations");
+            }
         }
         v
+    }
+
+    /// Iterations over which β decays from 1 to 0.
+    pub fn beta_span(&self) -> f64 {
+        if self.beta_iterations > 0 {
+            self.beta_iterations as f64
+        } else {
+            self.beta_decay * self.iterations as f64
+        }
     }
 
     /// The seed π̂'s pre-training draws from in a preset whose seed is `preset_seed`.
@@ -163,9 +181,42 @@ pub struct IterStats {
 // The algorithm, top to bottom: β → rollout → labels → loss → step.
 
 /// β_i, the probability of executing π*'s action at iteration `it`: it decays linearly from 1
-/// to 0 over `beta_decay` of the iterations.
+/// to 0 over [`DaggerConfig::beta_span`] iterations (`beta_decay` of them by default).
 pub fn beta(cfg: &DaggerConfig, it: usize) -> f64 {
-    (1.0 - it as f64 / (cfg.beta_decay * cfg.iterations as f64).max(1.0)).max(0.0)
+    (1.0 - it as f64 / cfg.beta_span().max(1.0)).max(0.0)
+}
+
+/// Whether the π̂ run recorded as `shorter` (its `config.json`) is the first iterations of the
+/// run recorded as `longer`: the same configuration but for fewer `iterations`, with β decaying
+/// over the same number of iterations. Every update of a run is a function of its iteration
+/// number and the state before it, so the longer run may start from the shorter's last
+/// checkpoint and take the updates a run from scratch takes.
+pub fn continues(shorter: &serde_json::Value, longer: &serde_json::Value) -> bool {
+    // (iterations, β's span) of a recorded run; its stamp leaves out `beta_iterations` at 0.
+    let schedule = |v: &serde_json::Value| {
+        let d = v.get("dagger")?;
+        let iterations = d.get("iterations")?.as_u64()?;
+        let span = match d.get("beta_iterations").and_then(|b| b.as_u64()) {
+            Some(b) if b > 0 => b as f64,
+            _ => d.get("beta_decay")?.as_f64()? * iterations as f64,
+        };
+        Some((iterations, span))
+    };
+    let rest = |v: &serde_json::Value| {
+        let mut v = v.clone();
+        if let Some(d) = v.get_mut("dagger").and_then(|d| d.as_object_mut()) {
+            for k in ["iterations", "beta_decay", "beta_iterations"] {
+                d.remove(k);
+            }
+        }
+        v
+    };
+    match (schedule(shorter), schedule(longer)) {
+        (Some((n_s, span_s)), Some((n_l, span_l))) => {
+            n_s < n_l && span_s == span_l && rest(shorter) == rest(longer)
+        }
+        _ => false,
+    }
 }
 
 /// What a DAgger rollout reads besides π̂, its tasks, β and its stream: the configuration, the
