@@ -689,14 +689,10 @@ fn a_longer_pi_continues_a_shorter_one_and_takes_the_updates_of_a_run_from_scrat
     let _g = lock();
     let root = tempfile::tempdir().unwrap();
     let (scratch, chain) = (root.path().join("scratch"), root.path().join("chain"));
-    let full = short_pi(&scratch, 9, 4).pretrained().unwrap();
-    let full_rows = std::fs::read_to_string(
-        short_pi(&scratch, 9, 4)
-            .pretrain_dir()
-            .unwrap()
-            .file("metrics.csv"),
-    )
-    .unwrap();
+    let from_scratch = short_pi(&scratch, 9, 4);
+    let full = from_scratch.pretrained().unwrap();
+    let full_rows =
+        std::fs::read_to_string(from_scratch.pretrain_dir().unwrap().file("metrics.csv")).unwrap();
 
     // The shorter run, its first row marked so that a copy of it can be told from a retrain.
     let short = short_pi(&chain, 6, 4);

@@ -147,9 +147,10 @@ impl RunDir {
         let mut best: Option<(PathBuf, usize, usize)> = None;
         let entries =
             std::fs::read_dir(root).with_context(|| format!("cannot read {}", root.display()))?;
+        let prefix = format!("{stage}-");
         for e in entries.flatten() {
             let path = e.path();
-            let named = |n: &str| n.starts_with(&format!("{stage}-"));
+            let named = |n: &str| n.starts_with(&prefix);
             if path == self.path || !path.file_name().and_then(|n| n.to_str()).is_some_and(named) {
                 continue;
             }

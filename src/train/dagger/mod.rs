@@ -192,15 +192,13 @@ pub fn beta(cfg: &DaggerConfig, it: usize) -> f64 {
 /// number and the state before it, so the longer run may start from the shorter's last
 /// checkpoint and take the updates a run from scratch takes.
 pub fn continues(shorter: &serde_json::Value, longer: &serde_json::Value) -> bool {
-    // (iterations, β's span) of a recorded run; its stamp leaves out `beta_iterations` at 0.
-    let schedule = |v: &serde_json::Value| {
-        let d = v.get("dagger")?;
-        let iterations = d.get("iterations")?.as_u64()?;
-        let span = match d.get("beta_iterations").and_then(|b| b.as_u64()) {
-            Some(b) if b > 0 => b as f64,
-            _ => d.get("beta_decay")?.as_f64()? * iterations as f64,
-        };
-        Some((iterations, span))
+    // A recorded run's DAgger configuration: its stamp over the defaults it leaves out.
+    let dagger = |v: &serde_json::Value| {
+        let mut full = serde_json::to_value(DaggerConfig::new()).ok()?;
+        for (k, x) in v.get("dagger")?.as_object()? {
+            full[k] = x.clone();
+        }
+        serde_json::from_value::<DaggerConfig>(full).ok()
     };
     let rest = |v: &serde_json::Value| {
         let mut v = v.clone();
@@ -211,9 +209,11 @@ pub fn continues(shorter: &serde_json::Value, longer: &serde_json::Value) -> boo
         }
         v
     };
-    match (schedule(shorter), schedule(longer)) {
-        (Some((n_s, span_s)), Some((n_l, span_l))) => {
-            n_s < n_l && span_s == span_l && rest(shorter) == rest(longer)
+    match (dagger(shorter), dagger(longer)) {
+        (Some(s), Some(l)) => {
+            s.iterations < l.iterations
+                && s.beta_span() == l.beta_span()
+                && rest(shorter) == rest(longer)
         }
         _ => false,
     }
