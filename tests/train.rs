@@ -1307,6 +1307,44 @@ fn evaluation_side_by_side_gives_the_tables_of_one_evaluator() {
     assert!(config.contains("# random_matched: target"), "{config}");
 }
 
+/// The experiments of one command evaluate a run once (`Pipeline::memo`): the time-limit sweep's
+/// H = 30 point is Table 1's ψθ on the validation splits, which Table 1 ran (with its steps, for
+/// Figure 2b) before it. The sweep then writes what it writes when it runs alone.
+#[test]
+fn experiments_of_one_command_reuse_the_runs_before_them_with_the_same_tables() {
+    let root = tempfile::tempdir().unwrap();
+    let runs = root.path().join("runs");
+    let (both, alone) = (root.path().join("both"), root.path().join("alone"));
+    let tiny = ["--preset", "tiny", "--jobs", "1"];
+    let log = experiment(
+        &[&["main", "horizon", "--retrain"][..], &tiny[..]].concat(),
+        &runs,
+        &both,
+    );
+    let reused: usize = log
+        .lines()
+        .find_map(|l| {
+            l.strip_suffix(" evaluation runs were reused from the experiments before them")
+        })
+        .unwrap_or_else(|| panic!("no reuse reported: {log}"))
+        .parse()
+        .unwrap();
+    assert_eq!(
+        reused, 3,
+        "the H = 30 point on the three validation splits: {log}"
+    );
+    let log = experiment(
+        &[&["horizon", "--reuse-only"][..], &tiny[..]].concat(),
+        &runs,
+        &alone,
+    );
+    assert!(!log.contains("were reused"), "{log}");
+    for f in ["figure3_horizon.csv", "figure3_horizon_config.txt"] {
+        let at = |dir: &std::path::Path| read(&dir.join("tiny").join(f));
+        assert_eq!(at(&both), at(&alone), "{f}");
+    }
+}
+
 /// `hari experiment --jobs 2` trains an experiment's ψθ stages in child processes side by side
 /// and gives the same stages and tables as `--jobs 1` (one after another, in one process).
 #[test]

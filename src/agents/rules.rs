@@ -73,6 +73,10 @@ impl IntentionPolicy for RuleAgent {
             };
         }
     }
+
+    fn identity(&self) -> Option<String> {
+        Some(format!("rule {:?}", self.kind))
+    }
 }
 
 /// Mean counts X_a per episode that the random baseline matches (§6 "Settings").
@@ -217,6 +221,12 @@ impl IntentionPolicy for RandomBudgets {
             *a = choice;
         }
     }
+
+    fn identity(&self) -> Option<String> {
+        let b = self.budgets;
+        let bits = [b.cur, b.goal, b.sub, b.r#do].map(f32::to_bits);
+        Some(format!("random_budgets {bits:?}"))
+    }
 }
 
 /// ψ with its first intention fixed: at t = 1 it carries out `first` where that is legal,
@@ -241,5 +251,9 @@ impl<P: IntentionPolicy> IntentionPolicy for FirstIntention<P> {
                 *a = self.first;
             }
         }
+    }
+    fn identity(&self) -> Option<String> {
+        let inner = self.inner.identity()?;
+        Some(format!("first {:?}, then {inner}", self.first))
     }
 }

@@ -77,4 +77,12 @@ impl IntentionPolicy for ThresholdAgent {
             };
         }
     }
+    fn identity(&self) -> Option<String> {
+        Some(format!(
+            "threshold {:?} {:?} {}",
+            self.signal,
+            self.request,
+            self.threshold.to_bits()
+        ))
+    }
 }

@@ -148,6 +148,12 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         };
         println!("experiment {}: results in {}", st.name(), out.display());
     }
+    if !p.quiet && p.memo.reused() > 0 {
+        eprintln!(
+            "{} evaluation runs were reused from the experiments before them",
+            p.memo.reused()
+        );
+    }
     // The trained stages behind the tables, so that they can be re-evaluated (and checked)
     // without retraining.
     p.export_stages(&crate::experiment::stages_dir(

@@ -1,7 +1,12 @@
 //! Agents evaluated on the frozen π̂, one executor per kind for a whole experiment.
 
-use std::sync::Mutex;
+use std::collections::HashMap;
+use std::hash::{DefaultHasher, Hash as _, Hasher as _};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use burn::module::{ModuleVisitor, Param};
+use burn::tensor::Tensor;
 
 use crate::agents::exec::Exec;
 use crate::agents::learned::{Decoding, LearnedIntention};
@@ -50,12 +55,91 @@ impl<'a> RowJob<'a> {
     }
 }
 
+/// Evaluations a pipeline has run, by everything that decides their episodes: π̂'s parameters,
+/// the intention environment, the executor (plain or skyline), the split and the agent (a
+/// ready-made policy's [`IntentionPolicy::identity`], or ψθ's parameters and decoding). The
+/// tasks, the batch and each split's stream are the pipeline's, so a run with the same key has
+/// the same episodes, and the experiments of one command (`all`: seeds' ψθ seed 1 is main's ψθ,
+/// as are the sweeps' base points) evaluate each once.
+#[derive(Default)]
+pub struct Memo {
+    runs: Mutex<HashMap<RunKey, Arc<Vec<EpisodeResult<World>>>>>,
+    reused: AtomicUsize,
+}
+
+#[derive(Clone, PartialEq, Eq, Hash)]
+struct RunKey {
+    /// π̂'s [`fingerprint`].
+    exec: u64,
+    env: String,
+    skyline: bool,
+    split: Split,
+    agent: String,
+    /// The episodes carry their steps.
+    recorded: bool,
+}
+
+impl Memo {
+    /// How many runs were answered from the memo.
+    pub fn reused(&self) -> usize {
+        self.reused.load(Ordering::Relaxed)
+    }
+
+    /// The episodes of `key`'s run, if it ran: with steps only where asked (a recorded run
+    /// answers an unrecorded request too, without its steps).
+    fn get(&self, key: &RunKey) -> Option<Vec<EpisodeResult<World>>> {
+        let runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
+        let hit = match runs.get(key) {
+            Some(r) => r.as_ref().clone(),
+            None if !key.recorded => {
+                let recorded = RunKey {
+                    recorded: true,
+                    ..key.clone()
+                };
+                let mut r = runs.get(&recorded)?.as_ref().clone();
+                for e in &mut r {
+                    e.steps = Vec::new();
+                }
+                r
+            }
+            None => return None,
+        };
+        self.reused.fetch_add(1, Ordering::Relaxed);
+        Some(hit)
+    }
+
+    fn put(&self, key: RunKey, results: &[EpisodeResult<World>]) {
+        let mut runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
+        runs.entry(key)
+            .or_insert_with(|| Arc::new(results.to_vec()));
+    }
+}
+
+/// A fingerprint of every parameter of `m` (shapes and bits): two loads of one stage agree.
+fn fingerprint(m: &impl burn::module::Module) -> u64 {
+    struct Bits(DefaultHasher);
+    impl ModuleVisitor for Bits {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            let data = param.val().into_data().convert::<f32>();
+            param.val().dims().hash(&mut self.0);
+            for x in data.as_slice::<f32>().expect("converted to f32") {
+                x.to_bits().hash(&mut self.0);
+            }
+        }
+    }
+    let mut bits = Bits(DefaultHasher::new());
+    m.visit(&mut bits);
+    bits.0.finish()
+}
+
 /// Runs agents on the frozen π̂. It keeps one π̂ executor per kind (plain and skyline) for all
 /// its runs, so each description is encoded once per experiment, not once per (agent, split).
 pub struct Evaluator<'p> {
     pub p: &'p Pipeline,
     plain: Exec,
     skyline: Exec,
+    /// π̂'s [`fingerprint`], part of every [`RunKey`].
+    exec_id: u64,
     /// The second evaluator, kept (with its encodings) from one [`Evaluator::par_map`] to the next.
     fork: Option<Box<Evaluator<'p>>>,
 }
@@ -66,6 +150,7 @@ impl<'p> Evaluator<'p> {
             p,
             plain: Exec::new(p.learned_exec(exec_model), false),
             skyline: Exec::new(p.learned_exec(exec_model), true),
+            exec_id: fingerprint(exec_model),
             fork: None,
         }
     }
@@ -133,6 +218,23 @@ impl<'p> Evaluator<'p> {
     ) -> anyhow::Result<Vec<EpisodeResult<World>>> {
         let p = self.p;
         let env = v.env(&p.preset);
+        let identity = match &agent {
+            Agent::Policy(psi) => psi.identity(),
+            Agent::Learned(actor, decoding) => {
+                Some(format!("ψθ {decoding:?} {:016x}", fingerprint(*actor)))
+            }
+        };
+        let key = identity.map(|agent| RunKey {
+            exec: self.exec_id,
+            env: format!("{env:?}"),
+            skyline: v.skyline,
+            split: s,
+            agent,
+            recorded: record,
+        });
+        if let Some(hit) = key.as_ref().and_then(|k| p.memo.get(k)) {
+            return Ok(hit);
+        }
         let assistant = HanAssistant::new(p.preset.l_max)?;
         let tasks = p.tasks(s)?;
         let exec = if v.skyline {
@@ -150,7 +252,7 @@ impl<'p> Evaluator<'p> {
             )),
         };
         let mut rng = crate::eval::split_rng(p.preset.seed, s);
-        Ok(run_agent(
+        let results = run_agent(
             &p.world.world,
             &assistant,
             &env,
@@ -160,7 +262,11 @@ impl<'p> Evaluator<'p> {
             &mut rng,
             p.preset.eval_batch,
             record,
-        ))
+        );
+        if let Some(k) = key {
+            p.memo.put(k, &results);
+        }
+        Ok(results)
     }
 
     /// [`Evaluator::run`] of the agent `agent` makes on each split of `splits`, side by side

@@ -42,6 +42,8 @@ pub struct Pipeline {
     pub collective: std::sync::Arc<dyn crate::train::collective::Collective>,
     /// Every stage directory this pipeline opened, for [`Pipeline::export_stages`].
     used: std::sync::Mutex<Vec<RunDir>>,
+    /// The evaluations run so far, reused by the experiments that follow.
+    pub memo: super::evaluator::Memo,
 }
 
 impl Pipeline {
@@ -66,6 +68,7 @@ impl Pipeline {
             reuse_only: false,
             collective: std::sync::Arc::new(crate::train::collective::Single),
             used: Default::default(),
+            memo: Default::default(),
         })
     }
 

@@ -57,6 +57,12 @@ pub trait IntentionPolicy {
     fn reset(&mut self, n: usize, rng: &mut Rng);
     /// Chooses a legal intention for each observation; `out[i]` answers `obs[i]`.
     fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]);
+    /// What decides this policy's choices from the same observations and draws (its kind and
+    /// parameters), so that an evaluation already run of the same policy can be reused; `None`
+    /// (the default): never reused.
+    fn identity(&self) -> Option<String> {
+        None
+    }
 }
 
 /// One recorded step (kept only when a rollout records steps).
@@ -302,6 +308,9 @@ impl<Q: IntentionPolicy + ?Sized> IntentionPolicy for Box<Q> {
     fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
         (**self).act(obs, rng, out)
     }
+    fn identity(&self) -> Option<String> {
+        (**self).identity()
+    }
 }
 
 impl<Q: IntentionPolicy + ?Sized> IntentionPolicy for &mut Q {
@@ -311,5 +320,8 @@ impl<Q: IntentionPolicy + ?Sized> IntentionPolicy for &mut Q {
 
     fn act(&mut self, obs: &[IntentionObs], rng: &mut Rng, out: &mut [Intention]) {
         (**self).act(obs, rng, out)
+    }
+    fn identity(&self) -> Option<String> {
+        (**self).identity()
     }
 }

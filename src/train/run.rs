@@ -41,8 +41,13 @@ fn copy_files(from: &Path, to: &Path, names: &[&str]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The file stems of burn-train's checkpointers, one per part of a checkpoint: π̂'s or ψθ's
+/// parameters, Adam's state, the learning-rate scheduler's.
+pub(crate) const CHECKPOINT_MODEL: &str = "model";
+pub(crate) const CHECKPOINT_OPTIM: &str = "optim";
+pub(crate) const CHECKPOINT_SCHEDULER: &str = "scheduler";
 /// The records of one burn-train checkpoint `k`: `<part>-<k>.bpk` under `checkpoint/`.
-const CHECKPOINT_PARTS: [&str; 3] = ["model", "optim", "scheduler"];
+const CHECKPOINT_PARTS: [&str; 3] = [CHECKPOINT_MODEL, CHECKPOINT_OPTIM, CHECKPOINT_SCHEDULER];
 
 /// Where burn-train's checkpointer writes in a run directory.
 pub fn checkpoint_dir(run: &Path) -> PathBuf {
@@ -56,7 +61,8 @@ fn last_checkpoint(run: &Path) -> Option<usize> {
         .flatten()
         .filter_map(|e| {
             let name = e.file_name().into_string().ok()?;
-            name.strip_prefix("model-")?
+            name.strip_prefix(CHECKPOINT_MODEL)?
+                .strip_prefix('-')?
                 .strip_suffix(".bpk")?
                 .parse()
                 .ok()

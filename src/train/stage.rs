@@ -28,7 +28,10 @@ use serde::Serialize;
 
 use super::collective::{Collective, checksum, sum_gradients};
 use super::learner::{Column, CsvLogger, OnPolicy, StepOutput, cells, renderer};
-use super::run::{MetricsCsv, Progress, RunDir, checkpoint_dir, progress_bar};
+use super::run::{
+    CHECKPOINT_MODEL, CHECKPOINT_OPTIM, CHECKPOINT_SCHEDULER, MetricsCsv, Progress, RunDir,
+    checkpoint_dir, progress_bar,
+};
 
 /// A trainer on the stage: its model, its row of `metrics.csv`, its batches and its validation.
 pub trait Trainer: 'static {
@@ -158,7 +161,7 @@ fn follow<T: Trainer>(
         let ckpt = checkpoint_dir(&dir.path);
         // Checkpoint k's record of one part (model, optim, scheduler), its error naming it.
         macro_rules! restore {
-            ($name:literal, $what:literal) => {
+            ($name:expr, $what:literal) => {
                 FileCheckpointer::new(&ckpt, $name)
                     .restore(k)
                     .map_err(|e| {
@@ -166,9 +169,9 @@ fn follow<T: Trainer>(
                     })?
             };
         }
-        learner.load_model(restore!("model", "model"));
-        learner.load_optim(restore!("optim", "optimiser"));
-        learner.load_scheduler(restore!("scheduler", "scheduler"));
+        learner.load_model(restore!(CHECKPOINT_MODEL, "model"));
+        learner.load_optim(restore!(CHECKPOINT_OPTIM, "optimiser"));
+        learner.load_scheduler(restore!(CHECKPOINT_SCHEDULER, "scheduler"));
     }
     same_start(progress.iteration, &learner, &*opts.collective, dir)?;
     let update = Update {
@@ -391,9 +394,9 @@ impl Launch {
         let training = SupervisedTraining::new(&dir.path, Arc::new(OnPolicy), Arc::new(OnPolicy))
             .with_training_strategy(TrainingStrategy::Custom(strategy))
             .with_custom_checkpointers(
-                FileCheckpointer::new(&ckpt, "model"),
-                FileCheckpointer::new(&ckpt, "optim"),
-                FileCheckpointer::new(&ckpt, "scheduler"),
+                FileCheckpointer::new(&ckpt, CHECKPOINT_MODEL),
+                FileCheckpointer::new(&ckpt, CHECKPOINT_OPTIM),
+                FileCheckpointer::new(&ckpt, CHECKPOINT_SCHEDULER),
             )
             .with_checkpointing_strategy(KeepLastNCheckpoints::new(2))
             .with_metric_logger(CsvLogger::new(self.csv.clone(), columns))
