@@ -24,6 +24,9 @@ pub const BUILTIN: [(&str, &str); 3] = [
     ("paper", include_str!("../experiments/paper.toml")),
 ];
 
+/// Table 4's l_max, every preset's.
+pub const L_MAX: u32 = 3;
+
 /// Everything a run needs to know.
 #[derive(Config, Debug)]
 pub struct Preset {
@@ -47,7 +50,7 @@ pub struct Preset {
     #[config(default = "SparseGoal::TargetAndRoom")]
     pub sparse_goal: SparseGoal,
     /// l_max: farthest subgoal along the shortest path, in nodes (Table 4: 3).
-    #[config(default = 3)]
+    #[config(default = "L_MAX")]
     pub l_max: u32,
     /// Episodes stepped together during evaluation.
     #[config(default = 256)]

@@ -1413,6 +1413,45 @@ fn a_psi_seed_names_its_own_stage_and_the_preset_seed_names_the_default_one() {
     );
 }
 
+/// π̂'s Sub events read l_max and the subgoal budget factor, so a preset that changes either
+/// names another π̂ stage; with the values every committed π̂ was trained with, or with the
+/// events off, the name is the one it always had.
+#[test]
+fn the_subgoal_events_settings_name_their_own_pi_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    let named = |edit: &dyn Fn(&mut Preset)| {
+        let mut preset = Preset::load("tiny").unwrap();
+        edit(&mut preset);
+        let mut p = Pipeline::new(
+            preset,
+            &WorldSource::Procedural,
+            dir.path().to_path_buf(),
+            BackendKind::Ndarray,
+            true,
+        )
+        .unwrap();
+        p.runs = dir.path().to_path_buf();
+        p.pretrain_dir().unwrap().path
+    };
+    let base = named(&|_| {});
+    assert_eq!(named(&|p| p.l_max = hari::config::L_MAX), base);
+    let l_max = named(&|p| p.l_max = 4);
+    let factor = named(&|p| p.env.subgoal_budget_factor = 2.0);
+    assert_ne!(l_max, base);
+    assert_ne!(factor, base);
+    assert_ne!(l_max, factor);
+    // Without events π̂ never asks the assistant for a subgoal.
+    let quiet = |p: &mut Preset| p.dagger.event_prob = 0.0;
+    assert_ne!(named(&quiet), base);
+    assert_eq!(
+        named(&|p| {
+            quiet(p);
+            p.l_max = 4;
+        }),
+        named(&quiet)
+    );
+}
+
 /// `hari eval --probe-belief`'s recorder: one sample per π̂ step of every episode (tasks indexed
 /// across the evaluation's chunks), each with the state π̂ read and the b^s it shares with ψθ,
 /// and the episodes unchanged by recording.

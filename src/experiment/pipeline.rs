@@ -9,7 +9,7 @@ use anyhow::Context;
 use crate::agents::exec::Exec;
 use crate::agents::learned::LearnedExec;
 use crate::config::Preset;
-use crate::framework::Task;
+use crate::framework::{IntentionEnvConfig, Task};
 use crate::han::assistant::HanAssistant;
 use crate::han::source::{LoadedWorld, WorldSource, datasets, load_world};
 use crate::han::tasks::{Dataset, HanTask, Split};
@@ -150,7 +150,7 @@ impl Pipeline {
 
     /// The run directory of π̂'s pre-training.
     pub fn pretrain_dir(&self) -> anyhow::Result<RunDir> {
-        let cfg = serde_json::json!({
+        let mut cfg = serde_json::json!({
             "stage": "pretrain",
             "semantics": crate::train::dagger::PRETRAIN_SEMANTICS,
             "world": self.world.stamp,
@@ -160,6 +160,21 @@ impl Pipeline {
             "seed": self.preset.seed,
             "backend": self.backend.name(),
         });
+        // Sub events push the assistant's subgoal (l_max) with its Do budget (the budget
+        // factor): a π̂ pre-trained with others is another π̂. Named only where they differ from
+        // the values every committed π̂ was trained with, so that no committed stage is renamed.
+        let d = &self.preset.dagger;
+        let factor = self.preset.env.subgoal_budget_factor;
+        let events = d.event_prob > 0.0 && d.max_events > 0;
+        if events
+            && (self.preset.l_max != crate::config::L_MAX
+                || factor != IntentionEnvConfig::new().subgoal_budget_factor)
+        {
+            cfg["subgoal_events"] = serde_json::json!({
+                "l_max": self.preset.l_max,
+                "subgoal_budget_factor": factor,
+            });
+        }
         self.stage_dir("pretrain", cfg)
     }
 
