@@ -40,7 +40,6 @@ pub fn write_atomic(
 #[cfg(test)]
 mod tests {
     use super::write_atomic;
-    use std::io::Write as _;
 
     /// Writers of one file at once, as processes seeding one stage into a shared `--runs` are:
     /// every write succeeds, the file holds one whole write, and no temporary is left.
