@@ -2,10 +2,21 @@
 //! through [`write_atomic`].
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::Context;
+
+/// A temporary path beside `path` of this writer's own (process id and a count within the
+/// process), to be renamed onto `path`: processes writing one file at once (two `hari train`
+/// seeding one committed stage into a shared `--runs`) each rename a whole file into place
+/// instead of racing on one temporary. It ends in `.tmp`.
+pub fn temporary(path: &Path) -> PathBuf {
+    static WRITES: AtomicU64 = AtomicU64::new(0);
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
+    let n = WRITES.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!("{name}.{}-{n}.tmp", std::process::id()))
+}
 
 /// Writes `contents` to `path` through a temporary file and a rename, so nothing half-written is
 /// ever left at `path`.
@@ -16,13 +27,7 @@ pub fn write_atomic(
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    // A temporary name of this writer's own (process and call), so that processes writing the
-    // same file at once (two `hari train` seeding one committed stage into a shared `--runs`)
-    // each rename a whole file into place instead of racing on one temporary.
-    static WRITES: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    let n = WRITES.fetch_add(1, Ordering::Relaxed);
-    let tmp = path.with_file_name(format!("{name}.{}-{n}.tmp", std::process::id()));
+    let tmp = temporary(path);
     {
         let f =
             std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;

@@ -2,8 +2,8 @@
 
 use std::collections::HashMap;
 use std::hash::{DefaultHasher, Hash as _, Hasher as _};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
 
 use burn::module::{ModuleVisitor, Param};
 use burn::tensor::Tensor;
@@ -63,7 +63,7 @@ impl<'a> RowJob<'a> {
 /// as are the sweeps' base points) evaluate each once.
 #[derive(Default)]
 pub struct Memo {
-    runs: Mutex<HashMap<RunKey, Arc<Vec<EpisodeResult<World>>>>>,
+    runs: Mutex<HashMap<RunKey, Vec<EpisodeResult<World>>>>,
     reused: AtomicUsize,
 }
 
@@ -85,33 +85,34 @@ impl Memo {
         self.reused.load(Ordering::Relaxed)
     }
 
-    /// The episodes of `key`'s run, if it ran: with steps only where asked (a recorded run
-    /// answers an unrecorded request too, without its steps).
+    /// The episodes of `key`'s run, if it ran.
     fn get(&self, key: &RunKey) -> Option<Vec<EpisodeResult<World>>> {
         let runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
-        let hit = match runs.get(key) {
-            Some(r) => r.as_ref().clone(),
-            None if !key.recorded => {
-                let recorded = RunKey {
-                    recorded: true,
-                    ..key.clone()
-                };
-                let mut r = runs.get(&recorded)?.as_ref().clone();
-                for e in &mut r {
-                    e.steps = Vec::new();
-                }
-                r
-            }
-            None => return None,
-        };
+        let hit = runs.get(key)?.clone();
         self.reused.fetch_add(1, Ordering::Relaxed);
         Some(hit)
     }
 
+    /// Keeps `key`'s episodes; a recorded run also answers the same run unrecorded (its
+    /// episodes without their steps).
     fn put(&self, key: RunKey, results: &[EpisodeResult<World>]) {
         let mut runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
-        runs.entry(key)
-            .or_insert_with(|| Arc::new(results.to_vec()));
+        if key.recorded {
+            let bare = RunKey {
+                recorded: false,
+                ..key.clone()
+            };
+            runs.entry(bare).or_insert_with(|| {
+                results
+                    .iter()
+                    .map(|e| EpisodeResult {
+                        steps: Vec::new(),
+                        ..e.clone()
+                    })
+                    .collect()
+            });
+        }
+        runs.entry(key).or_insert_with(|| results.to_vec());
     }
 }
 
@@ -120,8 +121,9 @@ fn fingerprint(m: &impl burn::module::Module) -> u64 {
     struct Bits(DefaultHasher);
     impl ModuleVisitor for Bits {
         fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            let data = param.val().into_data().convert::<f32>();
-            param.val().dims().hash(&mut self.0);
+            let value = param.val();
+            value.dims().hash(&mut self.0);
+            let data = value.into_data().convert::<f32>();
             for x in data.as_slice::<f32>().expect("converted to f32") {
                 x.to_bits().hash(&mut self.0);
             }

@@ -238,9 +238,10 @@ impl RunDir {
     }
 }
 
-/// Saves a module to `path` through a temporary file and a rename.
+/// Saves a module to `path` through a temporary file and a rename (burnpack keeps the
+/// temporary's `.tmp` extension as given).
 pub fn save_module<M: burn::module::Module>(module: M, path: &Path) -> anyhow::Result<()> {
-    let tmp = path.with_extension("bpk.tmp");
+    let tmp = crate::atomic::temporary(path);
     module
         .save_file(&tmp)
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e:?}", tmp.display()))?;
