@@ -79,6 +79,21 @@ fn y_top(values: &[Vec<f64>], errs: Option<&[Vec<f64>]>) -> f64 {
     top.max(1e-6) * 1.35
 }
 
+/// The y axis' bottom: 0, unless a value is negative (a difference), then room below the lowest
+/// error bar.
+fn y_bottom(values: &[Vec<f64>], errs: Option<&[Vec<f64>]>) -> f64 {
+    if values.iter().flatten().all(|&v| v >= 0.0) {
+        return 0.0;
+    }
+    let mut bottom = 0.0f64;
+    for (s, row) in values.iter().enumerate() {
+        for (i, &v) in row.iter().enumerate() {
+            bottom = bottom.min(v - err_at(errs, s, i));
+        }
+    }
+    bottom * 1.35
+}
+
 /// `errs[series][i]`, 0 where there are none.
 fn err_at(errs: Option<&[Vec<f64>]>, s: usize, i: usize) -> f64 {
     errs.and_then(|e| e.get(s))
@@ -87,10 +102,18 @@ fn err_at(errs: Option<&[Vec<f64>]>, s: usize, i: usize) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// A vertical error bar ±`e` around (`x`, `y`) with caps `cap` data units wide.
-fn error_bar(x: f64, y: f64, e: f64, cap: f64, color: RGBColor) -> [PathElement<(f64, f64)>; 3] {
+/// A vertical error bar ±`e` around (`x`, `y`) with caps `cap` data units wide, cut at the
+/// axis' bottom `floor`.
+fn error_bar(
+    x: f64,
+    y: f64,
+    e: f64,
+    cap: f64,
+    floor: f64,
+    color: RGBColor,
+) -> [PathElement<(f64, f64)>; 3] {
     let style = ShapeStyle::from(color).stroke_width(2);
-    let (lo, hi) = ((y - e).max(0.0), y + e);
+    let (lo, hi) = ((y - e).max(floor), y + e);
     [
         PathElement::new(vec![(x, lo), (x, hi)], style),
         PathElement::new(vec![(x - cap, lo), (x + cap, lo)], style),
@@ -171,7 +194,7 @@ pub fn grouped_bars(
                 chart
                     .draw_series(values[s].iter().enumerate().flat_map(|(g, &v)| {
                         let xc = g as f64 + 0.1 + s as f64 * w + w * 0.475;
-                        error_bar(xc, v, err_at(errs, s, g), w * 0.2, dark)
+                        error_bar(xc, v, err_at(errs, s, g), w * 0.2, 0.0, dark)
                     }))
                     .map_err(draw_err(path))?;
             }
@@ -210,13 +233,13 @@ pub fn lines(
             0.0
         };
         let (x0, x1) = (x0 - pad, x1 + pad);
-        let ymax = y_top(ys, errs);
+        let (y0, ymax) = (y_bottom(ys, errs), y_top(ys, errs));
         let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(55)
-            .build_cartesian_2d(x0..x1, 0.0..ymax)
+            .build_cartesian_2d(x0..x1, y0..ymax)
             .map_err(draw_err(path))?;
         chart
             .configure_mesh()
@@ -225,6 +248,15 @@ pub fn lines(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(draw_err(path))?;
+        if y0 < 0.0 {
+            // Differences: the zero they are measured from.
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x0, 0.0), (x1, 0.0)],
+                    ShapeStyle::from(RGBColor(40, 40, 40)).stroke_width(1),
+                )))
+                .map_err(draw_err(path))?;
+        }
         for (s, name) in series.iter().enumerate() {
             let color = COLORS[s % COLORS.len()];
             let pts: Vec<(f64, f64)> = xs.iter().copied().zip(ys[s].iter().copied()).collect();
@@ -243,7 +275,7 @@ pub fn lines(
                 let shift = span * 0.01 * (s as f64 - (series.len() as f64 - 1.0) / 2.0);
                 chart
                     .draw_series(pts.iter().enumerate().flat_map(|(i, &(x, y))| {
-                        error_bar(x + shift, y, err_at(errs, s, i), span * 0.007, color)
+                        error_bar(x + shift, y, err_at(errs, s, i), span * 0.007, y0, color)
                     }))
                     .map_err(draw_err(path))?;
             }

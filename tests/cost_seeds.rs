@@ -1,6 +1,7 @@
 //! `experiment cost_seeds`: Figure 3's cost sweep with ψθ seeds 1–3. Its seed-1 column is
 //! `experiment cost`'s own ψθ (the same stages), the mean and standard error are over seeds,
-//! and the seeds' stages are the ones `--jobs` and `experiment stack` name.
+//! and the seeds' stages are the ones `--jobs` and `experiment stack` name. Beside Figure 3, F2
+//! (learned RL − its tuned random baseline, test) at every cost.
 
 use std::path::Path;
 use std::process::Command;
@@ -85,6 +86,57 @@ fn cost_seeds_trains_every_cost_with_psi_seeds_1_to_3_and_summarises_over_seeds(
     assert_eq!(
         rows(&out.join("figure3_cost_seeds_actions.csv")).len(),
         costs.len() * splits.len()
+    );
+    // F2 at every cost on the test splits: learned RL − the random baseline tuned on validation
+    // to that ψθ's counts, per seed (each its own pair of test rows), mean and s.e. over seeds.
+    let config = read(&out.join("figure3_cost_seeds_config.txt"));
+    let f2 = rows(&out.join("figure3_cost_seeds_f2.csv"));
+    let f2_long = rows(&out.join("figure3_cost_seeds_f2_long.csv"));
+    let tests = ["test_unseen_str", "test_unseen_obj", "test_unseen_env"];
+    assert_eq!(f2.len(), costs.len() * tests.len());
+    assert_eq!(f2_long.len(), costs.len() * tests.len() * 3 * 2);
+    let test_success = |agent: &str, split: &str| -> f64 {
+        let row = f2_long
+            .iter()
+            .find(|l| l[0] == agent && l[1] == split)
+            .unwrap_or_else(|| panic!("{agent} on {split} is not in the F2 long CSV"));
+        row[3].parse().unwrap()
+    };
+    for (i, r) in f2.iter().enumerate() {
+        let (cost, split) = (costs[i / 3], tests[i % 3]);
+        assert_eq!((r[0].as_str(), r[1].as_str()), (cost, split), "{r:?}");
+        let per_seed: Vec<f64> = r[4].split(' ').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(per_seed.len(), 3, "{r:?}");
+        let (mut ours, mut random) = (0.0, 0.0);
+        for (k, d) in per_seed.iter().enumerate() {
+            let seed = k + 1;
+            let a = test_success(&format!("learned_rl_cost{cost}.seed{seed}"), split);
+            let b = test_success(&format!("random_matched_cost{cost}.seed{seed}"), split);
+            assert!(
+                (a - b - d).abs() <= 0.1 + 1e-9,
+                "{r:?}: seed {seed} {a} − {b}"
+            );
+            (ours, random) = (ours + a / 3.0, random + b / 3.0);
+            // Each seed's baseline was tuned to its own counts.
+            assert!(
+                config.contains(&format!("# random_matched_cost{cost}.seed{seed}: target")),
+                "{config}"
+            );
+        }
+        let mean = per_seed.iter().sum::<f64>() / 3.0;
+        let m: f64 = r[5].parse().unwrap();
+        assert!((m - mean).abs() <= 0.1, "{r:?}");
+        let (l, rm): (f64, f64) = (r[2].parse().unwrap(), r[3].parse().unwrap());
+        assert!(
+            (l - ours).abs() <= 0.1 && (rm - random).abs() <= 0.1,
+            "{r:?}"
+        );
+    }
+    assert!(
+        std::fs::metadata(out.join("figure3c_cost_vs_f2_seeds.png"))
+            .unwrap()
+            .len()
+            > 0
     );
     // Seed 1 is `experiment cost`'s ψθ: that experiment now trains nothing and its success at
     // every cost and split is the seed-1 column.

@@ -195,6 +195,26 @@ pub(super) struct SeedSummaryRow {
     pub se: f64,
 }
 
+/// A line of `figure3_cost_seeds_f2.csv`: at one cost and test split, learned RL's and its tuned
+/// random baseline's success as the mean over ψθ seeds, then learned RL − random per seed, its
+/// mean and the standard error of that mean.
+#[derive(Serialize)]
+pub(super) struct CostFindingRow {
+    #[serde(serialize_with = "fixed::plain")]
+    pub cost: f64,
+    pub split: &'static str,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub learned_rl: f64,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub random_matched: f64,
+    #[serde(serialize_with = "fixed::signed_dp1_list")]
+    pub per_seed: Vec<f64>,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub mean: f64,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub se: f64,
+}
+
 /// A line of Figure 3b over ψθ seeds: one x and split, each request's mean count per episode
 /// over seeds and the standard error of that mean.
 #[derive(Serialize)]

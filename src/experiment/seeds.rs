@@ -13,12 +13,12 @@ use crate::agents::learned::Decoding;
 use crate::agents::rules::{RandomBudgets, RuleAgent, RuleKind};
 use crate::eval::{EvalRow, write_csv};
 use crate::han::tasks::Split;
-use crate::model::ExecutionModel;
+use crate::model::{ExecutionModel, IntentionActor};
 
 use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
 use super::report::{FindingRow, PiFindingRow, csv_text};
-use super::tuning::{mean_budgets, tune_budgets};
+use super::tuning::{BudgetFit, mean_budgets, tune_budgets};
 use super::{Variant, stamp, write_text};
 
 /// The ψθ seeds compared (the first is the preset's: Table 1's ψθ).
@@ -108,9 +108,7 @@ fn seed_rows(
     // Per decoding of ψθ, the random baseline tuned on validation to that decoding's counts.
     let mut fits = Vec::new();
     for decoding in [Decoding::Sample, Decoding::Greedy] {
-        let learned = || Ok(Agent::Learned(&ours, decoding));
-        let val = ev.run_splits(&coop, &Split::VAL, learned, false)?.concat();
-        let fit = tune_budgets(ev, &coop, mean_budgets(&val))?;
+        let fit = tuned_random(ev, &coop, &ours, decoding)?;
         notes.push_str(&format!(
             "# {label}ψθ seed {seed} {}: {}\n",
             random_for(decoding),
@@ -144,6 +142,19 @@ fn seed_rows(
         ));
     }
     ev.rows(&jobs)
+}
+
+/// The random baseline tuned on validation (§6) to the mean counts of ψθ (`actor`, trained in
+/// `v`) under `decoding` on the validation splits.
+pub(super) fn tuned_random(
+    ev: &mut Evaluator,
+    v: &Variant,
+    actor: &IntentionActor,
+    decoding: Decoding,
+) -> anyhow::Result<BudgetFit> {
+    let learned = || Ok(Agent::Learned(actor, decoding));
+    let val = ev.run_splits(v, &Split::VAL, learned, false)?.concat();
+    tune_budgets(ev, v, mean_budgets(&val))
 }
 
 /// [`seeds_experiment`] on every π̂ seed of [`PI_SEEDS`], one pipeline each (`pipes`, in that
@@ -215,7 +226,7 @@ fn success(rows: &[EvalRow], agent: &str, s: Split) -> f64 {
 }
 
 /// The random baseline tuned to ψθ's counts under `decoding` (Table 1's is sampling's).
-fn random_for(decoding: Decoding) -> &'static str {
+pub(super) fn random_for(decoding: Decoding) -> &'static str {
     match decoding {
         Decoding::Sample => AgentName::RandomMatched.name(),
         Decoding::Greedy => "random_matched_greedy",

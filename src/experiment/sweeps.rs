@@ -5,14 +5,17 @@ use std::path::Path;
 
 use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
+use crate::agents::rules::RandomBudgets;
 use crate::eval::{EvalRow, table, write_csv};
 use crate::han::tasks::Split;
 use crate::model::IntentionActor;
 
 use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
-use super::report::{PaperLine, SeedCountRow, SeedSummaryRow, SweepRow, csv_text, csv_text_named};
-use super::seeds::{PSI_SEEDS, mean_se};
+use super::report::{
+    CostFindingRow, PaperLine, SeedCountRow, SeedSummaryRow, SweepRow, csv_text, csv_text_named,
+};
+use super::seeds::{PSI_SEEDS, mean_se, random_for, tuned_random};
 use super::{Study, Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
@@ -151,7 +154,12 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
 /// seeds and its standard error (`figure3_cost_seeds.csv`), the mean counts with their standard
 /// errors (`figure3_cost_seeds_actions.csv`), every evaluation row
 /// (`figure3_cost_seeds_long.csv`, agents `learned_rl_cost<x>.seed<S>`) and both charts of
-/// Figure 3 drawn from the means (±1 s.e. over seeds). Not part of `all`: its twelve stages
+/// Figure 3 drawn from the means (±1 s.e. over seeds). Beside them, Table 1's F2 at every cost:
+/// each ψθ against the random baseline tuned on validation to its counts (the tunings in the
+/// config), on the test splits (`figure3_cost_seeds_f2.csv`, its rows in
+/// `figure3_cost_seeds_f2_long.csv`, its chart `figure3c_cost_vs_f2_seeds.png`), so that
+/// whether ψθ's requests beat random ones can be read where requests are scarce, as in the
+/// paper's Table 1 (2.1 Cur and 1.7 Sub per episode). Not part of `all`: its twelve stages
 /// beyond `cost`'s would break `all --retrain`'s hour on 2 cores.
 pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
     let sw = Sweep {
@@ -177,9 +185,17 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
     // Per request (Cur, Goal, Sub, Do): the mean over seeds of the mean over splits.
     let mut actions = vec![Vec::new(); 4];
     let mut actions_se = vec![Vec::new(); 4];
+    // Per test split: F2 (learned RL − random) at each cost, over seeds, and its standard error.
+    let mut f2 = Vec::new();
+    let mut f2_mean = vec![Vec::new(); Split::TEST.len()];
+    let mut f2_se = vec![Vec::new(); Split::TEST.len()];
+    let mut test_rows = Vec::new();
+    let mut notes = stamp(p, "cost_seeds");
     for (x, v) in points {
-        // by_seed[i][k]: ψθ seed i's row on validation split k.
+        // by_seed[i][k]: ψθ seed i's row on validation split k; tests[i][2k], tests[i][2k + 1]:
+        // its and its random baseline's rows on test split k.
         let mut by_seed = Vec::new();
+        let mut tests = Vec::new();
         for seed in PSI_SEEDS {
             let v = Variant {
                 psi_seed: Some(seed),
@@ -188,6 +204,7 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
             let actor = p.trained(&exec, &v)?;
             let name = format!("{}{x}.seed{seed}", sw.agent);
             by_seed.push(val_rows(&mut ev, &v, &actor, &name)?);
+            tests.push(against_random(&mut ev, &v, &actor, &name, &mut notes)?);
         }
         // One value per seed, of split k's row.
         let of = |k: usize, f: &dyn Fn(&EvalRow) -> f64| -> Vec<f64> {
@@ -221,6 +238,26 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
             e.push(se);
         }
         rows.extend(by_seed.into_iter().flatten());
+        // F2 at this cost: per test split, learned RL − its tuned random baseline, per seed.
+        for (k, s) in Split::TEST.into_iter().enumerate() {
+            let of =
+                |j: usize| -> Vec<f64> { tests.iter().map(|t| t[2 * k + j].success).collect() };
+            let (ours, random) = (of(0), of(1));
+            let per_seed: Vec<f64> = ours.iter().zip(&random).map(|(a, b)| a - b).collect();
+            let (mean, se) = mean_se(&per_seed);
+            f2_mean[k].push(mean);
+            f2_se[k].push(se);
+            f2.push(CostFindingRow {
+                cost: x,
+                split: s.name(),
+                learned_rl: mean_se(&ours).0,
+                random_matched: mean_se(&random).0,
+                per_seed,
+                mean,
+                se,
+            });
+        }
+        test_rows.extend(tests.into_iter().flatten());
     }
     let what = format!("{}, val, mean", psi_seeds_label());
     draw_sweep(
@@ -236,11 +273,59 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
     let text = csv_text(&count_lines)?.replacen("x,", "cost,", 1);
     write_text(&out.join("figure3_cost_seeds_actions.csv"), &text)?;
     write_csv(&out.join("figure3_cost_seeds_long.csv"), &rows)?;
-    write_text(&out.join(sw.files[3]), &stamp(p, "cost_seeds"))?;
+    let test_names: Vec<String> = Split::TEST.iter().map(|s| s.name().to_string()).collect();
+    crate::plot::lines(
+        &out.join("figure3c_cost_vs_f2_seeds.png"),
+        &format!(
+            "learned RL − random by cost ({}, test, mean ±1 s.e.)",
+            psi_seeds_label()
+        ),
+        sw.x_label,
+        "success difference (points)",
+        &xs,
+        &test_names,
+        &f2_mean,
+        Some(&f2_se),
+    )?;
+    write_text(&out.join("figure3_cost_seeds_f2.csv"), &csv_text(&f2)?)?;
+    write_csv(&out.join("figure3_cost_seeds_f2_long.csv"), &test_rows)?;
+    write_text(&out.join(sw.files[3]), &notes)?;
     if !p.quiet {
         print!("{}", csv_text(&lines)?);
+        print!("{}", csv_text(&f2)?);
     }
     Ok(rows)
+}
+
+/// F2 of one ψθ (`actor`, trained in `v`, its rows named `name`): the random baseline tuned on
+/// validation to its counts (the tuning goes to `notes`), then both on every test split, in
+/// [`Split::TEST`]'s order, ψθ's row before the baseline's (named `random_matched` for
+/// `learned_rl` in `name`).
+fn against_random(
+    ev: &mut Evaluator,
+    v: &Variant,
+    actor: &IntentionActor,
+    name: &str,
+    notes: &mut String,
+) -> anyhow::Result<Vec<EvalRow>> {
+    let fit = tuned_random(ev, v, actor, Decoding::Sample)?;
+    let random = name.replacen(
+        AgentName::Learned(Decoding::Sample).name(),
+        random_for(Decoding::Sample),
+        1,
+    );
+    notes.push_str(&format!("# {random}: {}\n", fit.describe()));
+    let budgets = fit.budgets;
+    let mut jobs = Vec::new();
+    for s in Split::TEST {
+        jobs.push(RowJob::new(name, v, s, || {
+            Ok(Agent::Learned(actor, Decoding::Sample))
+        }));
+        jobs.push(RowJob::new(&random, v, s, move || {
+            Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?)))
+        }));
+    }
+    ev.rows(&jobs)
 }
 
 /// Cur, Goal, Sub or Do (j = 0..4) of a row: the order of Figure 3b's series.
