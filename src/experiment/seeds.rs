@@ -10,7 +10,7 @@ use anyhow::Context;
 
 use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
-use crate::agents::rules::{RandomBudgets, RuleAgent, RuleKind};
+use crate::agents::rules::{Budgets, RandomBudgets, RuleAgent, RuleKind};
 use crate::eval::{EvalRow, write_csv};
 use crate::han::tasks::Split;
 use crate::model::{ExecutionModel, IntentionActor};
@@ -121,18 +121,8 @@ fn seed_rows(
     let mut jobs = Vec::new();
     for s in Split::TEST {
         for &(decoding, budgets) in &fits {
-            jobs.push(RowJob::new(
-                name(AgentName::Learned(decoding).name()),
-                &coop,
-                s,
-                move || Ok(Agent::Learned(ours, decoding)),
-            ));
-            jobs.push(RowJob::new(
-                name(random_for(decoding)),
-                &coop,
-                s,
-                move || Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?))),
-            ));
+            let names = [AgentName::Learned(decoding).name(), random_for(decoding)].map(name);
+            jobs.extend(versus_random(&coop, s, ours, decoding, budgets, names));
         }
         jobs.push(RowJob::new(
             name("learned_rl_uncooperative"),
@@ -155,6 +145,24 @@ pub(super) fn tuned_random(
     let learned = || Ok(Agent::Learned(actor, decoding));
     let val = ev.run_splits(v, &Split::VAL, learned, false)?.concat();
     tune_budgets(ev, v, mean_budgets(&val))
+}
+
+/// The two test runs behind F2 on split `s`: ψθ (`actor`, trained in `v`) under `decoding`,
+/// then the random baseline with X_a `budgets`, named `names` in that order.
+pub(super) fn versus_random<'a>(
+    v: &'a Variant,
+    s: Split,
+    actor: &'a IntentionActor,
+    decoding: Decoding,
+    budgets: Budgets,
+    [ours, random]: [String; 2],
+) -> [RowJob<'a>; 2] {
+    [
+        RowJob::new(ours, v, s, move || Ok(Agent::Learned(actor, decoding))),
+        RowJob::new(random, v, s, move || {
+            Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?)))
+        }),
+    ]
 }
 
 /// [`seeds_experiment`] on every π̂ seed of [`PI_SEEDS`], one pipeline each (`pipes`, in that

@@ -5,7 +5,6 @@ use std::path::Path;
 
 use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
-use crate::agents::rules::RandomBudgets;
 use crate::eval::{EvalRow, table, write_csv};
 use crate::han::tasks::Split;
 use crate::model::IntentionActor;
@@ -15,7 +14,7 @@ use super::pipeline::Pipeline;
 use super::report::{
     CostFindingRow, PaperLine, SeedCountRow, SeedSummaryRow, SweepRow, csv_text, csv_text_named,
 };
-use super::seeds::{PSI_SEEDS, mean_se, random_for, tuned_random};
+use super::seeds::{PSI_SEEDS, mean_se, random_for, tuned_random, versus_random};
 use super::{Study, Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
@@ -185,15 +184,13 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
     // Per request (Cur, Goal, Sub, Do): the mean over seeds of the mean over splits.
     let mut actions = vec![Vec::new(); 4];
     let mut actions_se = vec![Vec::new(); 4];
-    // Per test split: F2 (learned RL − random) at each cost, over seeds, and its standard error.
+    // F2 (learned RL − random) at each cost and test split, over seeds.
     let mut f2 = Vec::new();
-    let mut f2_mean = vec![Vec::new(); Split::TEST.len()];
-    let mut f2_se = vec![Vec::new(); Split::TEST.len()];
     let mut test_rows = Vec::new();
     let mut notes = stamp(p, "cost_seeds");
     for (x, v) in points {
-        // by_seed[i][k]: ψθ seed i's row on validation split k; tests[i][2k], tests[i][2k + 1]:
-        // its and its random baseline's rows on test split k.
+        // by_seed[i][k]: ψθ seed i's row on validation split k; tests[i][k]: its and its random
+        // baseline's rows on test split k.
         let mut by_seed = Vec::new();
         let mut tests = Vec::new();
         for seed in PSI_SEEDS {
@@ -240,13 +237,10 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
         rows.extend(by_seed.into_iter().flatten());
         // F2 at this cost: per test split, learned RL − its tuned random baseline, per seed.
         for (k, s) in Split::TEST.into_iter().enumerate() {
-            let of =
-                |j: usize| -> Vec<f64> { tests.iter().map(|t| t[2 * k + j].success).collect() };
+            let of = |j: usize| -> Vec<f64> { tests.iter().map(|t| t[k][j].success).collect() };
             let (ours, random) = (of(0), of(1));
             let per_seed: Vec<f64> = ours.iter().zip(&random).map(|(a, b)| a - b).collect();
             let (mean, se) = mean_se(&per_seed);
-            f2_mean[k].push(mean);
-            f2_se[k].push(se);
             f2.push(CostFindingRow {
                 cost: x,
                 split: s.name(),
@@ -257,7 +251,7 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
                 se,
             });
         }
-        test_rows.extend(tests.into_iter().flatten());
+        test_rows.extend(tests.into_iter().flatten().flatten());
     }
     let what = format!("{}, val, mean", psi_seeds_label());
     draw_sweep(
@@ -274,6 +268,18 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
     write_text(&out.join("figure3_cost_seeds_actions.csv"), &text)?;
     write_csv(&out.join("figure3_cost_seeds_long.csv"), &rows)?;
     let test_names: Vec<String> = Split::TEST.iter().map(|s| s.name().to_string()).collect();
+    // The chart's series, per test split: F2's mean and standard error at each cost.
+    let f2_series = |pick: fn(&CostFindingRow) -> f64| -> Vec<Vec<f64>> {
+        Split::TEST
+            .iter()
+            .map(|s| {
+                f2.iter()
+                    .filter(|r| r.split == s.name())
+                    .map(pick)
+                    .collect()
+            })
+            .collect()
+    };
     crate::plot::lines(
         &out.join("figure3c_cost_vs_f2_seeds.png"),
         &format!(
@@ -284,8 +290,8 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
         "success difference (points)",
         &xs,
         &test_names,
-        &f2_mean,
-        Some(&f2_se),
+        &f2_series(|r| r.mean),
+        Some(&f2_series(|r| r.se)),
     )?;
     write_text(&out.join("figure3_cost_seeds_f2.csv"), &csv_text(&f2)?)?;
     write_csv(&out.join("figure3_cost_seeds_f2_long.csv"), &test_rows)?;
@@ -299,7 +305,7 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
 
 /// F2 of one ψθ (`actor`, trained in `v`, its rows named `name`): the random baseline tuned on
 /// validation to its counts (the tuning goes to `notes`), then both on every test split, in
-/// [`Split::TEST`]'s order, ψθ's row before the baseline's (named `random_matched` for
+/// [`Split::TEST`]'s order: per split ψθ's row and the baseline's (named `random_matched` for
 /// `learned_rl` in `name`).
 fn against_random(
     ev: &mut Evaluator,
@@ -307,7 +313,7 @@ fn against_random(
     actor: &IntentionActor,
     name: &str,
     notes: &mut String,
-) -> anyhow::Result<Vec<EvalRow>> {
+) -> anyhow::Result<Vec<[EvalRow; 2]>> {
     let fit = tuned_random(ev, v, actor, Decoding::Sample)?;
     let random = name.replacen(
         AgentName::Learned(Decoding::Sample).name(),
@@ -315,17 +321,18 @@ fn against_random(
         1,
     );
     notes.push_str(&format!("# {random}: {}\n", fit.describe()));
-    let budgets = fit.budgets;
-    let mut jobs = Vec::new();
-    for s in Split::TEST {
-        jobs.push(RowJob::new(name, v, s, || {
-            Ok(Agent::Learned(actor, Decoding::Sample))
-        }));
-        jobs.push(RowJob::new(&random, v, s, move || {
-            Ok(Agent::Policy(Box::new(RandomBudgets::new(budgets)?)))
-        }));
-    }
-    ev.rows(&jobs)
+    let jobs: Vec<RowJob> = Split::TEST
+        .into_iter()
+        .flat_map(|s| {
+            let names = [name.to_string(), random.clone()];
+            versus_random(v, s, actor, Decoding::Sample, fit.budgets, names)
+        })
+        .collect();
+    let rows = ev.rows(&jobs)?;
+    Ok(rows
+        .chunks_exact(2)
+        .map(|r| [r[0].clone(), r[1].clone()])
+        .collect())
 }
 
 /// Cur, Goal, Sub or Do (j = 0..4) of a row: the order of Figure 3b's series.
