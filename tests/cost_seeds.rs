@@ -148,3 +148,90 @@ fn cost_seeds_trains_every_cost_with_psi_seeds_1_to_3_and_summarises_over_seeds(
         assert_eq!(r[2].split(' ').next().unwrap(), c[2], "{r:?} against {c:?}");
     }
 }
+
+#[test]
+fn cost_pi_seeds_runs_cost_seeds_on_pi_seeds_1_to_3_and_summarises_over_them() {
+    let t = tempfile::tempdir().unwrap();
+    let log = experiment(t.path(), &["cost_pi_seeds"], "2");
+    // Six costs × three ψθ seeds on each of the three π̂.
+    assert_eq!(
+        log.matches("training 18 ψθ stages, 2 side by side").count(),
+        3,
+        "{log}"
+    );
+    let out = t.path().join("out/tiny");
+    // Each π̂ seed's own sweep, in the folder `--pi-seed S` writes to.
+    let dirs = [out.clone(), out.join("pi_seed2"), out.join("pi_seed3")];
+    let key = |r: &[String]| (r[0].clone(), r[1].clone());
+    let per_pi: Vec<_> = dirs
+        .iter()
+        .map(|d| {
+            let success = rows(&d.join("figure3_cost_seeds.csv"));
+            let f2 = rows(&d.join("figure3_cost_seeds_f2.csv"));
+            (success, f2)
+        })
+        .collect();
+    let all = rows(&out.join("figure3_cost_pi_seeds.csv"));
+    // Per cost: three validation and three test splits, each on π̂ 1, 2, 3 and over all.
+    assert_eq!(all.len(), 6 * 6 * 4);
+    let nums = |s: &str| -> Vec<f64> { s.split(' ').map(|x| x.parse().unwrap()).collect() };
+    for group in all.chunks_exact(4) {
+        let (finding, cost, split) = (&group[0][0], &group[0][1], &group[0][2]);
+        let (mut values, mut means) = (Vec::new(), Vec::new());
+        for (pi, r) in group[..3].iter().enumerate() {
+            assert_eq!((&r[0], &r[1], &r[2]), (finding, cost, split), "{r:?}");
+            assert_eq!(r[3], (pi + 1).to_string(), "{r:?}");
+            // Its values and mean are that π̂'s own cost_seeds row: success per ψθ seed on
+            // validation, or learned RL − random per ψθ seed on test.
+            let (success, f2) = &per_pi[pi];
+            let (table, values_at, mean_at) = match finding.as_str() {
+                "success" => (success, 2, 3),
+                "learned_rl - random_matched" => (f2, 4, 5),
+                f => panic!("unknown finding {f}"),
+            };
+            let own = table
+                .iter()
+                .find(|o| key(o) == (cost.clone(), split.clone()))
+                .unwrap_or_else(|| panic!("π̂ {}: no {cost} {split} row", pi + 1));
+            assert_eq!(nums(&r[4]), nums(&own[values_at]), "{r:?} against {own:?}");
+            assert_eq!(r[5], own[mean_at], "{r:?} against {own:?}");
+            values.extend(nums(&r[4]));
+            means.push(r[5].parse::<f64>().unwrap());
+        }
+        // Over all π̂: every value, the mean of the π̂ seeds' means and its standard error.
+        let a = &group[3];
+        assert_eq!(
+            (&a[0], &a[1], &a[2], a[3].as_str()),
+            (finding, cost, split, "all")
+        );
+        assert_eq!(nums(&a[4]), values, "{a:?}");
+        let mean = means.iter().sum::<f64>() / 3.0;
+        let sd = (means.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        let (m, se): (f64, f64) = (a[5].parse().unwrap(), a[6].parse().unwrap());
+        assert!((m - mean).abs() <= 0.1, "{a:?}");
+        assert!((se - sd / 3f64.sqrt()).abs() <= 0.1, "{a:?}");
+    }
+    for f in [
+        "figure3a_cost_vs_success_pi_seeds.png",
+        "figure3c_cost_vs_f2_pi_seeds.png",
+    ] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 0, "{f}");
+    }
+    // The config names three different π̂ and where each one's tunings are.
+    let config = read(&out.join("figure3_cost_pi_seeds_config.txt"));
+    assert!(config.starts_with("# experiment cost_pi_seeds"), "{config}");
+    let stages: Vec<&str> = config
+        .lines()
+        .filter(|l| l.starts_with("# π̂ seed "))
+        .collect();
+    assert_eq!(stages.len(), 3, "{config}");
+    assert!(
+        stages[1].ends_with("pi_seed2/figure3_cost_seeds_config.txt"),
+        "{config}"
+    );
+    let names: std::collections::BTreeSet<_> = stages
+        .iter()
+        .map(|l| l.split("stage ").nth(1).unwrap().split(')').next().unwrap())
+        .collect();
+    assert_eq!(names.len(), 3, "{config}");
+}

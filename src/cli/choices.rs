@@ -36,7 +36,11 @@ pub enum ExperimentName {
     /// seeds. Not part of `all`.
     #[value(name = "cost_seeds", alias = "cost-seeds")]
     CostSeeds,
-    /// main, stack, cost, horizon and seeds (not pi_seeds, not cost_seeds).
+    /// `cost_seeds` on π̂ seeds 1–3: Figure 3 and learned RL − random at every cost over π̂ × ψθ
+    /// seeds. Not part of `all`.
+    #[value(name = "cost_pi_seeds", alias = "cost-pi-seeds")]
+    CostPiSeeds,
+    /// main, stack, cost, horizon and seeds (not pi_seeds, cost_seeds or cost_pi_seeds).
     All,
 }
 

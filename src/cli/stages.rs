@@ -95,8 +95,10 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     let cores = cpu_cores();
     let jobs = experiment_jobs(&a);
     let preset = a.world.preset()?;
-    if a.names.contains(&PiSeeds) {
-        return pi_seeds(&a, preset, jobs, cores);
+    for (name, study) in [(PiSeeds, Study::Seeds), (CostPiSeeds, Study::CostSeeds)] {
+        if a.names.contains(&name) {
+            return over_pi_seeds(&a, preset, study, jobs, cores);
+        }
     }
     let mut studies: Vec<Study> = Vec::new();
     for name in &a.names {
@@ -114,7 +116,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             Horizon => &[Study::Horizon],
             Seeds => &[Study::Seeds],
             CostSeeds => &[Study::CostSeeds],
-            PiSeeds => unreachable!("handled above"),
+            PiSeeds | CostPiSeeds => unreachable!("handled above"),
         };
         for &st in these {
             if !studies.contains(&st) {
@@ -163,36 +165,62 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     ))
 }
 
-/// `experiment pi_seeds`: π̂ pre-trained from each of [`crate::experiment::PI_SEEDS`] (the
-/// preset's own first), the `seeds` study's ψθ stages trained on each (side by side with
-/// `--jobs`), then every agent evaluated on each π̂. Runs outside `all`: each π̂ is a full
+/// `experiment pi_seeds` (`study` [`Study::Seeds`]) and `experiment cost_pi_seeds`
+/// ([`Study::CostSeeds`]): π̂ pre-trained from each of [`crate::experiment::PI_SEEDS`] (the
+/// preset's own first), the study's ψθ stages trained on each (side by side with `--jobs`),
+/// then the study on each π̂ and over all of them. Runs outside `all`: each π̂ is a full
 /// pre-training (29 min at `small` on 2 cores, results/small/README.md).
-fn pi_seeds(a: &ExperimentArgs, preset: Preset, jobs: usize, cores: usize) -> anyhow::Result<()> {
+fn over_pi_seeds(
+    a: &ExperimentArgs,
+    preset: Preset,
+    study: Study,
+    jobs: usize,
+    cores: usize,
+) -> anyhow::Result<()> {
+    let name = match study {
+        Study::Seeds => "pi_seeds",
+        _ => "cost_pi_seeds",
+    };
+    let one = study.name();
     anyhow::ensure!(
         a.names.len() == 1,
-        "pi_seeds runs alone (it opens one π̂ per seed): run the other experiments separately"
+        "{name} runs alone (it opens one π̂ per seed): run the other experiments separately"
     );
     anyhow::ensure!(
         a.world.pi_seed.is_none(),
-        "--pi-seed: pi_seeds pre-trains π̂ seeds {:?} itself; `experiment seeds --pi-seed S` runs one",
+        "--pi-seed: {name} pre-trains π̂ seeds {:?} itself; `experiment {one} --pi-seed S` runs one",
         crate::experiment::PI_SEEDS
     );
     anyhow::ensure!(
         a.slurm.is_none(),
-        "--slurm: write one script per π̂ seed (`experiment seeds --pi-seed S --slurm FILE`), then \
-         run `experiment pi_seeds`, which finds every stage finished"
+        "--slurm: write one script per π̂ seed (`experiment {one} --pi-seed S --slurm FILE`), then \
+         run `experiment {name}`, which finds every stage finished"
     );
     let mut pipes = Vec::new();
     for s in crate::experiment::PI_SEEDS {
         let p = pipeline(&a.world, &a.run, preset.clone().with_pi_seed(s)?)?;
         if jobs > 1 && !p.reuse_only {
-            side_by_side::train(a, &p, &[Study::Seeds], jobs, (cores / jobs).max(1))?;
+            side_by_side::train(a, &p, &[study], jobs, (cores / jobs).max(1))?;
         }
         pipes.push(p);
     }
     let out = crate::experiment::results_dir(&a.out, &preset, &pipes[0].world.source);
-    crate::experiment::pi_seeds_experiment(&pipes, &out)?;
-    println!("experiment pi_seeds: results in {}", out.display());
+    match study {
+        Study::Seeds => {
+            crate::experiment::pi_seeds_experiment(&pipes, &out)?;
+        }
+        _ => {
+            let runs: Vec<_> = pipes
+                .iter()
+                .map(|p| {
+                    let dir = crate::experiment::results_dir(&a.out, &p.preset, &p.world.source);
+                    (p, dir)
+                })
+                .collect();
+            crate::experiment::cost_pi_seeds_experiment(&runs, &out)?;
+        }
+    }
+    println!("experiment {name}: results in {}", out.display());
     let stages = crate::experiment::stages_dir(&a.out, &preset, &pipes[0].world.source);
     for p in &pipes {
         p.export_stages(&stages)?;

@@ -36,7 +36,8 @@ pub use pipeline::Pipeline;
 pub use report::{paper_shape, paper_table};
 pub use seeds::{PI_SEEDS, PSI_SEEDS, mean_se, pi_seeds_experiment, seeds_experiment};
 pub use sweeps::{
-    COSTS, HORIZONS, cost_experiment, cost_seeds_experiment, horizon_experiment, stack_experiment,
+    COSTS, HORIZONS, cost_experiment, cost_pi_seeds_experiment, cost_seeds_experiment,
+    horizon_experiment, stack_experiment,
 };
 pub use table1::main_experiment;
 pub use tuning::{BudgetFit, mean_budgets, tune_budgets};

@@ -270,6 +270,34 @@ pub(super) struct PiFindingRow {
     pub se: f64,
 }
 
+/// A line of `figure3_cost_pi_seeds.csv`: one finding (`success` on validation, or learned RL −
+/// random on test) at one cost and split, on one π̂ seed (its value per ψθ seed) or over `all`
+/// π̂ seeds (every value, in π̂ seed order; the mean of the π̂ seeds' means and the standard
+/// error over them).
+#[derive(Serialize)]
+pub(super) struct PiCostRow {
+    pub finding: &'static str,
+    #[serde(serialize_with = "fixed::plain")]
+    pub cost: f64,
+    pub split: &'static str,
+    pub pi_seed: String,
+    /// The values, one decimal each, space-separated (differences signed).
+    pub values: String,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub mean: f64,
+    #[serde(serialize_with = "fixed::dp1")]
+    pub se: f64,
+}
+
+/// Values one decimal each, space-separated; `signed`: with their sign (differences).
+pub(super) fn values_text(xs: &[f64], signed: bool) -> String {
+    let cell = |x: &f64| match signed {
+        true => format!("{x:+.1}"),
+        false => format!("{x:.1}"),
+    };
+    xs.iter().map(cell).collect::<Vec<_>>().join(" ")
+}
+
 /// A line of Figure 2b's CSV: the share of live episodes asking each request at step t.
 #[derive(Serialize)]
 pub(super) struct ShareRow {

@@ -17,7 +17,7 @@ use crate::model::{ExecutionModel, IntentionActor};
 
 use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
-use super::report::{FindingRow, PiFindingRow, csv_text};
+use super::report::{FindingRow, PiFindingRow, csv_text, values_text};
 use super::tuning::{BudgetFit, mean_budgets, tune_budgets};
 use super::{Variant, stamp, write_text};
 
@@ -303,13 +303,7 @@ fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
     for (finding, of) in &findings {
         // Differences carry their sign, success rates do not.
         let difference = !matches!(of, Of::Rule(_, None));
-        let list = |xs: &[f64]| {
-            let cell = |x: &f64| match difference {
-                true => format!("{x:+.1}"),
-                false => format!("{x:.1}"),
-            };
-            xs.iter().map(cell).collect::<Vec<_>>().join(" ")
-        };
+        let list = |xs: &[f64]| values_text(xs, difference);
         for s in Split::TEST {
             let row = |pi_seed: String, values: &[f64], (mean, se): (f64, f64)| PiFindingRow {
                 finding,

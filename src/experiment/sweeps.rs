@@ -1,7 +1,7 @@
 //! ψθ trained and evaluated across one setting: L (Table 2), the request cost (Figure 3) and
 //! the time limit H.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
@@ -12,9 +12,10 @@ use crate::model::IntentionActor;
 use super::evaluator::{Agent, Evaluator, RowJob};
 use super::pipeline::Pipeline;
 use super::report::{
-    CostFindingRow, PaperLine, SeedCountRow, SeedSummaryRow, SweepRow, csv_text, csv_text_named,
+    CostFindingRow, PaperLine, PiCostRow, SeedCountRow, SeedSummaryRow, SweepRow, csv_text,
+    csv_text_named, values_text,
 };
-use super::seeds::{PSI_SEEDS, mean_se, random_for, tuned_random, versus_random};
+use super::seeds::{PI_SEEDS, PSI_SEEDS, mean_se, random_for, tuned_random, versus_random};
 use super::{Study, Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
@@ -161,6 +162,18 @@ pub fn cost_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>>
 /// paper's Table 1 (2.1 Cur and 1.7 Sub per episode). Not part of `all`: its twelve stages
 /// beyond `cost`'s would break `all --retrain`'s hour on 2 cores.
 pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<EvalRow>> {
+    Ok(cost_seeds(p, out)?.0)
+}
+
+/// What one π̂'s cost sweep over ψθ seeds measured, per cost and split, one value per ψθ seed:
+/// success on validation (Figure 3) and F2 on test.
+struct CostSeeds {
+    success: Vec<SeedSummaryRow>,
+    f2: Vec<CostFindingRow>,
+}
+
+/// [`cost_seeds_experiment`]: its validation rows, and what it measured.
+fn cost_seeds(p: &Pipeline, out: &Path) -> anyhow::Result<(Vec<EvalRow>, CostSeeds)> {
     let sw = Sweep {
         files: [
             "figure3a_cost_vs_success_seeds.png",
@@ -300,8 +313,138 @@ pub fn cost_seeds_experiment(p: &Pipeline, out: &Path) -> anyhow::Result<Vec<Eva
         print!("{}", csv_text(&lines)?);
         print!("{}", csv_text(&f2)?);
     }
-    Ok(rows)
+    let measured = CostSeeds { success: lines, f2 };
+    Ok((rows, measured))
 }
+
+/// Figure 3 and F2 over π̂ seeds: [`cost_seeds_experiment`] on each π̂ of [`PI_SEEDS`] (`runs`:
+/// its pipeline and the folder its own files go to, in that order), then, per cost and split,
+/// success on validation and F2 on test per π̂ seed (one value per ψθ seed) and over `all` of
+/// them (every value; the mean of the π̂ seeds' means and its standard error over them, as in
+/// `pi_seeds_findings.csv`, since the ψθ seeds of one π̂ are not independent of each other):
+/// `figure3_cost_pi_seeds.csv`, and both charts drawn from the `all` rows
+/// (`figure3a_cost_vs_success_pi_seeds.png`, `figure3c_cost_vs_f2_pi_seeds.png`).
+pub fn cost_pi_seeds_experiment(runs: &[(&Pipeline, PathBuf)], out: &Path) -> anyhow::Result<()> {
+    let pis: Vec<u64> = runs.iter().map(|(p, _)| p.preset.pi_seed()).collect();
+    anyhow::ensure!(
+        pis == PI_SEEDS,
+        "cost_pi_seeds: one pipeline per π̂ seed {PI_SEEDS:?}, got {pis:?}"
+    );
+    let mut measured = Vec::new();
+    for (p, dir) in runs {
+        measured.push(cost_seeds(p, dir)?.1);
+    }
+    std::fs::create_dir_all(out)?;
+    let first = runs[0].0;
+    let xs: Vec<f64> = Study::Cost
+        .sweep(&first.preset)
+        .iter()
+        .map(|(x, _)| *x)
+        .collect();
+    let mut lines = Vec::new();
+    // Per finding and split: the `all` rows' means and standard errors at each cost (a chart).
+    let mut series = |finding: &'static str,
+                      splits: &[Split],
+                      per_pi: &dyn Fn(&CostSeeds, f64, &str) -> Vec<f64>| {
+        let mut means = vec![Vec::new(); splits.len()];
+        let mut ses = vec![Vec::new(); splits.len()];
+        for &x in &xs {
+            for (k, s) in splits.iter().enumerate() {
+                let row = |pi_seed: String, values: &[f64], (mean, se): (f64, f64)| PiCostRow {
+                    finding,
+                    cost: x,
+                    split: s.name(),
+                    pi_seed,
+                    values: values_text(values, finding != SUCCESS),
+                    mean,
+                    se,
+                };
+                let (mut all, mut pi_means) = (Vec::new(), Vec::new());
+                for (m, pi) in measured.iter().zip(PI_SEEDS) {
+                    let values = per_pi(m, x, s.name());
+                    let mean = mean_se(&values);
+                    lines.push(row(pi.to_string(), &values, mean));
+                    pi_means.push(mean.0);
+                    all.extend(values);
+                }
+                let over = mean_se(&pi_means);
+                lines.push(row("all".into(), &all, over));
+                means[k].push(over.0);
+                ses[k].push(over.1);
+            }
+        }
+        (means, ses)
+    };
+    let success = series(SUCCESS, &Split::VAL, &|m, x, split| {
+        let r = m.success.iter().find(|r| r.x == x && r.split == split);
+        r.map_or_else(Vec::new, |r| r.per_seed.clone())
+    });
+    let f2 = series(F2, &Split::TEST, &|m, x, split| {
+        let r = m.f2.iter().find(|r| r.cost == x && r.split == split);
+        r.map_or_else(Vec::new, |r| r.per_seed.clone())
+    });
+    // Plotters' fonts set π̂'s hat beside the π: "exec." (execution policy) instead. The
+    // standard error is over the π̂ seeds' means.
+    let label = format!(
+        "{} exec. × {} ψθ seeds, ±1 s.e.",
+        PI_SEEDS.len(),
+        PSI_SEEDS.len()
+    );
+    let charts = [
+        (
+            "figure3a_cost_vs_success_pi_seeds.png",
+            format!("Effect of cost on success (val, {label})"),
+            "success rate (%)",
+            &Split::VAL,
+            &success,
+        ),
+        (
+            "figure3c_cost_vs_f2_pi_seeds.png",
+            format!("learned RL − random by cost (test, {label})"),
+            "success difference (points)",
+            &Split::TEST,
+            &f2,
+        ),
+    ];
+    for (file, title, y_label, splits, (means, ses)) in charts {
+        let names: Vec<String> = splits.iter().map(|s| s.name().to_string()).collect();
+        let (x_label, path) = (COST.x_label, out.join(file));
+        crate::plot::lines(
+            &path,
+            &title,
+            x_label,
+            y_label,
+            &xs,
+            &names,
+            means,
+            Some(ses),
+        )?;
+    }
+    let text = csv_text(&lines)?;
+    write_text(&out.join("figure3_cost_pi_seeds.csv"), &text)?;
+    // The preset (π̂ seed 1's), and where each π̂ seed's sweep, its tunings included, is
+    // (relative to `out`, so that the file does not depend on where it was written).
+    let mut notes = stamp(first, "cost_pi_seeds");
+    for ((p, dir), pi) in runs.iter().zip(PI_SEEDS) {
+        let stage = p.pretrain_dir()?.path;
+        let stage = stage.file_name().unwrap_or_default().to_string_lossy();
+        let config = dir.join("figure3_cost_seeds_config.txt");
+        let config = config.strip_prefix(out).unwrap_or(&config);
+        notes.push_str(&format!(
+            "# π̂ seed {pi} (π̂ stage {stage}): {}\n",
+            config.display()
+        ));
+    }
+    write_text(&out.join("figure3_cost_pi_seeds_config.txt"), &notes)?;
+    if !first.quiet {
+        print!("{text}");
+    }
+    Ok(())
+}
+
+/// The findings of `figure3_cost_pi_seeds.csv`: success (validation) and F2 (test).
+const SUCCESS: &str = "success";
+const F2: &str = "learned_rl - random_matched";
 
 /// F2 of one ψθ (`actor`, trained in `v`, its rows named `name`): the random baseline tuned on
 /// validation to its counts (the tuning goes to `notes`), then both on every test split, in
