@@ -375,13 +375,17 @@ pub fn cost_pi_seeds_experiment(runs: &[(&Pipeline, PathBuf)], out: &Path) -> an
         }
         (means, ses)
     };
+    // Every π̂'s sweep has a row at every cost and split (the same sweep): a missing one is a bug.
+    let missing = |what: &str, x: f64, split: &str| -> Vec<f64> {
+        panic!("cost_pi_seeds: a π̂ seed's {what} has no row at cost {x} on {split}")
+    };
     let success = series(SUCCESS, &Split::VAL, &|m, x, split| {
         let r = m.success.iter().find(|r| r.x == x && r.split == split);
-        r.map_or_else(Vec::new, |r| r.per_seed.clone())
+        r.map_or_else(|| missing("Figure 3", x, split), |r| r.per_seed.clone())
     });
     let f2 = series(F2, &Split::TEST, &|m, x, split| {
         let r = m.f2.iter().find(|r| r.cost == x && r.split == split);
-        r.map_or_else(Vec::new, |r| r.per_seed.clone())
+        r.map_or_else(|| missing("F2", x, split), |r| r.per_seed.clone())
     });
     // Plotters' fonts set π̂'s hat beside the π: "exec." (execution policy) instead. The
     // standard error is over the π̂ seeds' means.
