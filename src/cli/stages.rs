@@ -97,7 +97,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     let preset = a.world.preset()?;
     for (name, study) in [(PiSeeds, Study::Seeds), (CostPiSeeds, Study::CostSeeds)] {
         if a.names.contains(&name) {
-            return over_pi_seeds(&a, preset, study, jobs, cores);
+            return over_pi_seeds(&a, preset, (name, study), jobs, cores);
         }
     }
     let mut studies: Vec<Study> = Vec::new();
@@ -165,22 +165,19 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     ))
 }
 
-/// `experiment pi_seeds` (`study` [`Study::Seeds`]) and `experiment cost_pi_seeds`
-/// ([`Study::CostSeeds`]): π̂ pre-trained from each of [`crate::experiment::PI_SEEDS`] (the
+/// `experiment pi_seeds` ([`Study::Seeds`]) and `experiment cost_pi_seeds`
+/// ([`Study::CostSeeds`]), the name and its study: π̂ pre-trained from each of [`crate::experiment::PI_SEEDS`] (the
 /// preset's own first), the study's ψθ stages trained on each (side by side with `--jobs`),
 /// then the study on each π̂ and over all of them. Runs outside `all`: each π̂ is a full
 /// pre-training (29 min at `small` on 2 cores, results/small/README.md).
 fn over_pi_seeds(
     a: &ExperimentArgs,
     preset: Preset,
-    study: Study,
+    (name, study): (ExperimentName, Study),
     jobs: usize,
     cores: usize,
 ) -> anyhow::Result<()> {
-    let name = match study {
-        Study::Seeds => "pi_seeds",
-        _ => "cost_pi_seeds",
-    };
+    let name = super::choices::name(&name);
     let one = study.name();
     anyhow::ensure!(
         a.names.len() == 1,

@@ -52,6 +52,25 @@ pub fn mean_se(xs: &[f64]) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
+/// One finding over π̂ seeds, from its values on each of [`PI_SEEDS`] (`per_pi`, in that order;
+/// one per ψθ seed, or one): per π̂ seed its label, values and (mean, standard error), then
+/// `all`: every value, the mean of the π̂ seeds' means and its standard error over them (the ψθ
+/// seeds of one π̂ share it, so they are not independent samples of the finding).
+pub(super) fn over_pi_seeds(per_pi: Vec<Vec<f64>>) -> Vec<(String, Vec<f64>, (f64, f64))> {
+    let means: Vec<f64> = per_pi.iter().map(|v| mean_se(v).0).collect();
+    let all: Vec<f64> = per_pi.iter().flatten().copied().collect();
+    let mut out: Vec<_> = PI_SEEDS
+        .iter()
+        .zip(per_pi)
+        .map(|(pi, values)| {
+            let m = mean_se(&values);
+            (pi.to_string(), values, m)
+        })
+        .collect();
+    out.push(("all".into(), all, mean_se(&means)));
+    out
+}
+
 /// Per seed: learned RL, its own tuned random baseline and the uncooperative ψθ on every test
 /// split (`seeds_test_long.csv`, the agent named `<agent>@seed<S>`), the differences
 /// (`seeds_findings.csv`) and each seed's tuning (`seeds_config.txt`).
@@ -305,23 +324,17 @@ fn pi_findings(rows: &[EvalRow]) -> Vec<PiFindingRow> {
         let difference = !matches!(of, Of::Rule(_, None));
         let list = |xs: &[f64]| values_text(xs, difference);
         for s in Split::TEST {
-            let row = |pi_seed: String, values: &[f64], (mean, se): (f64, f64)| PiFindingRow {
-                finding,
-                split: s.name(),
-                pi_seed,
-                values: list(values),
-                mean,
-                se,
-            };
-            let (mut all, mut means) = (Vec::new(), Vec::new());
-            for pi in PI_SEEDS {
-                let values = values_of(of, pi, s);
-                let m = mean_se(&values);
-                out.push(row(pi.to_string(), &values, m));
-                means.push(m.0);
-                all.extend(values);
+            let per_pi = PI_SEEDS.iter().map(|&pi| values_of(of, pi, s)).collect();
+            for (pi_seed, values, (mean, se)) in over_pi_seeds(per_pi) {
+                out.push(PiFindingRow {
+                    finding,
+                    split: s.name(),
+                    pi_seed,
+                    values: list(&values),
+                    mean,
+                    se,
+                });
             }
-            out.push(row("all".into(), &all, mean_se(&means)));
         }
     }
     out

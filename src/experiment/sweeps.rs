@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use anyhow::Context;
+
 use crate::agents::AgentName;
 use crate::agents::learned::Decoding;
 use crate::eval::{EvalRow, table, write_csv};
@@ -15,7 +17,9 @@ use super::report::{
     CostFindingRow, PaperLine, PiCostRow, SeedCountRow, SeedSummaryRow, SweepRow, csv_text,
     csv_text_named, values_text,
 };
-use super::seeds::{PI_SEEDS, PSI_SEEDS, mean_se, random_for, tuned_random, versus_random};
+use super::seeds::{
+    PI_SEEDS, PSI_SEEDS, mean_se, over_pi_seeds, random_for, tuned_random, versus_random,
+};
 use super::{Study, Variant, stamp, write_text};
 
 /// Table 2: ψθ trained and evaluated with L = 1, 2, 3 (validation).
@@ -341,52 +345,27 @@ pub fn cost_pi_seeds_experiment(runs: &[(&Pipeline, PathBuf)], out: &Path) -> an
         .iter()
         .map(|(x, _)| *x)
         .collect();
+    // Each π̂'s points per finding, in its sweep's (cost, split) order, the same for every π̂.
+    let success: Vec<Vec<Point>> = measured
+        .iter()
+        .map(|m| {
+            m.success
+                .iter()
+                .map(|r| (r.x, r.split.as_str(), &r.per_seed[..]))
+                .collect()
+        })
+        .collect();
+    let f2: Vec<Vec<Point>> = measured
+        .iter()
+        .map(|m| {
+            m.f2.iter()
+                .map(|r| (r.cost, r.split, &r.per_seed[..]))
+                .collect()
+        })
+        .collect();
     let mut lines = Vec::new();
-    // Per finding and split: the `all` rows' means and standard errors at each cost (a chart).
-    let mut series = |finding: &'static str,
-                      splits: &[Split],
-                      per_pi: &dyn Fn(&CostSeeds, f64, &str) -> Vec<f64>| {
-        let mut means = vec![Vec::new(); splits.len()];
-        let mut ses = vec![Vec::new(); splits.len()];
-        for &x in &xs {
-            for (k, s) in splits.iter().enumerate() {
-                let row = |pi_seed: String, values: &[f64], (mean, se): (f64, f64)| PiCostRow {
-                    finding,
-                    cost: x,
-                    split: s.name(),
-                    pi_seed,
-                    values: values_text(values, finding != SUCCESS),
-                    mean,
-                    se,
-                };
-                let (mut all, mut pi_means) = (Vec::new(), Vec::new());
-                for (m, pi) in measured.iter().zip(PI_SEEDS) {
-                    let values = per_pi(m, x, s.name());
-                    let mean = mean_se(&values);
-                    lines.push(row(pi.to_string(), &values, mean));
-                    pi_means.push(mean.0);
-                    all.extend(values);
-                }
-                let over = mean_se(&pi_means);
-                lines.push(row("all".into(), &all, over));
-                means[k].push(over.0);
-                ses[k].push(over.1);
-            }
-        }
-        (means, ses)
-    };
-    // Every π̂'s sweep has a row at every cost and split (the same sweep): a missing one is a bug.
-    let missing = |what: &str, x: f64, split: &str| -> Vec<f64> {
-        panic!("cost_pi_seeds: a π̂ seed's {what} has no row at cost {x} on {split}")
-    };
-    let success = series(SUCCESS, &Split::VAL, &|m, x, split| {
-        let r = m.success.iter().find(|r| r.x == x && r.split == split);
-        r.map_or_else(|| missing("Figure 3", x, split), |r| r.per_seed.clone())
-    });
-    let f2 = series(F2, &Split::TEST, &|m, x, split| {
-        let r = m.f2.iter().find(|r| r.cost == x && r.split == split);
-        r.map_or_else(|| missing("F2", x, split), |r| r.per_seed.clone())
-    });
+    let success = over_pi_points(SUCCESS, &success, &Split::VAL, &mut lines)?;
+    let f2 = over_pi_points(F2, &f2, &Split::TEST, &mut lines)?;
     // Plotters' fonts set π̂'s hat beside the π: "exec." (execution policy) instead. The
     // standard error is over the π̂ seeds' means.
     let label = format!(
@@ -450,6 +429,53 @@ pub fn cost_pi_seeds_experiment(runs: &[(&Pipeline, PathBuf)], out: &Path) -> an
 const SUCCESS: &str = "success";
 const F2: &str = "learned_rl - random_matched";
 
+/// A chart's series: per split, one value per cost.
+type Series = Vec<Vec<f64>>;
+
+/// One point of a π̂ seed's sweep: cost, split, and the finding's value per ψθ seed.
+type Point<'a> = (f64, &'a str, &'a [f64]);
+
+/// `finding` over π̂ seeds: `per_pi[p]` holds π̂ seed p's points, all in the same order. Adds
+/// [`over_pi_seeds`]' lines for every point to `lines`, and returns the `all` means and their
+/// standard errors per split of `splits`, at each cost (a chart's series).
+fn over_pi_points(
+    finding: &'static str,
+    per_pi: &[Vec<Point>],
+    splits: &[Split],
+    lines: &mut Vec<PiCostRow>,
+) -> anyhow::Result<(Series, Series)> {
+    let mut means = vec![Vec::new(); splits.len()];
+    let mut ses = vec![Vec::new(); splits.len()];
+    for (i, &(cost, split, _)) in per_pi[0].iter().enumerate() {
+        anyhow::ensure!(
+            per_pi
+                .iter()
+                .all(|p| p.get(i).is_some_and(|q| (q.0, q.1) == (cost, split))),
+            "cost_pi_seeds: the π̂ seeds' {finding} rows differ at cost {cost} on {split}"
+        );
+        let k = splits.iter().position(|s| s.name() == split);
+        let k = k.with_context(|| format!("cost_pi_seeds: {split} is not a split of {finding}"))?;
+        let summary = over_pi_seeds(per_pi.iter().map(|p| p[i].2.to_vec()).collect());
+        // Its last line is over `all` π̂ seeds: the chart's point.
+        if let Some(&(_, _, (mean, se))) = summary.last() {
+            means[k].push(mean);
+            ses[k].push(se);
+        }
+        for (pi_seed, values, (mean, se)) in summary {
+            lines.push(PiCostRow {
+                finding,
+                cost,
+                split: splits[k].name(),
+                pi_seed,
+                values: values_text(&values, finding != SUCCESS),
+                mean,
+                se,
+            });
+        }
+    }
+    Ok((means, ses))
+}
+
 /// F2 of one ψθ (`actor`, trained in `v`, its rows named `name`): the random baseline tuned on
 /// validation to its counts (the tuning goes to `notes`), then both on every test split, in
 /// [`Split::TEST`]'s order: per split ψθ's row and the baseline's (named `random_matched` for
@@ -475,11 +501,8 @@ fn against_random(
             versus_random(v, s, actor, Decoding::Sample, fit.budgets, names)
         })
         .collect();
-    let rows = ev.rows(&jobs)?;
-    Ok(rows
-        .chunks_exact(2)
-        .map(|r| [r[0].clone(), r[1].clone()])
-        .collect())
+    let mut rows = ev.rows(&jobs)?.into_iter();
+    Ok(std::iter::from_fn(|| Some([rows.next()?, rows.next()?])).collect())
 }
 
 /// Cur, Goal, Sub or Do (j = 0..4) of a row: the order of Figure 3b's series.
